@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.18)
+project(decosim VERSION 0.1.0 LANGUAGES C)
+
+set(CMAKE_C_STANDARD 11)
+set(CMAKE_C_STANDARD_REQUIRED ON)
+set(CMAKE_C_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)
+endif()
+
+option(DECO_WERROR "Treat warnings as errors" OFF)
+option(DECO_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(DECO_FUZZ "Build the libFuzzer parser target (clang only)" OFF)
+
+# Strict warnings; one contraction setting everywhere so that every backend
+# computes the same bits; never fast-math.
+set(DECO_WARN -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wstrict-prototypes
+    -Wmissing-prototypes -Wno-sign-conversion)
+add_compile_options(${DECO_WARN} -ffp-contract=off -fno-fast-math)
+add_compile_definitions(_POSIX_C_SOURCE=200809L DECO_VERSION="${PROJECT_VERSION}")
+if(DECO_WERROR)
+  add_compile_options(-Werror)
+endif()
+if(DECO_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
+pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+find_path(LAPACKE_INCLUDE_DIR lapack.h PATHS /usr/include /usr/include/x86_64-linux-gnu)
+find_library(LAPACK_LIB NAMES lapack REQUIRED)
+find_library(BLAS_LIB NAMES blas openblas REQUIRED)
+find_library(M_LIB m)
+
+# The library: every module under src/, in pipeline order.
+set(DECO_MODULES core model signal analysis integrate partition exec observe experiment lang)
+set(DECO_SOURCES)
+foreach(mod ${DECO_MODULES})
+  file(GLOB mod_src CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${mod}/*.c)
+  list(APPEND DECO_SOURCES ${mod_src})
+endforeach()
+add_library(decosim STATIC ${DECO_SOURCES})
+target_include_directories(decosim PUBLIC ${CMAKE_SOURCE_DIR}/include
+                           PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR})
+target_link_libraries(decosim PUBLIC PkgConfig::JANSSON ${LAPACK_LIB} ${BLAS_LIB} ${M_LIB})
+
+file(GLOB DECO_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
+add_executable(decosim_cli ${DECO_CLI_SOURCES})
+set_target_properties(decosim_cli PROPERTIES OUTPUT_NAME decosim)
+target_include_directories(decosim_cli PRIVATE ${CMAKE_SOURCE_DIR}/cli)
+target_link_libraries(decosim_cli PRIVATE decosim)
+
+enable_testing()
+add_subdirectory(tests)
+add_subdirectory(bench)

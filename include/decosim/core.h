@@ -1,0 +1,138 @@
+/* decosim core: status codes, source locations, the context (errors, warnings,
+ * allocation with fault injection).
+ *
+ * Every library function that can fail takes a deco_ctx and returns a status
+ * (DECO_OK = 0, errors negative) or NULL; the error is recorded in the context
+ * through one function, deco_ctx_raise().  The library never prints, exits or
+ * aborts: the CLI reads the context and reports. */
+#ifndef DECOSIM_CORE_H
+#define DECOSIM_CORE_H
+
+#include <stddef.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* One list, one enum, one string table (X-macro). */
+#define DECO_STATUS_LIST(X)                                              \
+  X(DECO_OK, 0, "success")                                               \
+  X(DECO_ENOMEM, -1, "out of memory")                                    \
+  X(DECO_EINVAL, -2, "invalid argument")                                 \
+  X(DECO_ESYNTAX, -3, "syntax error")                                    \
+  X(DECO_EMODEL, -4, "model error")                                      \
+  X(DECO_ELIMIT, -5, "limit exceeded")                                   \
+  X(DECO_EVALUE, -6, "value not finite or out of range")                 \
+  X(DECO_EIO, -7, "input/output error")                                  \
+  X(DECO_ELAPACK, -8, "LAPACK failure")                                  \
+  X(DECO_EDIVERGE, -9, "the run diverged")                               \
+  X(DECO_EUNSUPPORTED, -10, "not supported")                             \
+  X(DECO_EINTERRUPT, -11, "interrupted")
+
+enum deco_status {
+#define DECO_STATUS_ENUM(name, value, text) name = value,
+  DECO_STATUS_LIST(DECO_STATUS_ENUM)
+#undef DECO_STATUS_ENUM
+};
+
+/* Text of a status code; never NULL ("unknown status" for others). */
+const char *deco_strerror(int status);
+
+/* A place in a source file.  file is borrowed (NULL: no place); line and col
+ * are 1-based, col counts bytes; 0 means unknown.  deco_ctx_raise() copies the
+ * file name, so a loc may point at short-lived storage when raised. */
+typedef struct deco_loc {
+  const char *file;
+  int line;
+  int col;
+} deco_loc;
+
+#define DECO_NOLOC ((deco_loc){NULL, 0, 0})
+
+typedef struct deco_ctx deco_ctx;
+
+/* Allocate a context; NULL only when malloc itself fails. */
+deco_ctx *deco_ctx_alloc(void);
+/* Free a context; NULL is a no-op. */
+void deco_ctx_free(deco_ctx *ctx);
+
+/* Record an error (replacing any earlier one, and clearing its notes) and
+ * return code.  fmt is printf-style; the message has no trailing newline.
+ * src_file/src_line are the C source place, for debugging (DECO_RAISE fills
+ * them).  Never allocates beyond the context's fixed buffers. */
+int deco_ctx_raise(deco_ctx *ctx, int code, deco_loc loc, const char *src_file,
+                   int src_line, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 6, 7)))
+#endif
+    ;
+
+#define DECO_RAISE(ctx, code, ...) \
+  deco_ctx_raise((ctx), (code), DECO_NOLOC, __FILE__, __LINE__, __VA_ARGS__)
+#define DECO_RAISE_AT(ctx, code, loc, ...) \
+  deco_ctx_raise((ctx), (code), (loc), __FILE__, __LINE__, __VA_ARGS__)
+
+/* Attach a note ("where the bracket opened", "the other block of the loop")
+ * to the current error.  At most DECO_MAX_NOTES are kept; others are dropped. */
+#define DECO_MAX_NOTES 16
+void deco_ctx_note(deco_ctx *ctx, deco_loc loc, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* Record a warning (kept in order, at most DECO_MAX_WARNINGS; the rest are
+ * counted).  Warnings never change the status. */
+#define DECO_MAX_WARNINGS 64
+void deco_ctx_warn(deco_ctx *ctx, deco_loc loc, const char *fmt, ...)
+#if defined(__GNUC__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* The current error: status (DECO_OK when none), message ("" when none),
+ * place, and notes.  Strings are owned by the context and valid until the next
+ * raise or clear. */
+int deco_ctx_status(const deco_ctx *ctx);
+const char *deco_ctx_message(const deco_ctx *ctx);
+deco_loc deco_ctx_loc(const deco_ctx *ctx);
+int deco_ctx_nnotes(const deco_ctx *ctx);
+deco_loc deco_ctx_note_loc(const deco_ctx *ctx, int i);
+const char *deco_ctx_note_message(const deco_ctx *ctx, int i);
+int deco_ctx_nwarnings(const deco_ctx *ctx);
+deco_loc deco_ctx_warning_loc(const deco_ctx *ctx, int i);
+const char *deco_ctx_warning_message(const deco_ctx *ctx, int i);
+/* Forget the error, its notes and the warnings. */
+void deco_ctx_clear(deco_ctx *ctx);
+
+/* Allocation.  deco_alloc returns zeroed memory for n elements of size bytes,
+ * checks n*size for overflow, and raises DECO_ENOMEM (returning NULL) on
+ * failure.  deco_realloc keeps p on failure.  deco_free(NULL) is a no-op. */
+void *deco_alloc(deco_ctx *ctx, size_t n, size_t size);
+void *deco_realloc(deco_ctx *ctx, void *p, size_t n, size_t size);
+void deco_free(void *p);
+/* Duplicate a string (NULL gives NULL without error). */
+char *deco_strdup(deco_ctx *ctx, const char *s);
+
+/* Fault injection for tests: the n-th allocation through this context from
+ * now (1-based) and every later one fail; n <= 0 turns it off.
+ * deco_ctx_alloc_count() counts allocations made through the context. */
+void deco_ctx_fail_after(deco_ctx *ctx, long n);
+long deco_ctx_alloc_count(const deco_ctx *ctx);
+
+/* ---- The output grid ----
+ * Output times are t_k = k * dt_out, computed as a product (never
+ * accumulated), for k = 0 .. count-2, and the last sample is always t_end.
+ * count = K + 1 where K = ceil(t_end / dt_out), except that a ratio within
+ * 1e-9 (relative) of an integer is taken as that integer, so 25 / 0.01 gives
+ * 2501 samples and not 2502. */
+size_t deco_grid_count(double t_end, double dt_out);
+double deco_grid_time(size_t k, size_t count, double t_end, double dt_out);
+
+/* Version string, e.g. "0.1.0". */
+const char *deco_version(void);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

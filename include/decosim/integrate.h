@@ -1,0 +1,111 @@
+/* decosim simulator: steppers (explicit Runge-Kutta engine with tableaux as
+ * data, implicit, multistep, adaptive, exact), and the driver that walks the
+ * time grid.
+ *
+ * Steppers never know where they run.  They see the model only through a
+ * deco_field: f(tau, x) = A x + B u(tau), where the computing environment
+ * (exec) supplies the products with A and B (a deco_rhs) and the driver
+ * supplies u with the breakpoint rule: inside a step [t, t+h] the signal is the
+ * one valid on that open interval, so a stage at tau = t+h takes the value
+ * from the left and one at tau = t from the right. */
+#ifndef DECOSIM_INTEGRATE_H
+#define DECOSIM_INTEGRATE_H
+
+#include <signal.h>
+#include <stddef.h>
+#include "decosim/core.h"
+#include "decosim/model.h"
+#include "decosim/signal.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Products with the system matrices, supplied by a computing environment.
+ * apply: dx = A x + B u (u has ninputs entries; u == NULL means u = 0).
+ * Must not allocate; must compute every sum in a fixed order. */
+typedef struct deco_rhs {
+  void *self;
+  size_t n;
+  int ninputs;
+  void (*apply)(void *self, const double *x, const double *u, double *dx);
+} deco_rhs;
+
+/* The field a stepper evaluates.  The driver owns it; steppers only call these
+ * two functions.  Neither allocates. */
+typedef struct deco_field deco_field;
+/* dx = A x + B u(tau) with u from the side inside the current step. */
+void deco_field_eval(deco_field *f, double tau, const double *x, double *dx);
+/* bu = B u(tau) (the forcing alone), for implicit and exact steppers. */
+void deco_field_forcing(deco_field *f, double tau, double *bu);
+
+/* ---- Stepper types (an ops table each; the bodies are internal) ---- */
+
+typedef struct deco_stepper_type deco_stepper_type;
+
+enum deco_stepper_flags {
+  DECO_STEPPER_EXPLICIT = 1u << 0,  /* explicit Runge-Kutta (tableau) */
+  DECO_STEPPER_IMPLICIT = 1u << 1,  /* needs a factorisation of I - c h A */
+  DECO_STEPPER_MULTISTEP = 1u << 2, /* keeps a history; restarts with rk4 */
+  DECO_STEPPER_ADAPTIVE = 1u << 3,  /* embedded error estimate and dense output */
+  DECO_STEPPER_EXACT = 1u << 4      /* e^{M h} of model plus exosystems */
+};
+
+/* Lookup by name ("euler", "backward-euler", "trapezoid", "heun", "rk4",
+ * "ab2", "ab3", "dopri5", "exact"); NULL when unknown. */
+const deco_stepper_type *deco_stepper_type_lookup(const char *name);
+/* All types, in the order above; *n gets the count. */
+const deco_stepper_type *const *deco_stepper_types(int *n);
+const char *deco_stepper_type_name(const deco_stepper_type *t);
+int deco_stepper_type_order(const deco_stepper_type *t);
+unsigned deco_stepper_type_flags(const deco_stepper_type *t);
+/* For explicit RK types: the Butcher tableau (s stages; a s-by-s row-major,
+ * b and c of s entries).  Returns 0 for other types.  The analysis issue
+ * derives stability functions from it. */
+int deco_stepper_type_tableau(const deco_stepper_type *t, int *s, const double **a,
+                              const double **b, const double **c);
+
+/* ---- The driver ---- */
+
+typedef struct deco_drive_opts {
+  double t_end;   /* > 0 */
+  double dt_out;  /* > 0 */
+  double h;       /* > 0: fixed step, or the first step of an adaptive method */
+  double rtol, atol;
+  int fixed_step; /* adaptive methods: run the tableau at fixed h */
+  /* Checked at every output time: nonzero stops the run with DECO_EINTERRUPT.
+   * NULL: never.  Borrowed. */
+  volatile sig_atomic_t *interrupt;
+} deco_drive_opts;
+
+typedef struct deco_drive_stats {
+  long steps;       /* accepted steps */
+  long rejected;    /* rejected steps (adaptive) */
+  double h_used;    /* the regular step after adjustment to the output grid */
+  int h_adjusted;   /* 1 when dt_out was not a multiple of h */
+  long rhs_evals;
+} deco_drive_stats;
+
+/* Called at every output time t_k (k = 0 .. count-1) with the state x and the
+ * inputs u at t_k from the right.  Return DECO_OK to go on, or a negative
+ * status to stop the run (the driver returns it). */
+typedef int (*deco_sample_fn)(void *user, size_t k, double t, const double *x,
+                              const double *u);
+
+/* Integrate sys driven by env from x0 (deco_system_x0) over [0, t_end] with
+ * the stepper type, calling sample at every output time.  Steps of h are
+ * shortened to land on every output time and every breakpoint; when dt_out is
+ * not a multiple of h the step becomes dt_out / ceil(dt_out / h).  Adaptive
+ * methods land on breakpoints only and sample from dense output.  Multistep
+ * methods start, and restart after every breakpoint or change of step, with
+ * rk4 steps.  A non-finite state stops the run with DECO_EDIVERGE ("state of
+ * block NAME is not finite at t = ..."; the time is the first output time at
+ * which it was seen).  All memory is allocated before the first step. */
+int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
+               const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
+               deco_sample_fn sample, void *user, deco_drive_stats *stats);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

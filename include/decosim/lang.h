@@ -1,0 +1,37 @@
+/* decosim language: .deco text -> model, environment and settings.
+ * Only the CLI (and tests) use this module; nothing in src/ includes it.
+ *
+ * The parser reads from a buffer (not NUL-terminated; len bytes), recursive
+ * descent with one function per grammar rule (../shared/GRAMMAR.md), no
+ * longjmp.  Errors are raised in ctx at file:line:col with notes (DESIGN
+ * section 3); the CLI prints them with the source line and a caret. */
+#ifndef DECOSIM_LANG_H
+#define DECOSIM_LANG_H
+
+#include <stddef.h>
+#include "decosim/core.h"
+#include "decosim/model.h"
+#include "decosim/signal.h"
+#include "decosim/experiment.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* Parse and build.  path names the buffer in messages; files named in the
+ * model (table, mtx) are relative to base_dir (NULL: current directory).  On
+ * success *model and *env are new objects owned by the caller, and settings
+ * holds the `simulate` keys (deco_settings_init'ed first, so unresolved).  On
+ * failure nothing is returned (all freed) and the error is in ctx. */
+int deco_lang_load(deco_ctx *ctx, const char *path, const char *buf, size_t len,
+                   const char *base_dir, deco_model **model, deco_env **env,
+                   deco_settings *settings);
+
+/* Parse only (no files opened, no model built): syntax and lexical errors,
+ * for the fuzz target and tests.  Returns DECO_OK or the error status. */
+int deco_lang_check_syntax(deco_ctx *ctx, const char *path, const char *buf, size_t len);
+
+#ifdef __cplusplus
+}
+#endif
+#endif

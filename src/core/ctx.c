@@ -1,0 +1,169 @@
+/* The context: one place where errors, notes and warnings are recorded, and
+ * the allocator with its fault-injection hook (SQLite's approach to testing
+ * out-of-memory paths: fail the N-th allocation and check nothing leaks). */
+#include "decosim/core.h"
+
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MSG_MAX 1024
+#define FILE_MAX 1024
+
+typedef struct entry {
+  char file[FILE_MAX];
+  int line, col;
+  char msg[MSG_MAX];
+} entry;
+
+struct deco_ctx {
+  int status;
+  entry err;
+  const char *src_file;
+  int src_line;
+  entry notes[DECO_MAX_NOTES];
+  int nnotes;
+  entry warnings[DECO_MAX_WARNINGS];
+  int nwarnings;
+  long fail_at;    /* allocation number that fails (0: never) */
+  long allocs;     /* allocations made */
+};
+
+static const struct {
+  int code;
+  const char *text;
+} status_text[] = {
+#define DECO_STATUS_TEXT(name, value, text) {value, text},
+    DECO_STATUS_LIST(DECO_STATUS_TEXT)
+#undef DECO_STATUS_TEXT
+};
+
+const char *deco_strerror(int status) {
+  for (size_t i = 0; i < sizeof status_text / sizeof status_text[0]; i++)
+    if (status_text[i].code == status) return status_text[i].text;
+  return "unknown status";
+}
+
+const char *deco_version(void) {
+#ifdef DECO_VERSION
+  return DECO_VERSION;
+#else
+  return "0.1.0";
+#endif
+}
+
+deco_ctx *deco_ctx_alloc(void) {
+  return calloc(1, sizeof(deco_ctx));
+}
+
+void deco_ctx_free(deco_ctx *ctx) {
+  free(ctx);
+}
+
+static void set_entry(entry *e, deco_loc loc, const char *fmt, va_list ap) {
+  e->file[0] = '\0';
+  if (loc.file) snprintf(e->file, sizeof e->file, "%s", loc.file);
+  e->line = loc.file ? loc.line : 0;
+  e->col = loc.file ? loc.col : 0;
+  vsnprintf(e->msg, sizeof e->msg, fmt, ap);
+}
+
+static deco_loc entry_loc(const entry *e) {
+  deco_loc loc = {e->file[0] ? e->file : NULL, e->line, e->col};
+  return loc;
+}
+
+int deco_ctx_raise(deco_ctx *ctx, int code, deco_loc loc, const char *src_file, int src_line,
+                   const char *fmt, ...) {
+  if (!ctx) return code;
+  va_list ap;
+  va_start(ap, fmt);
+  set_entry(&ctx->err, loc, fmt, ap);
+  va_end(ap);
+  ctx->status = code;
+  ctx->src_file = src_file;
+  ctx->src_line = src_line;
+  ctx->nnotes = 0;
+  return code;
+}
+
+void deco_ctx_note(deco_ctx *ctx, deco_loc loc, const char *fmt, ...) {
+  if (!ctx || ctx->nnotes >= DECO_MAX_NOTES) return;
+  va_list ap;
+  va_start(ap, fmt);
+  set_entry(&ctx->notes[ctx->nnotes++], loc, fmt, ap);
+  va_end(ap);
+}
+
+void deco_ctx_warn(deco_ctx *ctx, deco_loc loc, const char *fmt, ...) {
+  if (!ctx || ctx->nwarnings >= DECO_MAX_WARNINGS) return;
+  va_list ap;
+  va_start(ap, fmt);
+  set_entry(&ctx->warnings[ctx->nwarnings++], loc, fmt, ap);
+  va_end(ap);
+}
+
+int deco_ctx_status(const deco_ctx *ctx) { return ctx ? ctx->status : DECO_OK; }
+const char *deco_ctx_message(const deco_ctx *ctx) { return ctx ? ctx->err.msg : ""; }
+deco_loc deco_ctx_loc(const deco_ctx *ctx) { return entry_loc(&ctx->err); }
+int deco_ctx_nnotes(const deco_ctx *ctx) { return ctx->nnotes; }
+deco_loc deco_ctx_note_loc(const deco_ctx *ctx, int i) { return entry_loc(&ctx->notes[i]); }
+const char *deco_ctx_note_message(const deco_ctx *ctx, int i) { return ctx->notes[i].msg; }
+int deco_ctx_nwarnings(const deco_ctx *ctx) { return ctx->nwarnings; }
+deco_loc deco_ctx_warning_loc(const deco_ctx *ctx, int i) { return entry_loc(&ctx->warnings[i]); }
+const char *deco_ctx_warning_message(const deco_ctx *ctx, int i) {
+  return ctx->warnings[i].msg;
+}
+
+void deco_ctx_clear(deco_ctx *ctx) {
+  ctx->status = DECO_OK;
+  ctx->err.msg[0] = '\0';
+  ctx->err.file[0] = '\0';
+  ctx->nnotes = 0;
+  ctx->nwarnings = 0;
+}
+
+void deco_ctx_fail_after(deco_ctx *ctx, long n) {
+  ctx->fail_at = n > 0 ? ctx->allocs + n : 0;
+}
+
+long deco_ctx_alloc_count(const deco_ctx *ctx) { return ctx->allocs; }
+
+/* Counts the allocation and says whether fault injection makes it fail. */
+static int injected_failure(deco_ctx *ctx) {
+  if (!ctx) return 0;
+  ctx->allocs++;
+  return ctx->fail_at > 0 && ctx->allocs >= ctx->fail_at;
+}
+
+void *deco_alloc(deco_ctx *ctx, size_t n, size_t size) {
+  if (size && n > SIZE_MAX / size) {
+    DECO_RAISE(ctx, DECO_ENOMEM, "out of memory: %zu elements of %zu bytes", n, size);
+    return NULL;
+  }
+  void *p = injected_failure(ctx) ? NULL : calloc(n ? n : 1, size ? size : 1);
+  if (!p) DECO_RAISE(ctx, DECO_ENOMEM, "out of memory (%zu bytes)", n * size);
+  return p;
+}
+
+void *deco_realloc(deco_ctx *ctx, void *p, size_t n, size_t size) {
+  if (size && n > SIZE_MAX / size) {
+    DECO_RAISE(ctx, DECO_ENOMEM, "out of memory: %zu elements of %zu bytes", n, size);
+    return NULL;
+  }
+  void *q = injected_failure(ctx) ? NULL : realloc(p, (n * size) != 0 ? n * size : 1);
+  if (!q) DECO_RAISE(ctx, DECO_ENOMEM, "out of memory (%zu bytes)", n * size);
+  return q;
+}
+
+void deco_free(void *p) { free(p); }
+
+char *deco_strdup(deco_ctx *ctx, const char *s) {
+  if (!s) return NULL;
+  size_t n = strlen(s) + 1;
+  char *d = deco_alloc(ctx, n, 1);
+  if (d) memcpy(d, s, n);
+  return d;
+}

@@ -1,0 +1,37 @@
+# Unit and conformance tests: one cmocka binary per file, registered with ctest.
+find_program(DECO_PYTHON NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
+if(NOT DECO_PYTHON)
+  find_program(DECO_PYTHON NAMES python3 REQUIRED)
+endif()
+
+file(GLOB DECO_UNIT_TESTS CONFIGURE_DEPENDS
+     ${CMAKE_CURRENT_SOURCE_DIR}/unit/test_*.c
+     ${CMAKE_CURRENT_SOURCE_DIR}/conformance/test_*.c)
+foreach(src ${DECO_UNIT_TESTS})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_include_directories(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit
+                             ${CMAKE_SOURCE_DIR}/src)
+  target_link_libraries(${name} PRIVATE decosim PkgConfig::CMOCKA)
+  target_compile_definitions(${name} PRIVATE
+    DECO_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    DECO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES TIMEOUT 300)
+endforeach()
+
+# Script-driven tests of the decosim command (errors, golden examples, layering).
+set(DECO_BIN $<TARGET_FILE:decosim_cli>)
+foreach(script errors/run_errors.py golden/run_golden.py check_layering.py cli/run_cli.py)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${script})
+    get_filename_component(name ${script} NAME_WE)
+    add_test(NAME ${name}
+             COMMAND ${DECO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/${script}
+                     --decosim ${DECO_BIN} --source ${CMAKE_SOURCE_DIR})
+    set_tests_properties(${name} PROPERTIES TIMEOUT 600)
+  endif()
+endforeach()
+
+if(DECO_FUZZ)
+  add_subdirectory(fuzz)
+endif()
