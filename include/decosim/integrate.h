@@ -57,6 +57,8 @@ const deco_stepper_type *deco_stepper_type_lookup(const char *name);
 /* All types, in the order above; *n gets the count. */
 const deco_stepper_type *const *deco_stepper_types(int *n);
 const char *deco_stepper_type_name(const deco_stepper_type *t);
+/* The classical order (1 euler, backward-euler; 2 trapezoid, heun, ab2;
+ * 3 ab3; 4 rk4; 5 dopri5); 0 for exact, which has no truncation error. */
 int deco_stepper_type_order(const deco_stepper_type *t);
 unsigned deco_stepper_type_flags(const deco_stepper_type *t);
 /* For explicit RK types: the Butcher tableau (s stages; a s-by-s row-major,
@@ -79,11 +81,12 @@ typedef struct deco_drive_opts {
 } deco_drive_opts;
 
 typedef struct deco_drive_stats {
-  long steps;       /* accepted steps */
+  long steps;       /* accepted steps (shortened ones included) */
   long rejected;    /* rejected steps (adaptive) */
-  double h_used;    /* the regular step after adjustment to the output grid */
+  double h_used;    /* the regular step after adjustment to the output grid
+                     * (adaptive runs: the first step, opts->h) */
   int h_adjusted;   /* 1 when dt_out was not a multiple of h */
-  long rhs_evals;
+  long rhs_evals;   /* products with the rhs (field evaluations and forcings) */
 } deco_drive_stats;
 
 /* Called at every output time t_k (k = 0 .. count-1) with the state x and the
@@ -100,7 +103,18 @@ typedef int (*deco_sample_fn)(void *user, size_t k, double t, const double *x,
  * methods start, and restart after every breakpoint or change of step, with
  * rk4 steps.  A non-finite state stops the run with DECO_EDIVERGE ("state of
  * block NAME is not finite at t = ..."; the time is the first output time at
- * which it was seen).  All memory is allocated before the first step. */
+ * which it was seen).  All memory is allocated before the first step.
+ *
+ * Details: the steps inside an output interval end at t_k + j h_eff (products,
+ * the last exactly t_k+1).  A step whose length is h_eff within 1e-9
+ * (relative) is taken with the nominal size h_eff, so the size a stepper sees
+ * is one double all run long; the implicit and exact steppers cache their
+ * matrices by that size.  env may be NULL when the system has no inputs.
+ * Errors: DECO_EINVAL (bad options, rhs or environment not matching sys),
+ * DECO_ENOMEM, DECO_EUNSUPPORTED (implicit methods above 5000 states),
+ * DECO_ELIMIT (exact above DECO_DENSE_MAX), DECO_ELAPACK (a singular
+ * I - c h A), DECO_EDIVERGE, DECO_EINTERRUPT, or the callback's status.
+ * stats may be NULL; it is filled also when the run fails. */
 int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
                const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
                deco_sample_fn sample, void *user, deco_drive_stats *stats);

@@ -18,17 +18,30 @@
 extern "C" {
 #endif
 
+/* Limits of the language (GRAMMAR.md), each an error when passed: brackets
+ * '(' and '[' open at once (DECO_ELIMIT), and the bytes of a name
+ * (DECO_ELIMIT).  Exponents are 0..DECO_POLY_MAX_DEGREE. */
+#define DECO_LANG_MAX_DEPTH 256
+#define DECO_LANG_MAX_NAME 255
+
 /* Parse and build.  path names the buffer in messages; files named in the
- * model (table, mtx) are relative to base_dir (NULL: current directory).  On
- * success *model and *env are new objects owned by the caller, and settings
- * holds the `simulate` keys (deco_settings_init'ed first, so unresolved).  On
- * failure nothing is returned (all freed) and the error is in ctx. */
+ * model (table, mtx) are relative to base_dir (NULL: current directory; an
+ * absolute name is used as it is).  On success *model and *env are new
+ * objects owned by the caller, and settings holds the `simulate` keys
+ * (deco_settings_init'ed first, so unresolved; the loc of each given key
+ * borrows path).  On failure
+ * *model and *env are NULL (all freed), settings is left initialised and
+ * empty, and the error is in ctx: DECO_ESYNTAX (lexical and syntax),
+ * DECO_EMODEL (names and semantics), DECO_ELIMIT (nesting, names, degree),
+ * DECO_EVALUE (non-finite values), DECO_EIO (files), DECO_ENOMEM.  The
+ * buffer is borrowed for the call only. */
 int deco_lang_load(deco_ctx *ctx, const char *path, const char *buf, size_t len,
                    const char *base_dir, deco_model **model, deco_env **env,
                    deco_settings *settings);
 
 /* Parse only (no files opened, no model built): syntax and lexical errors,
- * for the fuzz target and tests.  Returns DECO_OK or the error status. */
+ * the nesting and name limits, and overflowing number literals, for the fuzz
+ * target and tests.  Returns DECO_OK or the error status (raised in ctx). */
 int deco_lang_check_syntax(deco_ctx *ctx, const char *path, const char *buf, size_t len);
 
 #ifdef __cplusplus

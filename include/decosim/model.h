@@ -42,10 +42,19 @@ void deco_model_free(deco_model *m);
 /* Declare an input (the signal itself lives in the environment, at the same
  * index).  Returns the index (>= 0) or a negative status. */
 int deco_model_declare_input(deco_ctx *ctx, deco_model *m, const char *name, deco_loc loc);
-/* Declare a block; its definition follows with a deco_model_set_* call. */
+/* Declare a block; its definition follows with a deco_model_set_* call.
+ * Inputs and blocks share one namespace: a name declared twice is
+ * DECO_EMODEL "u is already declared" at the second loc, with a note at the
+ * first; an empty name is DECO_EINVAL, one over 255 bytes DECO_ELIMIT. */
 int deco_model_declare_block(deco_ctx *ctx, deco_model *m, const char *name, deco_loc loc);
 /* Index of an input or block by name, and its kind; -1 when unknown. */
 int deco_model_lookup(const deco_model *m, const char *name, int *kind);
+
+/* Every setter: block must be a declared, not yet defined block (DECO_EINVAL
+ * for a bad index, DECO_EMODEL "block G is already defined" with a note at
+ * the first definition).  A setter that fails leaves the block undefined, so
+ * it may be set again.  Signal references are checked for form here and for
+ * range at assembly. */
 
 /* tf: num/den ascending coefficients.  Errors: improper (deg num > deg den,
  * DECO_EMODEL at loc: "transfer function is improper: numerator degree 3 >
@@ -62,13 +71,23 @@ int deco_model_set_zpk(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
                        deco_sigref in);
 /* ss: A n-by-n, B n-by-nin, C nout-by-n, D nout-by-nin or NULL (zero), x0 with
  * n entries or NULL (zero).  Dimension mismatches are DECO_EMODEL errors at the
- * loc of the offending matrix (aloc, bloc, cloc, dloc).  Triplets are copied. */
+ * loc of the offending matrix (aloc, bloc, cloc, dloc), naming both sizes
+ * ("B has 3 rows but A is 2-by-2", "B has 1 column but the block has 2 input
+ * signals", "C has 3 columns but A is 2-by-2", "D has 2 rows but C has 1");
+ * an entry outside its matrix is DECO_EMODEL, a non-finite value
+ * DECO_EVALUE, a dimension beyond DECO_MAX_STATES DECO_ELIMIT, each at that
+ * matrix's loc.  Triplets are copied (duplicates summed). */
 typedef struct deco_ss_def {
   const deco_coo *A, *B, *C, *D;
   const double *x0;
   deco_loc aloc, bloc, cloc, dloc, x0loc;
   int nin;
   const deco_sigref *in;
+  /* Entries in x0 when the caller knows them, checked against n
+   * (DECO_EMODEL at x0loc: "x0 has 3 entries but A is 2-by-2"); 0 means
+   * "n entries, unchecked".  Last, so that initialisers written without it
+   * leave it 0. */
+  int x0_len;
 } deco_ss_def;
 int deco_model_set_ss(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
                       const deco_ss_def *def);
@@ -78,7 +97,9 @@ int deco_model_set_gain(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
 int deco_model_set_sum(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, int n,
                        const double *coef, const deco_sigref *sig);
 
-/* An output: a label (unique among outputs), an optional unit ("" for none). */
+/* An output: a label (unique among outputs: a repeat is DECO_EMODEL "output
+ * y is already defined" with a note at the first), an optional unit ("" or
+ * NULL for none). */
 int deco_model_add_output(deco_ctx *ctx, deco_model *m, const char *name, const char *unit,
                           deco_sigref sig, deco_loc loc);
 /* decompose BLOCK into N: kept for the partition stage. */
@@ -90,6 +111,35 @@ int deco_model_noutputs(const deco_model *m);
 const char *deco_model_input_name(const deco_model *m, int i);
 const char *deco_model_block_name(const deco_model *m, int b);
 int deco_model_ndecompose(const deco_model *m);
+
+/* Kinds of blocks; a declared block that was never set is DECO_BLOCK_UNDEFINED. */
+enum deco_block_kind {
+  DECO_BLOCK_UNDEFINED = 0,
+  DECO_BLOCK_TF = 1,
+  DECO_BLOCK_ZPK = 2,
+  DECO_BLOCK_SS = 3,
+  DECO_BLOCK_GAIN = 4,
+  DECO_BLOCK_SUM = 5
+};
+int deco_model_block_kind(const deco_model *m, int b);
+/* States of a block as realised (0 for gain and sum), its input ports and
+ * outputs; 0 for an undefined block. */
+int deco_model_block_nstates(const deco_model *m, int b);
+int deco_model_block_ninputs(const deco_model *m, int b);
+int deco_model_block_noutputs(const deco_model *m, int b);
+deco_loc deco_model_block_loc(const deco_model *m, int b);
+/* A tf or zpk block's transfer function as stored: normalised to a monic
+ * denominator with the feed-through split off,
+ *   G(s) = d + (b[0] + ... + b[n-1] s^(n-1)) / (a[0] + ... + a[n-1] s^(n-1) + s^n).
+ * *a and *b are borrowed (n entries, valid while the model lives).  Returns
+ * n, or -1 (outputs untouched) when the block is not a tf or zpk. */
+int deco_model_block_tf(const deco_model *m, int b, const double **a, const double **bnum,
+                        double *d);
+/* The i-th decompose request (i < deco_model_ndecompose): its block, N and
+ * place. */
+int deco_model_decompose_block(const deco_model *m, int i);
+int deco_model_decompose_parts(const deco_model *m, int i);
+deco_loc deco_model_decompose_loc(const deco_model *m, int i);
 
 /* ---- The assembled system ---- */
 
@@ -105,10 +155,32 @@ typedef struct deco_system deco_system;
  * beyond a block's outputs, an input count mismatch, an algebraic loop (a cycle
  * of feed-through paths; the error names the first block, notes name the
  * others), no blocks, more than DECO_MAX_STATES states. */
+/* Details of the contract:
+ * - Feed-through is tracked per output port: an edge runs from a signal to
+ *   an output whose D row is nonzero on the port it feeds (gains and sums
+ *   always, with a nonzero coefficient).  A cycle is reported as DECO_EMODEL
+ *   "algebraic loop through blocks C, A, B" at the first of its blocks in
+ *   declaration order, the others listed in signal-flow order from there,
+ *   each with a note "block A is part of the loop" at its declaration.
+ * - "block Q is declared but never defined" at Q's declaration;
+ *   "block P has 2 outputs; y[3] does not exist" at the reference;
+ *   "no blocks"; a decompose of a block that is not ss, or into more parts
+ *   than it has states, is DECO_EMODEL at the decompose statement.
+ * - Inputs are named as declared.  Without output statements the outputs
+ *   are named after their blocks with unit "".  Blocks without states (gain,
+ *   sum, a constant tf) have no state group.
+ * - A, B, C, D are CSR with sorted unique columns; exact zeros produced by
+ *   cancellation may be stored.  Nothing dense is formed; time and memory
+ *   are linear in the size of the blocks and of the result.
+ * Returns a new system owned by the caller (deco_system_free), or NULL. */
 deco_system *deco_system_assemble(deco_ctx *ctx, const deco_model *m);
 
 /* A system straight from matrices, for tests and benchmarks: one state group
- * named "sys", outputs named y1..yp with no unit.  D may be NULL.  Copies. */
+ * named "sys", inputs named u1..um, outputs named y1..yp with no unit.  D may
+ * be NULL (zero), and so may B (no inputs), C (no outputs) and x0 (zero).
+ * Sizes that do not fit are DECO_EINVAL ("B has 3 rows but A is 2-by-2"),
+ * entries outside their matrix DECO_EMODEL, non-finite values DECO_EVALUE.
+ * Copies (the triplets may be unsorted; duplicates are summed). */
 deco_system *deco_system_from_coo(deco_ctx *ctx, const deco_coo *A, const deco_coo *B,
                                   const deco_coo *C, const deco_coo *D, const double *x0);
 
@@ -138,6 +210,8 @@ int deco_system_ngroups(const deco_system *s);
 size_t deco_system_group_first(const deco_system *s, int g);
 size_t deco_system_group_count(const deco_system *s, int g);
 const char *deco_system_group_name(const deco_system *s, int g);
+/* The N of a `decompose BLOCK into N` for the group's block; 0 when none. */
+int deco_system_group_parts(const deco_system *s, int g);
 
 const char *deco_system_output_name(const deco_system *s, int i);
 const char *deco_system_output_unit(const deco_system *s, int i);

@@ -8,7 +8,15 @@
  * coefficients except that deg >= 0 always.  Every operation checks the result
  * degree against DECO_POLY_MAX_DEGREE (DECO_ELIMIT) and every coefficient for
  * finiteness (DECO_EVALUE); it raises in ctx with the loc given, so the error
- * points at the operator or operand in the model file. */
+ * points at the operator or operand in the model file.
+ *
+ * Output arguments: a result is built in fresh storage and then stored in the
+ * output, which is taken as uninitialised (it is not freed first, so clear a
+ * value before reusing its variable).  The deco_poly functions accept an
+ * output that is one of the operands; its old storage is then released.  On
+ * failure the output is left empty ({0, NULL}, safe to clear), except that an
+ * output which is also an operand keeps its old value.  Functions without a
+ * loc raise at DECO_NOLOC.  None of them keep a pointer to their operands. */
 #ifndef DECOSIM_POLY_H
 #define DECOSIM_POLY_H
 

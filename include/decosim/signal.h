@@ -25,21 +25,38 @@ typedef struct deco_signal deco_signal;
 
 /* Constructors; arguments must be finite (DECO_EVALUE otherwise).  t0 and
  * width: pulse width > 0; a step or ramp with t0 <= 0 has no breakpoint at
- * t0 > 0 but still starts at t0 (value 0 before). */
+ * t0 > 0 but still starts at t0 (value 0 before).  Each allocates one object
+ * that the caller owns (deco_signal_free, or hand it to deco_env_set).
+ *   step(amp, t0):         amp for t >= t0, else 0.
+ *   ramp(slope, t0):       slope (t - t0) for t >= t0, else 0.
+ *   sine(amp, f, phase):   amp sin(2 pi f t + phase).
+ *   pulse(amp, t0, width): amp on [t0, t0 + width), else 0 (breakpoints at
+ *                          both edges; t0 + width must differ from t0). */
 deco_signal *deco_signal_step(deco_ctx *ctx, double amp, double t0);
 deco_signal *deco_signal_ramp(deco_ctx *ctx, double slope, double t0);
 deco_signal *deco_signal_sine(deco_ctx *ctx, double amp, double freq_hz, double phase_rad);
 deco_signal *deco_signal_pulse(deco_ctx *ctx, double amp, double t0, double width);
 /* Piecewise linear through (t[i], v[i]), t strictly increasing, n >= 1;
  * constant before the first and after the last point; every point is a
- * breakpoint.  Copies. */
+ * breakpoint.  Copies.  DECO_EVALUE for non-finite, non-increasing or
+ * overflowing (slope) data. */
 deco_signal *deco_signal_table(deco_ctx *ctx, const double *t, const double *v, size_t n);
 /* Read a table from CSV: optional header row, first column time, value in the
  * second column or in the one whose header is column (NULL: second).  Errors
  * (missing file, bad number, non-increasing time, unknown column, ragged row)
- * are raised at path:line:col with a note at `from` (the model line). */
+ * are raised at path:line:col with a note at `from` (the model line).
+ * Details: the first row is a header when its first cell is not a number;
+ * cells may be quoted as in RFC 4180 ("" for a quote) and are trimmed of
+ * blanks; a header cell "name [unit]" (decosim's own CSV header) also matches
+ * column = "name"; CRLF line ends, a UTF-8 byte-order mark and blank lines at
+ * the end are accepted, a blank line between rows is not.  Codes: DECO_EIO
+ * for a file that cannot be opened or read (raised at `from`, the message
+ * "cannot open table file 'x.csv': No such file or directory"), DECO_EMODEL
+ * for bad content, DECO_EVALUE for a non-finite number, DECO_ELIMIT for more
+ * than 10 million rows or a file over 1 GiB.  Allocates the signal. */
 deco_signal *deco_signal_table_read(deco_ctx *ctx, const char *path, const char *column,
                                     deco_loc from);
+/* NULL is a no-op. */
 void deco_signal_free(deco_signal *sig);
 
 double deco_signal_value(const deco_signal *sig, double t, int side);
@@ -47,14 +64,25 @@ double deco_signal_value(const deco_signal *sig, double t, int side);
 size_t deco_signal_breakpoints(const deco_signal *sig, const double **bp);
 /* Dimension of the exosystem (1 for step and pulse, 2 for ramp, sine, table). */
 int deco_signal_exo_dim(const deco_signal *sig);
-/* S (k-by-k column-major), c (k) and z0 (k) of the piece starting at tb. */
+/* S (k-by-k column-major), c (k) and z0 (k) of the piece starting at tb.
+ * tb may be any time: z0 is then the exosystem state at tb of the piece that
+ * contains tb from the right (so z0 is the exact state at tb, and
+ * c' z0 = deco_signal_value(sig, tb, DECO_SIDE_RIGHT)).  Does not allocate.
+ *   step, pulse: S = 0, c = amp, z0 = 1 while the signal is on, else 0.
+ *   ramp:  w = (1, t - t0), w2' = w1, c = (0, slope); zero before t0.
+ *   sine:  w = (sin, cos)(omega t + phase), w1' = omega w2, w2' = -omega w1,
+ *          c = (amp, 0).
+ *   table: w = (value, slope of the piece), w1' = w2, c = (1, 0); the slope
+ *          is 0 before the first and after the last point. */
 void deco_signal_exo(const deco_signal *sig, double tb, double *S, double *c, double *z0);
 
 /* ---- The environment: one signal per model input, same indices ---- */
 
 typedef struct deco_env deco_env;
 
+/* An environment for ninputs inputs, none set yet.  NULL on failure. */
 deco_env *deco_env_alloc(deco_ctx *ctx, int ninputs);
+/* Frees the environment and its signals; NULL is a no-op. */
 void deco_env_free(deco_env *env);
 /* Takes ownership of sig (also on failure). */
 int deco_env_set(deco_ctx *ctx, deco_env *env, int i, deco_signal *sig);
@@ -62,10 +90,12 @@ int deco_env_ninputs(const deco_env *env);
 const deco_signal *deco_env_signal(const deco_env *env, int i);
 /* True when every input has a signal. */
 int deco_env_complete(const deco_env *env);
-/* u[i] = value of input i at t from the given side.  Does not allocate. */
+/* u[i] = value of input i at t from the given side (0 for an input without a
+ * signal).  Does not allocate. */
 void deco_env_eval(const deco_env *env, double t, int side, double *u);
 /* Every breakpoint of every signal in (t0, t1), merged, sorted, unique.
- * Allocates *bp (caller frees with deco_free); *n its length. */
+ * Allocates *bp (caller frees with deco_free); *n its length.  When there is
+ * none, *bp is NULL and *n is 0. */
 int deco_env_breakpoints(deco_ctx *ctx, const deco_env *env, double t0, double t1,
                          double **bp, size_t *n);
 /* Total exosystem dimension (sum over inputs). */

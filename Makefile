@@ -1,0 +1,69 @@
+# decosim: the top-level entry points.  CMake does the building; this file only
+# chains the steps.  Every target first installs the Debian packages that are
+# missing (scripts/install-deps.sh; it does nothing when all are present).
+#
+#   make build   Release build in build/ (warnings are errors)
+#   make demo    build, then simulate examples/aircraft.deco
+#   make test    Release build in build/ and ASan+UBSan build in build-asan/,
+#                ctest in both; fails if either fails
+#   make fuzz    clang libFuzzer build in build-fuzz/, fuzz the parser for 60 s
+#   make bench   build, then bench/run.sh (writes bench/results/; see docs/performance.md)
+#   make clean   remove the build directories
+
+JOBS ?= 2
+CMAKE ?= cmake
+BUILD ?= build
+ASAN ?= build-asan
+FUZZ ?= build-fuzz
+ASAN_BUILD_TYPE ?= Debug
+FUZZ_SECONDS ?= 60
+# Sanitizer reports: stack traces, stop at the first error (the build already makes
+# every UBSan check fatal with -fno-sanitize-recover=all).
+SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:strict_string_checks=1 \
+                UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
+
+.PHONY: all deps build demo test fuzz bench clean
+
+all: build
+
+deps:
+	@sh scripts/install-deps.sh
+
+build: deps
+	$(CMAKE) -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DDECO_WERROR=ON
+	$(CMAKE) --build $(BUILD) -j $(JOBS)
+
+demo: build
+	$(BUILD)/decosim run examples/aircraft.deco
+
+# Both suites always run, so one report shows every failure; the target fails if
+# either build or either suite fails.
+test: build
+	@rc=0; \
+	(cd $(BUILD) && ctest --output-on-failure -j $(JOBS)) || rc=1; \
+	$(CMAKE) -S . -B $(ASAN) -DCMAKE_BUILD_TYPE=$(ASAN_BUILD_TYPE) -DDECO_SANITIZE=ON \
+	    -DDECO_WERROR=ON && $(CMAKE) --build $(ASAN) -j $(JOBS) || exit 1; \
+	(cd $(ASAN) && $(SANITIZER_ENV) ctest --output-on-failure -j $(JOBS)) || rc=1; \
+	if [ $$rc -ne 0 ]; then echo "make test: FAILED (see above)"; fi; \
+	exit $$rc
+
+# libFuzzer writes what it finds into its first corpus directory, so the committed
+# seeds (tests/fuzz/corpus) are read from the second and never modified.
+fuzz: deps
+	CC=clang $(CMAKE) -S . -B $(FUZZ) -DCMAKE_C_COMPILER=clang \
+	    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDECO_FUZZ=ON -DDECO_SANITIZE=ON
+	$(CMAKE) --build $(FUZZ) -j $(JOBS)
+	@mkdir -p $(FUZZ)/corpus $(FUZZ)/artifacts
+	@bins=$$(find $(FUZZ) -type f -perm -u+x -name 'fuzz_*' ! -name '*.so' | sort); \
+	if [ -z "$$bins" ]; then echo "make fuzz: no fuzz_* target was built in $(FUZZ)"; exit 1; fi; \
+	for b in $$bins; do \
+	  echo "fuzzing with $$b for $(FUZZ_SECONDS) s"; \
+	  $(SANITIZER_ENV) $$b -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 \
+	      -artifact_prefix=$(FUZZ)/artifacts/ $(FUZZ)/corpus tests/fuzz/corpus || exit 1; \
+	done
+
+bench: build
+	sh bench/run.sh $(BUILD)
+
+clean: deps
+	rm -rf $(BUILD) $(ASAN) $(FUZZ)

@@ -1,0 +1,309 @@
+/* Options of `decosim run`: one table, one loop.  Every option of DESIGN
+ * section 4 is recognised; those whose capability this build lacks are
+ * refused by name, saying what is missing, rather than rejected as unknown
+ * (a user who read the design should learn it is not there yet, not that
+ * they mistyped).  Numbers are parsed strictly: the whole argument, finite. */
+#include "cli.h"
+
+#include <ctype.h>
+#include <errno.h>
+#include <math.h>
+#include <stdarg.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "decosim/integrate.h"
+
+enum arg_kind { ARG_NONE, ARG_NEEDED, ARG_OPTIONAL };
+
+typedef struct opt_def opt_def;
+/* Handle one option with its value (NULL when it has none).  Returns
+ * CLI_CONTINUE, or an exit status (help printed, usage error). */
+typedef int (*opt_fn)(cli_run_opts *o, const opt_def *d, const char *val);
+
+/* A word option whose default is its only choice in this build. */
+typedef struct choice_def {
+  const char *ok;            /* the value accepted now */
+  const char *const *later;  /* values of later issues, NULL-terminated */
+  const char *why;           /* the missing capability */
+} choice_def;
+
+struct opt_def {
+  const char *name;  /* "--step" */
+  const char *alias; /* "-o", or NULL */
+  int arg;           /* enum arg_kind */
+  int key;           /* enum deco_key it sets, or -1 */
+  opt_fn fn;
+  const void *data;  /* a choice_def, or the refusal text of a later option */
+};
+
+int cli_usage_error(const char *fmt, ...) {
+  va_list ap;
+  va_start(ap, fmt);
+  fputs("decosim: ", stderr);
+  vfprintf(stderr, fmt, ap);
+  fputs("\nTry 'decosim --help'.\n", stderr);
+  va_end(ap);
+  return CLI_USAGE;
+}
+
+/* The whole string is one finite number (strtod syntax, no blanks). */
+static int parse_number(const char *s, double *v) {
+  if (!s[0] || isspace((unsigned char)s[0])) return -1;
+  char *end;
+  errno = 0;
+  double x = strtod(s, &end);
+  if (*end != '\0' || !isfinite(x)) return -1;
+  *v = x;
+  return 0;
+}
+
+static void set_given(cli_run_opts *o, int key) { o->over.given |= 1u << key; }
+
+static int opt_number(cli_run_opts *o, const opt_def *d, const char *val) {
+  double v;
+  if (parse_number(val, &v) != 0)
+    return cli_usage_error("%s needs a finite number, not '%s'", d->name, val);
+  if (!(v > 0.0)) return cli_usage_error("%s must be positive, not '%s'", d->name, val);
+  switch (d->key) {
+  case DECO_KEY_T_END: o->over.t_end = v; break;
+  case DECO_KEY_H: o->over.h = v; break;
+  case DECO_KEY_DT_OUT: o->over.dt_out = v; break;
+  case DECO_KEY_RTOL: o->over.rtol = v; break;
+  case DECO_KEY_ATOL: o->over.atol = v; break;
+  default: return cli_usage_error("%s: internal error (no field)", d->name);
+  }
+  set_given(o, d->key);
+  return CLI_CONTINUE;
+}
+
+/* Copies a word value into a settings field of DECO_WORD_MAX bytes. */
+static int set_word(cli_run_opts *o, const opt_def *d, char *field, const char *val) {
+  if (!val[0]) return cli_usage_error("%s needs a value", d->name);
+  if (strlen(val) >= DECO_WORD_MAX)
+    return cli_usage_error("%s: '%.40s...' is too long", d->name, val);
+  strcpy(field, val);
+  set_given(o, d->key);
+  return CLI_CONTINUE;
+}
+
+static int opt_method(cli_run_opts *o, const opt_def *d, const char *val) {
+  return set_word(o, d, o->over.method, val);
+}
+
+static int opt_reference(cli_run_opts *o, const opt_def *d, const char *val) {
+  if (strcmp(val, "exact") && strcmp(val, "estimate") && strcmp(val, "none"))
+    return cli_usage_error("unknown %s '%s' (known: exact, estimate, none)", d->name, val);
+  return set_word(o, d, o->over.reference, val);
+}
+
+static int opt_choice(cli_run_opts *o, const opt_def *d, const char *val) {
+  const choice_def *c = d->data;
+  if (strcmp(val, c->ok) == 0) {
+    if (d->key == DECO_KEY_PRECISION) return set_word(o, d, o->over.precision, val);
+    if (d->key == DECO_KEY_COUPLING) return set_word(o, d, o->over.coupling, val);
+    return CLI_CONTINUE; /* --backend serial: the only backend, nothing to set */
+  }
+  char known[128];
+  int n = snprintf(known, sizeof known, "%s", c->ok);
+  for (int i = 0; c->later[i]; i++) {
+    if (strcmp(val, c->later[i]) == 0)
+      return cli_usage_error("%s %s is not available yet: %s", d->name, val, c->why);
+    if (n > 0 && (size_t)n < sizeof known)
+      n += snprintf(known + n, sizeof known - (size_t)n, ", %s", c->later[i]);
+  }
+  return cli_usage_error("unknown %s '%s' (known: %s)", d->name, val, known);
+}
+
+/* An option of a later issue: recognised, refused, naming what is missing. */
+static int opt_later(cli_run_opts *o, const opt_def *d, const char *val) {
+  (void)o;
+  (void)val;
+  return cli_usage_error("%s is not available yet: %s", d->name, (const char *)d->data);
+}
+
+static int opt_output(cli_run_opts *o, const opt_def *d, const char *val) {
+  if (!val[0]) return cli_usage_error("%s needs a file name", d->name);
+  if (strcmp(val, "-") == 0)
+    return cli_usage_error("%s needs a file name: the CSV cannot go to standard output", d->name);
+  o->output = val;
+  return CLI_CONTINUE;
+}
+
+static int opt_json(cli_run_opts *o, const opt_def *d, const char *val) {
+  if (!val[0]) return cli_usage_error("%s needs a file name or '-'", d->name);
+  o->json = val;
+  return CLI_CONTINUE;
+}
+
+static int opt_flag(cli_run_opts *o, const opt_def *d, const char *val) {
+  (void)val;
+  if (strcmp(d->name, "--quiet") == 0) o->quiet = 1;
+  else o->over.fixed_step = 1;
+  return CLI_CONTINUE;
+}
+
+static int opt_help(cli_run_opts *o, const opt_def *d, const char *val) {
+  (void)o;
+  (void)d;
+  (void)val;
+  cli_print_run_help(stdout);
+  return CLI_OK;
+}
+
+static int opt_version(cli_run_opts *o, const opt_def *d, const char *val) {
+  (void)o;
+  (void)d;
+  (void)val;
+  cli_print_version(stdout);
+  return CLI_OK;
+}
+
+static const char *const later_precision[] = {"single", NULL};
+static const char *const later_backend[] = {"openmp", "mpi", "hybrid", NULL};
+static const char *const later_coupling[] = {"jacobi", NULL};
+static const choice_def precision_choice = {"double", later_precision,
+                                            "this build computes in double precision only"};
+static const choice_def backend_choice = {"serial", later_backend, "this build runs serial only"};
+static const choice_def coupling_choice = {
+    "stage", later_coupling, "this build exchanges coupling values at every stage only"};
+
+#define LATER(name, arg, why) {name, NULL, arg, -1, opt_later, why}
+
+static const opt_def options[] = {
+    {"--method", NULL, ARG_NEEDED, DECO_KEY_METHOD, opt_method, NULL},
+    {"--step", NULL, ARG_NEEDED, DECO_KEY_H, opt_number, NULL},
+    {"--t-end", NULL, ARG_NEEDED, DECO_KEY_T_END, opt_number, NULL},
+    {"--dt-out", NULL, ARG_NEEDED, DECO_KEY_DT_OUT, opt_number, NULL},
+    {"--rtol", NULL, ARG_NEEDED, DECO_KEY_RTOL, opt_number, NULL},
+    {"--atol", NULL, ARG_NEEDED, DECO_KEY_ATOL, opt_number, NULL},
+    {"--reference", NULL, ARG_NEEDED, DECO_KEY_REFERENCE, opt_reference, NULL},
+    {"--fixed-step", NULL, ARG_NONE, -1, opt_flag, NULL},
+    {"--output", "-o", ARG_NEEDED, -1, opt_output, NULL},
+    {"--json", NULL, ARG_NEEDED, -1, opt_json, NULL},
+    {"--quiet", NULL, ARG_NONE, -1, opt_flag, NULL},
+    {"--help", "-h", ARG_NONE, -1, opt_help, NULL},
+    {"--version", NULL, ARG_NONE, -1, opt_version, NULL},
+    {"--precision", NULL, ARG_NEEDED, DECO_KEY_PRECISION, opt_choice, &precision_choice},
+    {"--backend", NULL, ARG_NEEDED, -1, opt_choice, &backend_choice},
+    {"--coupling", NULL, ARG_NEEDED, DECO_KEY_COUPLING, opt_choice, &coupling_choice},
+    LATER("--threads", ARG_NEEDED, "this build runs serial only"),
+    LATER("--coupling-step", ARG_NEEDED,
+          "it sets the macro step of --coupling jacobi, which this build lacks"),
+    LATER("--plot", ARG_NEEDED, "this build cannot draw figures"),
+    LATER("--live", ARG_OPTIONAL, "this build has no live view"),
+    LATER("--live-hold", ARG_NEEDED, "this build has no live view"),
+    LATER("--realtime", ARG_OPTIONAL, "this build does not pace runs to the wall clock"),
+    LATER("--overrun", ARG_NEEDED, "it needs --realtime, which this build lacks"),
+    LATER("--target", ARG_NEEDED, "this build cannot choose the step for a target accuracy"),
+    LATER("--workers", ARG_NEEDED, "it belongs to 'decompose', which this version lacks"),
+};
+
+/* The option named by arg (up to '=' for long options), or NULL. */
+static const opt_def *find_option(const char *arg, const char **eq) {
+  *eq = arg[0] == '-' && arg[1] == '-' ? strchr(arg, '=') : NULL;
+  size_t n = *eq ? (size_t)(*eq - arg) : strlen(arg);
+  for (size_t i = 0; i < sizeof options / sizeof options[0]; i++) {
+    const opt_def *d = &options[i];
+    if ((strlen(d->name) == n && strncmp(d->name, arg, n) == 0) ||
+        (d->alias && !*eq && strcmp(d->alias, arg) == 0))
+      return d;
+  }
+  return NULL;
+}
+
+/* Handles the option at argv[*i], taking its value from "=VALUE" or from the
+ * next argument. */
+static int one_option(int argc, char **argv, int *i, cli_run_opts *o) {
+  const char *arg = argv[*i], *eq;
+  const opt_def *d = find_option(arg, &eq);
+  if (!d) return cli_usage_error("unknown option '%s'", arg);
+  const char *val = eq ? eq + 1 : NULL;
+  if (d->arg == ARG_NONE && val) return cli_usage_error("%s takes no value", d->name);
+  if (d->arg == ARG_NEEDED && !val) {
+    if (*i + 1 >= argc) return cli_usage_error("%s needs a value", d->name);
+    val = argv[++*i];
+  }
+  return d->fn(o, d, val);
+}
+
+int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
+  memset(o, 0, sizeof *o);
+  deco_settings_init(&o->over);
+  int only_positional = 0;
+  for (int i = 1; i < argc; i++) {
+    const char *arg = argv[i];
+    if (!only_positional && strcmp(arg, "--") == 0) {
+      only_positional = 1;
+    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
+      int rc = one_option(argc, argv, &i, o);
+      if (rc != CLI_CONTINUE) return rc;
+    } else if (o->model) {
+      return cli_usage_error("unexpected argument '%s' (run takes one MODEL)", arg);
+    } else {
+      o->model = arg;
+    }
+  }
+  if (!o->model) return cli_usage_error("run needs a MODEL file (decosim run MODEL [options])");
+  return CLI_CONTINUE;
+}
+
+void cli_print_version(FILE *out) { fprintf(out, "decosim %s\n", deco_version()); }
+
+void cli_print_help(FILE *out) {
+  fputs("Usage: decosim COMMAND [options]\n"
+        "\n"
+        "Simulate continuous-time linear models (transfer functions, state space,\n"
+        "gains, sums) and report the error against the exact solution.\n"
+        "\n"
+        "Commands:\n"
+        "  run MODEL [options]  simulate MODEL (a .deco file), print a summary and\n"
+        "                       write the outputs\n"
+        "\n"
+        "Options:\n"
+        "  -h, --help           show this help ('decosim run --help': the options of run)\n"
+        "  --version            show the version\n"
+        "\n"
+        "Exit status: 0 success, 1 the run failed, 2 bad input or usage, 130 interrupted.\n",
+        out);
+}
+
+/* The method names, from the integrator's own table. */
+static void print_methods(FILE *out) {
+  int n = 0;
+  const deco_stepper_type *const *all = deco_stepper_types(&n);
+  fputs("                       ", out);
+  for (int i = 0; i < n; i++)
+    fprintf(out, "%s%s", deco_stepper_type_name(all[i]), i + 1 < n ? ", " : "\n");
+  if (n == 0) fputs("(none)\n", out);
+}
+
+void cli_print_run_help(FILE *out) {
+  fputs("Usage: decosim run MODEL [options]\n"
+        "\n"
+        "Simulate MODEL, print the run and its error against the exact solution,\n"
+        "and write the outputs.  Options override the model's simulate line and\n"
+        "take their value as '--opt VALUE' or '--opt=VALUE'.\n"
+        "\n"
+        "  --method M           integration method (default rk4), one of\n",
+        out);
+  print_methods(out);
+  fputs("  --step H             step in seconds (default dt_out)\n"
+        "  --t-end T            end time in seconds (needed unless the model gives it)\n"
+        "  --dt-out T           output interval in seconds (default t_end/1000)\n"
+        "  --rtol X, --atol X   tolerances of dopri5 (default 1e-6, 1e-9)\n"
+        "  --fixed-step         run dopri5 at the fixed step H\n"
+        "  --reference R        exact, estimate or none (default exact where feasible)\n"
+        "  --precision double, --backend serial, --coupling stage\n"
+        "                       the only choices in this build\n"
+        "  -o, --output FILE    write every sample to FILE as CSV\n"
+        "  --json FILE          write the run summary as JSON to FILE ('-': standard\n"
+        "                       output; the summary then goes to standard error)\n"
+        "  --quiet              print no summary (warnings and errors still appear)\n"
+        "  -h, --help           show this help\n"
+        "  --version            show the version\n"
+        "\n"
+        "Files are written as FILE.partial and renamed when complete.\n"
+        "Exit status: 0 success, 1 the run failed, 2 bad input or usage, 130 interrupted.\n",
+        out);
+}

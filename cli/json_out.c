@@ -1,0 +1,74 @@
+/* The run object of DESIGN section 4 as JSON, through jansson.  Reals carry
+ * 17 significant digits so that they read back to the same double; a value
+ * that is not finite (no reference, an identically zero exact output) is
+ * null, as JSON has no NaN. */
+#include "cli.h"
+
+#include <jansson.h>
+#include <math.h>
+
+static json_t *real_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
+
+/* Sets key to value (a new reference); remembers any failure in *ok. */
+static void put(json_t *obj, const char *key, json_t *value, int *ok) {
+  if (!value || json_object_set_new(obj, key, value) != 0) *ok = 0;
+}
+
+static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *ok) {
+  json_t *arr = json_array();
+  if (!arr) {
+    *ok = 0;
+    return NULL;
+  }
+  for (int i = 0; i < deco_result_noutputs(r); i++) {
+    json_t *o = json_object();
+    if (!o || json_array_append_new(arr, o) != 0) {
+      *ok = 0;
+      break;
+    }
+    put(o, "name", json_string(deco_system_output_name(sys, i)), ok);
+    put(o, "unit", json_string(deco_system_output_unit(sys, i)), ok);
+    put(o, "final", real_or_null(deco_result_final(r, i)), ok);
+    put(o, "exact_final", real_or_null(deco_result_exact_final(r, i)), ok);
+    put(o, "max_abs_error", real_or_null(deco_result_max_abs_error(r, i)), ok);
+    put(o, "max_rel_error", real_or_null(deco_result_max_rel_error(r, i)), ok);
+  }
+  return arr;
+}
+
+static json_t *run_object(const char *model, const deco_settings *s, const deco_result *r,
+                          const deco_system *sys) {
+  json_t *o = json_object();
+  int ok = o != NULL;
+  if (!ok) return NULL;
+  put(o, "model", json_string(model), &ok);
+  put(o, "method", json_string(deco_result_method(r)), &ok);
+  put(o, "h", real_or_null(deco_result_h(r)), &ok);
+  put(o, "t_end", real_or_null(s->t_end), &ok);
+  put(o, "dt_out", real_or_null(s->dt_out), &ok);
+  put(o, "precision", json_string(s->precision), &ok);
+  put(o, "backend", json_string(deco_result_backend(r)), &ok);
+  put(o, "workers", json_integer(deco_result_workers(r)), &ok);
+  put(o, "coupling", json_string(s->coupling), &ok);
+  put(o, "reference", json_string(cli_reference_name(deco_result_reference(r))), &ok);
+  put(o, "outputs", outputs_array(r, sys, &ok), &ok);
+  put(o, "steps", json_integer(deco_result_steps(r)), &ok);
+  put(o, "rejected", json_integer(deco_result_rejected(r)), &ok);
+  put(o, "wall_s", real_or_null(deco_result_wall_s(r)), &ok);
+  if (!ok) {
+    json_decref(o);
+    return NULL;
+  }
+  return o;
+}
+
+int cli_write_json(FILE *f, const char *model, const deco_settings *s, const deco_result *r,
+                   const deco_system *sys) {
+  json_t *o = run_object(model, s, r, sys);
+  if (!o) return -1;
+  size_t flags = JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17);
+  int rc = json_dumpf(o, f, flags);
+  json_decref(o);
+  if (rc != 0 || fputc('\n', f) == EOF) return -1;
+  return 0;
+}

@@ -1,0 +1,347 @@
+/* `decosim run`: read the model, load it, apply the flags, resolve the
+ * settings, assemble, create the sinks, run, print.  Each stage returns an
+ * exit status; every failure is reported once, where it is found, and
+ * everything built so far is freed on the way out.
+ *
+ * Output files are created before the run starts, so that a path that cannot
+ * be written is a usage error (exit 2) found in a second, not after an hour
+ * of simulation; a write that fails once the run has started is a failed run
+ * (exit 1), and its FILE.partial is left and named. */
+#include "cli.h"
+#include "diag.h"
+
+#include <errno.h>
+#include <signal.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+
+#include "decosim/lang.h"
+#include "decosim/observe.h"
+
+/* A model file larger than this is refused before reading it. */
+#define MODEL_MAX ((size_t)256 * 1024 * 1024)
+#define READ_CHUNK ((size_t)64 * 1024)
+
+typedef struct run_state {
+  const cli_run_opts *o;
+  deco_ctx *ctx;
+  char *buf; /* the model file */
+  size_t len;
+  char *base_dir;
+  diag_source src;
+  int nwarned; /* warnings printed so far */
+  deco_model *model;
+  deco_env *env;
+  deco_settings settings;
+  deco_system *sys;
+  deco_sink *csv;
+  FILE *json;         /* the open JSON partial file, or NULL */
+  char *json_partial; /* its name */
+  deco_result *result;
+} run_state;
+
+/* The SIGINT flag the run polls (through deco_settings.interrupt). */
+static volatile sig_atomic_t interrupted;
+
+static void on_sigint(int sig) {
+  (void)sig;
+  interrupted = 1;
+}
+
+/* Exit status for a library error.  EIO is bad input before the run (a table
+ * that cannot be read) but a failed run once it has started. */
+static int exit_for(int status, int running) {
+  switch (status) {
+  case DECO_EDIVERGE:
+  case DECO_ELAPACK:
+  case DECO_ENOMEM: return CLI_FAILED;
+  case DECO_EINTERRUPT: return CLI_INTERRUPT;
+  case DECO_EIO: return running ? CLI_FAILED : CLI_USAGE;
+  default: return CLI_USAGE;
+  }
+}
+
+static void print_warnings(run_state *r) {
+  r->nwarned = diag_print_warnings(stderr, &r->src, r->ctx, r->nwarned);
+}
+
+/* Reports the context's error (with the model line when it has a place). */
+static int report(run_state *r, int about_model, int running) {
+  print_warnings(r);
+  diag_print_error(stderr, &r->src, r->ctx, about_model);
+  return exit_for(deco_ctx_status(r->ctx), running);
+}
+
+/* Reads the model file whole into r->buf, refusing one over MODEL_MAX. */
+static int read_model(run_state *r) {
+  const char *path = r->o->model;
+  FILE *f = fopen(path, "rb");
+  struct stat st;
+  if (!f) {
+    fprintf(stderr, "decosim: cannot open '%s': %s\n", path, strerror(errno));
+    return CLI_USAGE;
+  }
+  int rc = CLI_OK, have_st = fstat(fileno(f), &st) == 0;
+  if (have_st && S_ISDIR(st.st_mode)) {
+    fprintf(stderr, "decosim: cannot read '%s': %s\n", path, strerror(EISDIR));
+    rc = CLI_USAGE;
+  } else if (have_st && S_ISREG(st.st_mode) && (unsigned long long)st.st_size > MODEL_MAX) {
+    fprintf(stderr, "decosim: '%s' is too large (%lld bytes; the limit is 256 MiB)\n", path,
+            (long long)st.st_size);
+    rc = CLI_USAGE;
+  }
+  /* A regular file is read into one buffer of its size (plus one byte to see
+   * the end); a pipe or device grows its buffer by doubling. */
+  size_t cap = 0, got = 1;
+  size_t want = have_st && S_ISREG(st.st_mode) ? (size_t)st.st_size + 1 : READ_CHUNK;
+  while (rc == CLI_OK && got > 0) {
+    if (r->len == cap) {
+      size_t next = cap ? 2 * cap : (want > READ_CHUNK ? want : READ_CHUNK);
+      char *b = deco_realloc(r->ctx, r->buf, next, 1);
+      if (!b) {
+        rc = report(r, 0, 0);
+        break;
+      }
+      r->buf = b;
+      cap = next;
+    }
+    got = fread(r->buf + r->len, 1, cap - r->len, f);
+    r->len += got;
+    if (r->len > MODEL_MAX) {
+      fprintf(stderr, "decosim: '%s' is too large (the limit is 256 MiB)\n", path);
+      rc = CLI_USAGE;
+    }
+  }
+  if (rc == CLI_OK && ferror(f)) {
+    fprintf(stderr, "decosim: cannot read '%s': %s\n", path, strerror(errno));
+    rc = CLI_USAGE;
+  }
+  fclose(f);
+  r->src.path = path;
+  r->src.buf = r->buf;
+  r->src.len = r->len;
+  return rc;
+}
+
+/* The directory of the model file, for the files it names; NULL for the
+ * current directory. */
+static int set_base_dir(run_state *r) {
+  const char *slash = strrchr(r->o->model, '/');
+  if (!slash) return CLI_OK;
+  size_t n = slash == r->o->model ? 1 : (size_t)(slash - r->o->model);
+  r->base_dir = deco_alloc(r->ctx, n + 1, 1);
+  if (!r->base_dir) return report(r, 0, 0);
+  memcpy(r->base_dir, r->o->model, n);
+  return CLI_OK;
+}
+
+static int load(run_state *r) {
+  int rc = deco_lang_load(r->ctx, r->o->model, r->buf, r->len, r->base_dir, &r->model, &r->env,
+                          &r->settings);
+  if (rc != DECO_OK) return report(r, 1, 0);
+  print_warnings(r);
+  return CLI_OK;
+}
+
+/* Copies one key given by a flag into the settings, marking it given at no
+ * place (the command line). */
+static void apply_key(deco_settings *s, const deco_settings *f, int key) {
+  switch (key) {
+  case DECO_KEY_T_END: s->t_end = f->t_end; break;
+  case DECO_KEY_H: s->h = f->h; break;
+  case DECO_KEY_DT_OUT: s->dt_out = f->dt_out; break;
+  case DECO_KEY_COUPLING_STEP: s->coupling_step = f->coupling_step; break;
+  case DECO_KEY_TARGET: s->target = f->target; break;
+  case DECO_KEY_RTOL: s->rtol = f->rtol; break;
+  case DECO_KEY_ATOL: s->atol = f->atol; break;
+  case DECO_KEY_METHOD: memcpy(s->method, f->method, sizeof s->method); break;
+  case DECO_KEY_PRECISION: memcpy(s->precision, f->precision, sizeof s->precision); break;
+  case DECO_KEY_COUPLING: memcpy(s->coupling, f->coupling, sizeof s->coupling); break;
+  case DECO_KEY_REFERENCE: memcpy(s->reference, f->reference, sizeof s->reference); break;
+  default: return;
+  }
+  s->given |= 1u << key;
+  s->loc[key] = DECO_NOLOC;
+}
+
+/* Flags over the model's simulate line, then DESIGN's defaults and checks.
+ * An error at no place concerns a flag (or a key nobody gave): a usage error. */
+static int settings(run_state *r) {
+  const deco_settings *f = &r->o->over;
+  for (int k = 0; k < DECO_NKEYS; k++)
+    if ((f->given >> k) & 1u) apply_key(&r->settings, f, k);
+  if (f->fixed_step) r->settings.fixed_step = 1;
+  if (deco_settings_resolve(r->ctx, &r->settings) == DECO_OK) {
+    print_warnings(r);
+    return CLI_OK;
+  }
+  if (deco_ctx_loc(r->ctx).file) return report(r, 1, 0);
+  print_warnings(r);
+  int rc = exit_for(deco_ctx_status(r->ctx), 0);
+  if (rc != CLI_USAGE) return report(r, 0, 0);
+  return cli_usage_error("%s", deco_ctx_message(r->ctx));
+}
+
+static int assemble(run_state *r) {
+  r->sys = deco_system_assemble(r->ctx, r->model);
+  if (!r->sys) return report(r, 1, 0);
+  print_warnings(r);
+  return CLI_OK;
+}
+
+/* Creates FILE.partial for the JSON summary now, so a bad path fails early. */
+static int open_json(run_state *r) {
+  const char *path = r->o->json;
+  if (!path || strcmp(path, "-") == 0) return CLI_OK;
+  size_t n = strlen(path);
+  r->json_partial = deco_alloc(r->ctx, n + sizeof ".partial", 1);
+  if (!r->json_partial) return report(r, 0, 0);
+  memcpy(r->json_partial, path, n);
+  memcpy(r->json_partial + n, ".partial", sizeof ".partial");
+  r->json = fopen(r->json_partial, "w");
+  if (!r->json) {
+    fprintf(stderr, "decosim: cannot create '%s': %s\n", path, strerror(errno));
+    return CLI_USAGE;
+  }
+  return CLI_OK;
+}
+
+static int create_sinks(run_state *r) {
+  if (r->o->output) {
+    r->csv = deco_sink_csv_alloc(r->ctx, r->o->output);
+    if (!r->csv) {
+      if (deco_ctx_status(r->ctx) != DECO_EIO) return report(r, 0, 0);
+      fprintf(stderr, "decosim: %s\n", deco_ctx_message(r->ctx));
+      return CLI_USAGE;
+    }
+  }
+  return open_json(r);
+}
+
+/* Names the partial files a failed run leaves. */
+static void name_partials(run_state *r, const char *lead) {
+  const char *p = deco_sink_abort(r->csv);
+  if (p) fprintf(stderr, "decosim: %spartial output left in %s\n", lead, p);
+  else if (lead[0]) fprintf(stderr, "decosim: interrupted\n");
+}
+
+static int simulate(run_state *r) {
+  deco_sink *sinks[1];
+  int nsinks = 0;
+  if (r->csv) sinks[nsinks++] = r->csv;
+  r->settings.interrupt = &interrupted;
+  r->result = deco_experiment_run(r->ctx, r->sys, r->env, &r->settings, sinks, nsinks);
+  if (r->result) return CLI_OK;
+  int status = deco_ctx_status(r->ctx);
+  print_warnings(r);
+  if (status == DECO_EINTERRUPT) {
+    name_partials(r, "interrupted; ");
+    return CLI_INTERRUPT;
+  }
+  diag_print_error(stderr, &r->src, r->ctx, 0);
+  name_partials(r, "");
+  return exit_for(status, 1);
+}
+
+/* Closes the JSON partial file and renames it; returns 0 or an errno. */
+static int finish_json_file(run_state *r) {
+  int err = 0;
+  if (fflush(r->json) != 0 || ferror(r->json)) err = errno ? errno : EIO;
+  if (fclose(r->json) != 0 && !err) err = errno ? errno : EIO;
+  r->json = NULL;
+  if (!err && rename(r->json_partial, r->o->json) != 0) err = errno;
+  return err;
+}
+
+/* Writes the JSON summary to standard output or to its partial file, which
+ * is then closed and renamed. */
+static int write_json(run_state *r) {
+  if (!r->o->json) return CLI_OK;
+  FILE *f = r->json ? r->json : stdout;
+  errno = 0;
+  int err = 0;
+  if (cli_write_json(f, r->o->model, &r->settings, r->result, r->sys) != 0)
+    err = errno ? errno : ENOMEM;
+  if (!r->json) {
+    if (!err) return CLI_OK;
+    fprintf(stderr, "decosim: error: cannot write the JSON summary: %s\n", strerror(err));
+    return CLI_FAILED;
+  }
+  int close_err = finish_json_file(r);
+  if (!err) err = close_err;
+  if (!err) return CLI_OK;
+  fprintf(stderr, "decosim: error: cannot write '%s': %s; partial output left in %s\n",
+          r->o->json, strerror(err), r->json_partial);
+  return CLI_FAILED;
+}
+
+static int present(run_state *r) {
+  print_warnings(r);
+  const char *json = r->o->json;
+  FILE *out = json && strcmp(json, "-") == 0 ? stderr : stdout;
+  if (!r->o->quiet) cli_print_summary(out, r->o->model, &r->settings, r->result, r->sys);
+  return write_json(r);
+}
+
+/* Frees everything; an unfinished JSON partial file (the run failed before
+ * anything was written to it) is removed. */
+static void cleanup(run_state *r) {
+  if (r->json) {
+    fclose(r->json);
+    remove(r->json_partial);
+  }
+  deco_result_free(r->result);
+  deco_sink_free(r->csv);
+  deco_system_free(r->sys);
+  deco_env_free(r->env);
+  deco_model_free(r->model);
+  deco_free(r->json_partial);
+  deco_free(r->base_dir);
+  deco_free(r->buf);
+  deco_ctx_free(r->ctx);
+}
+
+static int stages(run_state *r) {
+  int (*const steps[])(run_state *) = {read_model, set_base_dir, load, settings,
+                                       assemble,   create_sinks, simulate, present};
+  for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+    int rc = steps[i](r);
+    if (rc != CLI_OK) return rc;
+    /* A SIGINT before the run (while a large model loads) stops here; one
+     * during the run is the experiment's to report. */
+    if (interrupted && steps[i] != simulate && steps[i] != present) {
+      print_warnings(r);
+      name_partials(r, "interrupted; ");
+      return CLI_INTERRUPT;
+    }
+  }
+  return CLI_OK;
+}
+
+int cli_run(int argc, char **argv) {
+  cli_run_opts o;
+  int rc = cli_parse_run(argc, argv, &o);
+  if (rc != CLI_CONTINUE) return rc;
+  run_state r;
+  memset(&r, 0, sizeof r);
+  r.o = &o;
+  r.ctx = deco_ctx_alloc();
+  if (!r.ctx) {
+    fputs("decosim: error: out of memory\n", stderr);
+    return CLI_FAILED;
+  }
+  /* SIGINT stops the run at the next sample and leaves the partial files;
+   * SA_RESETHAND lets a second SIGINT end the process at once. */
+  struct sigaction sa, old;
+  memset(&sa, 0, sizeof sa);
+  sa.sa_handler = on_sigint;
+  sa.sa_flags = SA_RESETHAND;
+  sigemptyset(&sa.sa_mask);
+  interrupted = 0;
+  sigaction(SIGINT, &sa, &old);
+  rc = stages(&r);
+  sigaction(SIGINT, &old, NULL);
+  cleanup(&r);
+  return rc;
+}

@@ -1,0 +1,102 @@
+/* The human summary of a run: what was run (every value used, DESIGN section
+ * 3), then one row per output with its value at t_end, the exact value and
+ * the errors.  Numbers are %.10g: enough to compare by eye, short enough to
+ * read; a null (no reference, or not finite) is "-". */
+#include "cli.h"
+
+#include <math.h>
+#include <string.h>
+
+#include "decosim/integrate.h"
+
+#define NUM_MAX 32
+#define NCOLS 6
+
+const char *cli_reference_name(int ref) {
+  switch (ref) {
+  case DECO_REF_EXACT: return "exact";
+  case DECO_REF_ESTIMATE: return "estimate";
+  case DECO_REF_NONE: return "none";
+  default: return "none";
+  }
+}
+
+static void fmt_num(char *buf, double v) {
+  if (isfinite(v)) snprintf(buf, NUM_MAX, "%.10g", v);
+  else snprintf(buf, NUM_MAX, "-");
+}
+
+static int is_adaptive(const deco_settings *s) {
+  const deco_stepper_type *t = deco_stepper_type_lookup(s->method);
+  return t && (deco_stepper_type_flags(t) & DECO_STEPPER_ADAPTIVE) && !s->fixed_step;
+}
+
+static void print_header(FILE *out, const char *model, const deco_settings *s,
+                         const deco_result *r) {
+  char a[NUM_MAX], b[NUM_MAX];
+  fprintf(out, "model      %s\n", model);
+  fprintf(out, "method     %s\n", deco_result_method(r));
+  fmt_num(a, deco_result_h(r));
+  fmt_num(b, s->h);
+  if (deco_result_h_adjusted(r))
+    fprintf(out, "h          %s (h adjusted from %s so that dt_out is a multiple)\n", a, b);
+  else if (is_adaptive(s))
+    fprintf(out, "h          %s (the first step; rtol %g, atol %g)\n", a, s->rtol, s->atol);
+  else
+    fprintf(out, "h          %s\n", a);
+  fmt_num(a, s->t_end);
+  fprintf(out, "t_end      %s\n", a);
+  fmt_num(a, s->dt_out);
+  fprintf(out, "dt_out     %s\n", a);
+  fprintf(out, "precision  %s\n", s->precision);
+  int w = deco_result_workers(r);
+  fprintf(out, "backend    %s (%d worker%s)\n", deco_result_backend(r), w, w == 1 ? "" : "s");
+  fprintf(out, "reference  %s\n", cli_reference_name(deco_result_reference(r)));
+  if (is_adaptive(s))
+    fprintf(out, "steps      %ld (%ld rejected)\n", deco_result_steps(r), deco_result_rejected(r));
+  else
+    fprintf(out, "steps      %ld\n", deco_result_steps(r));
+  fprintf(out, "wall time  %.3g s\n", deco_result_wall_s(r));
+}
+
+/* The numeric cells of output i. */
+static void row_numbers(const deco_result *r, int i, char cells[4][NUM_MAX]) {
+  fmt_num(cells[0], deco_result_final(r, i));
+  fmt_num(cells[1], deco_result_exact_final(r, i));
+  fmt_num(cells[2], deco_result_max_abs_error(r, i));
+  fmt_num(cells[3], deco_result_max_rel_error(r, i));
+}
+
+static void widen(size_t *w, const char *s) {
+  size_t n = strlen(s);
+  if (n > *w) *w = n;
+}
+
+void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
+                       const deco_result *r, const deco_system *sys) {
+  static const char *const head[NCOLS] = {"output", "unit",          "final",
+                                          "exact",  "max abs error", "max rel error"};
+  print_header(out, model, s, r);
+  int p = deco_result_noutputs(r);
+  if (p <= 0) return;
+  size_t w[NCOLS];
+  char cells[4][NUM_MAX];
+  for (int c = 0; c < NCOLS; c++) w[c] = strlen(head[c]);
+  for (int i = 0; i < p; i++) {
+    widen(&w[0], deco_system_output_name(sys, i));
+    widen(&w[1], deco_system_output_unit(sys, i));
+    row_numbers(r, i, cells);
+    for (int c = 0; c < 4; c++) widen(&w[2 + c], cells[c]);
+  }
+  fputc('\n', out);
+  fprintf(out, "%-*s  %-*s", (int)w[0], head[0], (int)w[1], head[1]);
+  for (int c = 2; c < NCOLS; c++) fprintf(out, "  %*s", (int)w[c], head[c]);
+  fputc('\n', out);
+  for (int i = 0; i < p; i++) {
+    row_numbers(r, i, cells);
+    fprintf(out, "%-*s  %-*s", (int)w[0], deco_system_output_name(sys, i), (int)w[1],
+            deco_system_output_unit(sys, i));
+    for (int c = 0; c < 4; c++) fprintf(out, "  %*s", (int)w[2 + c], cells[c]);
+    fputc('\n', out);
+  }
+}

@@ -1,0 +1,301 @@
+/* One experiment end to end: backend, driver, sinks, and the error against
+ * the exact solution (or a step-halving estimate of it for models too large
+ * for a dense exponential).  The reference is computed before the run on the
+ * same output grid, so each sample is compared as it is produced and nothing
+ * of the run itself is stored. */
+#include "decosim/experiment.h"
+#include "decosim/analysis.h"
+#include "decosim/exec.h"
+#include "decosim/integrate.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+
+struct deco_result {
+  char method[DECO_WORD_MAX];
+  double h;
+  int h_adjusted;
+  int reference;
+  const char *backend;
+  int workers;
+  long steps, rejected;
+  double wall_s;
+  size_t nsamples;
+  int p;
+  double *final, *exact_final, *max_abs, *max_rel;
+};
+
+/* What the sample callback needs. */
+typedef struct run {
+  deco_csr C, D;
+  int p;
+  size_t nt;
+  double *y;            /* p: the outputs at this sample */
+  const double *yref;   /* nt * p reference outputs, or NULL */
+  double ref_scale;     /* Richardson factor applied to |y - yref| (1 for exact) */
+  double *ref_peak;     /* p: largest |y_ref| so far */
+  double *max_abs;      /* p */
+  double *last;         /* p: outputs at the last sample */
+  double *keep;         /* nt * p: store every sample here (reference runs), or NULL */
+  deco_sink *const *sinks;
+  int nsinks;
+  deco_ctx *ctx;
+} run;
+
+static double now_s(void) {
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
+
+/* y = C x + D u, each row in column order. */
+static void outputs(const run *r, const double *x, const double *u) {
+  for (int i = 0; i < r->p; i++) {
+    double acc = 0.0;
+    for (size_t k = r->C.rowptr[i]; k < r->C.rowptr[i + 1]; k++) acc += r->C.val[k] * x[r->C.col[k]];
+    for (size_t k = r->D.rowptr[i]; k < r->D.rowptr[i + 1]; k++) acc += r->D.val[k] * u[r->D.col[k]];
+    r->y[i] = acc;
+  }
+}
+
+static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
+  run *r = user;
+  outputs(r, x, u);
+  for (int s = 0; s < r->nsinks; s++) {
+    int rc = deco_sink_write(r->ctx, r->sinks[s], t, r->y);
+    if (rc) return rc;
+  }
+  if (r->yref) {
+    const double *yr = r->yref + k * (size_t)r->p;
+    for (int i = 0; i < r->p; i++) {
+      double e = r->ref_scale * fabs(r->y[i] - yr[i]);
+      if (e > r->max_abs[i]) r->max_abs[i] = e;
+      if (fabs(yr[i]) > r->ref_peak[i]) r->ref_peak[i] = fabs(yr[i]);
+    }
+  }
+  if (r->keep) memcpy(r->keep + k * (size_t)r->p, r->y, (size_t)r->p * sizeof(double));
+  memcpy(r->last, r->y, (size_t)r->p * sizeof(double));
+  return DECO_OK;
+}
+
+void deco_result_free(deco_result *r) {
+  if (!r) return;
+  deco_free(r->final);
+  deco_free(r->exact_final);
+  deco_free(r->max_abs);
+  deco_free(r->max_rel);
+  deco_free(r);
+}
+
+static deco_result *result_alloc(deco_ctx *ctx, int p) {
+  deco_result *r = deco_alloc(ctx, 1, sizeof *r);
+  if (!r) return NULL;
+  r->p = p;
+  size_t n = p > 0 ? (size_t)p : 1;
+  r->final = deco_alloc(ctx, n, sizeof(double));
+  r->exact_final = deco_alloc(ctx, n, sizeof(double));
+  r->max_abs = deco_alloc(ctx, n, sizeof(double));
+  r->max_rel = deco_alloc(ctx, n, sizeof(double));
+  if (!r->final || !r->exact_final || !r->max_abs || !r->max_rel) {
+    deco_result_free(r);
+    return NULL;
+  }
+  return r;
+}
+
+/* Integrate once with the given method and step, feeding the callback state. */
+static int integrate(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                     const deco_settings *s, const deco_stepper_type *type, double h,
+                     double rtol, double atol, run *r, deco_drive_stats *stats,
+                     const deco_backend *backend) {
+  deco_drive_opts o;
+  memset(&o, 0, sizeof o);
+  o.t_end = s->t_end;
+  o.dt_out = s->dt_out;
+  o.h = h;
+  o.rtol = rtol;
+  o.atol = atol;
+  o.fixed_step = s->fixed_step;
+  o.interrupt = s->interrupt;
+  return deco_drive(ctx, type, sys, env, deco_backend_rhs(backend), &o, on_sample, r, stats);
+}
+
+/* Which reference this run gets (DESIGN section 5: exact where feasible,
+ * else estimate). */
+static int choose_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                            const deco_settings *s, const deco_stepper_type *type) {
+  size_t dim = deco_system_nstates(sys) + (size_t)deco_env_exo_dim(env);
+  int want = DECO_REF_DEFAULT;
+  if (strcmp(s->reference, "exact") == 0) want = DECO_REF_EXACT;
+  if (strcmp(s->reference, "estimate") == 0) want = DECO_REF_ESTIMATE;
+  if (strcmp(s->reference, "none") == 0) want = DECO_REF_NONE;
+  if (deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) return DECO_REF_EXACT;
+  if (want == DECO_REF_NONE || want == DECO_REF_ESTIMATE) return want;
+  if (dim <= DECO_DENSE_MAX) return DECO_REF_EXACT;
+  if (want == DECO_REF_EXACT)
+    return DECO_RAISE_AT(ctx, DECO_ELIMIT, s->loc[DECO_KEY_REFERENCE],
+                         "reference = exact needs a dense exponential of %zu states; the limit is "
+                         "%d (use reference = estimate)",
+                         dim, DECO_DENSE_MAX);
+  deco_ctx_warn(ctx, DECO_NOLOC,
+                "the model has %zu states, too many for a dense exponential (limit %d): the error "
+                "is a step-halving estimate, not the exact solution",
+                dim, DECO_DENSE_MAX);
+  return DECO_REF_ESTIMATE;
+}
+
+/* The reference outputs for a step-halving estimate: the same method at h/2
+ * (adaptive methods: tolerances / 32), and the Richardson factor
+ * 2^p / (2^p - 1) that turns |y_h - y_{h/2}| into an estimate of y_h's error. */
+static int estimate_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                              const deco_settings *s, const deco_stepper_type *type,
+                              const deco_backend *backend, run *r) {
+  run q = *r;
+  q.yref = NULL;
+  q.sinks = NULL;
+  q.nsinks = 0;
+  q.keep = (double *)r->yref;
+  deco_drive_stats st;
+  int adaptive = (deco_stepper_type_flags(type) & DECO_STEPPER_ADAPTIVE) && !s->fixed_step;
+  int rc = integrate(ctx, sys, env, s, type, adaptive ? s->h : 0.5 * s->h,
+                     adaptive ? s->rtol / 32.0 : s->rtol, adaptive ? s->atol / 32.0 : s->atol,
+                     &q, &st, backend);
+  double p = (double)deco_stepper_type_order(type);
+  r->ref_scale = adaptive ? 1.0 : pow(2.0, p) / (pow(2.0, p) - 1.0);
+  return rc;
+}
+
+deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                                 const deco_settings *s, deco_sink *const *sinks, int nsinks) {
+  const deco_stepper_type *type = deco_stepper_type_lookup(s->method);
+  if (!type) {
+    DECO_RAISE_AT(ctx, DECO_EVALUE, s->loc[DECO_KEY_METHOD], "unknown method '%s'", s->method);
+    return NULL;
+  }
+  int p = deco_system_noutputs(sys);
+  size_t nt = deco_grid_count(s->t_end, s->dt_out);
+  int refmode = choose_reference(ctx, sys, env, s, type);
+  if (refmode < 0) return NULL;
+
+  deco_result *res = result_alloc(ctx, p);
+  deco_backend *backend = NULL;
+  double *work = NULL, *yref = NULL;
+  int opened = 0, rc = DECO_OK;
+  if (!res) return NULL;
+  size_t pp = p > 0 ? (size_t)p : 1;
+  work = deco_alloc(ctx, 4 * pp, sizeof(double));
+  backend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys);
+  if (!work || !backend) goto fail;
+
+  run r;
+  memset(&r, 0, sizeof r);
+  r.C = deco_system_C(sys);
+  r.D = deco_system_D(sys);
+  r.p = p;
+  r.nt = nt;
+  r.y = work;
+  r.ref_peak = work + pp;
+  r.max_abs = work + 2 * pp;
+  r.last = work + 3 * pp;
+  r.ref_scale = 1.0;
+  r.ctx = ctx;
+
+  int with_ref = refmode == DECO_REF_EXACT && !(deco_stepper_type_flags(type) & DECO_STEPPER_EXACT);
+  if (with_ref || refmode == DECO_REF_ESTIMATE) {
+    yref = deco_alloc(ctx, nt, pp * sizeof(double));
+    if (!yref) goto fail;
+    r.yref = yref;
+    if (with_ref)
+      rc = deco_exact_reference(ctx, sys, env, s->t_end, s->dt_out, yref, NULL);
+    else
+      rc = estimate_reference(ctx, sys, env, s, type, backend, &r);
+    if (rc) goto fail;
+  }
+
+  const char *names[256], *units[256];
+  const char **pn = names, **pu = units;
+  if (p > 256) {
+    pn = deco_alloc(ctx, pp, sizeof *pn);
+    pu = deco_alloc(ctx, pp, sizeof *pu);
+    if (!pn || !pu) goto fail_names;
+  }
+  for (int i = 0; i < p; i++) {
+    pn[i] = deco_system_output_name(sys, i);
+    pu[i] = deco_system_output_unit(sys, i);
+  }
+  deco_sink_header hdr = {p, pn, pu, nt};
+  for (opened = 0; opened < nsinks; opened++)
+    if ((rc = deco_sink_open(ctx, sinks[opened], &hdr))) break;
+  if (pn != names) {
+    deco_free((void *)pn);
+    deco_free((void *)pu);
+  }
+  if (rc) goto fail;
+  r.sinks = sinks;
+  r.nsinks = nsinks;
+
+  deco_drive_stats st;
+  memset(&st, 0, sizeof st);
+  double t0 = now_s();
+  rc = integrate(ctx, sys, env, s, type, s->h, s->rtol, s->atol, &r, &st, backend);
+  res->wall_s = now_s() - t0;
+  if (rc) goto fail;
+  for (int i = 0; i < nsinks; i++)
+    if ((rc = deco_sink_commit(ctx, sinks[i]))) goto fail;
+
+  snprintf(res->method, sizeof res->method, "%s", s->method);
+  res->h = st.h_used;
+  res->h_adjusted = st.h_adjusted;
+  res->reference = refmode;
+  res->backend = "serial";
+  res->workers = deco_backend_workers(backend);
+  res->steps = st.steps;
+  res->rejected = st.rejected;
+  res->nsamples = nt;
+  for (int i = 0; i < p; i++) {
+    res->final[i] = r.last[i];
+    res->exact_final[i] = NAN;
+    res->max_abs[i] = NAN;
+    res->max_rel[i] = NAN;
+    if (refmode == DECO_REF_EXACT && !with_ref) {
+      res->exact_final[i] = r.last[i]; /* the run is the reference */
+    } else if (r.yref) {
+      if (refmode == DECO_REF_EXACT) res->exact_final[i] = yref[(nt - 1) * pp + (size_t)i];
+      res->max_abs[i] = r.max_abs[i];
+      res->max_rel[i] = r.ref_peak[i] > 0.0 ? r.max_abs[i] / r.ref_peak[i] : NAN;
+    }
+  }
+  deco_free(yref);
+  deco_free(work);
+  deco_backend_free(backend);
+  return res;
+
+fail_names:
+  if (pn != names) deco_free((void *)pn);
+  if (pu != units) deco_free((void *)pu);
+fail:
+  for (int i = 0; i < opened && i < nsinks; i++) deco_sink_abort(sinks[i]);
+  deco_free(yref);
+  deco_free(work);
+  deco_backend_free(backend);
+  deco_result_free(res);
+  return NULL;
+}
+
+const char *deco_result_method(const deco_result *r) { return r->method; }
+double deco_result_h(const deco_result *r) { return r->h; }
+int deco_result_h_adjusted(const deco_result *r) { return r->h_adjusted; }
+int deco_result_reference(const deco_result *r) { return r->reference; }
+const char *deco_result_backend(const deco_result *r) { return r->backend; }
+int deco_result_workers(const deco_result *r) { return r->workers; }
+long deco_result_steps(const deco_result *r) { return r->steps; }
+long deco_result_rejected(const deco_result *r) { return r->rejected; }
+double deco_result_wall_s(const deco_result *r) { return r->wall_s; }
+size_t deco_result_nsamples(const deco_result *r) { return r->nsamples; }
+int deco_result_noutputs(const deco_result *r) { return r->p; }
+double deco_result_final(const deco_result *r, int i) { return r->final[i]; }
+double deco_result_exact_final(const deco_result *r, int i) { return r->exact_final[i]; }
+double deco_result_max_abs_error(const deco_result *r, int i) { return r->max_abs[i]; }
+double deco_result_max_rel_error(const deco_result *r, int i) { return r->max_rel[i]; }

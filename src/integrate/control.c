@@ -1,0 +1,107 @@
+/* Step-size control of the adaptive methods and the walk that samples from
+ * dense output.
+ *
+ * The controller is the standard one for an embedded pair of orders 5(4):
+ * with err the scaled RMS norm of the local error estimate, a step is accepted
+ * when err <= 1, and the next step is h * min(facmax, max(facmin, 0.9 err^(-1/5)))
+ * with facmin = 0.2 and facmax = 10, and facmax = 1 right after a rejection
+ * (Hairer, Norsett & Wanner, Solving ODEs I, 2nd ed., II.4, eqs. (4.12)-(4.13),
+ * and the defaults of their DOPRI5 code).  A step that would end within 1 % of
+ * the next breakpoint or t_end is stretched or shortened to land on it (also
+ * as in DOPRI5), so the signal changes piece only between steps; after a
+ * breakpoint the stepper is reset so that the first-same-as-last stage from the
+ * left of the breakpoint is not reused on its right.  Output times between two
+ * accepted step ends are filled from the method's dense output. */
+#include "integrate/drive_impl.h"
+
+#include <float.h>
+#include <math.h>
+
+#define SAFETY 0.9
+#define FACMIN 0.2
+#define FACMAX 10.0
+#define MAX_REJECTS_IN_A_ROW 100
+
+static double step_factor(double err, int after_reject) {
+  double fmax_ = after_reject ? 1.0 : FACMAX;
+  if (!isfinite(err)) return FACMIN;
+  if (err <= 0.0) return fmax_;
+  double fac = SAFETY * pow(err, -1.0 / (double)5);
+  if (fac < FACMIN) fac = FACMIN;
+  if (fac > fmax_) fac = fmax_;
+  return fac;
+}
+
+/* Samples at the output times in (t, tb] after the step [t, t + h] = [t, tb]
+ * was accepted. */
+static int sample_step(deco_run *r, size_t *knext, double t, double tb, double h) {
+  const deco_drive_opts *o = r->opts;
+  while (*knext < r->count) {
+    double tk = deco_grid_time(*knext, r->count, o->t_end, o->dt_out);
+    if (tk > tb) break;
+    const double *xs = r->xnew;
+    if (tk < tb) {
+      r->type->dense(r->st, (tk - t) / h, r->xs);
+      xs = r->xs;
+    }
+    int status = deco_run_sample(r, *knext, tk, xs);
+    if (status != DECO_OK) return status;
+    (*knext)++;
+  }
+  return DECO_OK;
+}
+
+static int give_up(deco_run *r, double t, double h, int rejects) {
+  if (deco_run_first_nonfinite(r, r->xnew) < r->n) return deco_run_diverged(r, r->xnew, t);
+  return DECO_RAISE(r->ctx, DECO_EDIVERGE,
+                    "%s cannot meet the tolerance at t = %.9g (step %g after %d rejections "
+                    "in a row)",
+                    r->type->name, t, h, rejects);
+}
+
+int deco_run_adaptive(deco_run *r) {
+  const deco_drive_opts *o = r->opts;
+  double t = 0.0, h = o->h;
+  size_t knext = 1;
+  int rejects = 0;
+  r->stats->h_used = o->h;
+  int status = r->type->reset(r->ctx, r->st, &r->field, t, r->x);
+  if (status == DECO_OK) status = deco_run_sample(r, 0, t, r->x);
+  while (status == DECO_OK && t < o->t_end) {
+    int at_bp = r->ib < r->nb;
+    double stop = at_bp ? r->bp[r->ib] : o->t_end;
+    double htry = h, tb = t + h;
+    int land = t + 1.01 * h >= stop;
+    if (land) {
+      htry = stop - t;
+      tb = stop;
+    }
+    deco_field_set_step(&r->field, t, tb);
+    double err = 0.0;
+    status = r->type->try_step(r->ctx, r->st, &r->field, t, htry, r->x, r->xnew, &err);
+    if (status != DECO_OK) break;
+    if (!(err <= 1.0)) {
+      r->stats->rejected++;
+      h = htry * step_factor(err, 1);
+      if (++rejects > MAX_REJECTS_IN_A_ROW || !(t + h > t) || h < DBL_MIN)
+        status = give_up(r, t, h, rejects);
+      continue;
+    }
+    r->type->accept(r->st, r->x, r->xnew, htry);
+    status = sample_step(r, &knext, t, tb, htry);
+    double hnext = htry * step_factor(err, rejects > 0);
+    if (land && hnext < h) hnext = h;
+    double *tmp = r->x;
+    r->x = r->xnew;
+    r->xnew = tmp;
+    t = tb;
+    h = hnext;
+    rejects = 0;
+    r->stats->steps++;
+    if (status == DECO_OK && land && at_bp) {
+      r->ib++;
+      status = r->type->reset(r->ctx, r->st, &r->field, t, r->x);
+    }
+  }
+  return status;
+}

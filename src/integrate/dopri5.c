@@ -1,0 +1,139 @@
+/* dopri5: the Dormand & Prince 1980 RK5(4)7M pair with its error estimate and
+ * its continuous extension, as in Hairer's DOPRI5 code (Hairer, Norsett &
+ * Wanner, Solving ODEs I, 2nd ed., II.4 for the error norm, II.5 for the pair,
+ * II.6 for dense output).  The stages come from the common engine (rk.c); this
+ * file adds the error norm, the dense output and the stepper type.  The step
+ * control itself is the driver's (control.c).
+ *
+ * With fixed_step the driver calls step(): the fifth-order solution at a fixed
+ * h, still reusing the last stage as the next first one (FSAL). */
+#include "integrate/stepper_impl.h"
+
+#include <math.h>
+#include <string.h>
+
+typedef struct dopri5_state {
+  deco_rk rk;
+  double *xnew;
+  double rtol, atol;
+  /* Dense output over the last accepted step (Hairer's CONT array):
+   * x(t + theta h) = r0 + theta (r1 + (1 - theta) (r2 + theta (r3 + (1 - theta) r4))). */
+  double *r[5];
+} dopri5_state;
+
+static void dopri5_free(void *p) {
+  dopri5_state *st = p;
+  if (!st) return;
+  deco_rk_clear(&st->rk);
+  deco_free(st->xnew);
+  for (int i = 0; i < 5; i++) deco_free(st->r[i]);
+  deco_free(st);
+}
+
+static void *dopri5_alloc(deco_ctx *ctx, const deco_stepper_type *type,
+                          const deco_stepper_setup *s) {
+  dopri5_state *st = deco_alloc(ctx, 1, sizeof *st);
+  if (!st) return NULL;
+  if (deco_rk_init(ctx, &st->rk, type->tab, s->n) != DECO_OK) {
+    deco_free(st);
+    return NULL;
+  }
+  st->rtol = s->rtol;
+  st->atol = s->atol;
+  st->xnew = deco_alloc(ctx, s->n, sizeof(double));
+  int ok = st->xnew != NULL;
+  for (int i = 0; ok && i < 5; i++) {
+    st->r[i] = deco_alloc(ctx, s->n, sizeof(double));
+    ok = st->r[i] != NULL;
+  }
+  if (!ok) {
+    dopri5_free(st);
+    return NULL;
+  }
+  return st;
+}
+
+static int dopri5_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const double *x) {
+  (void)ctx;
+  (void)f;
+  (void)t;
+  (void)x;
+  dopri5_state *st = p;
+  st->rk.k1_valid = 0;
+  return DECO_OK;
+}
+
+static int dopri5_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
+                       double *x) {
+  (void)ctx;
+  dopri5_state *st = p;
+  deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
+  memcpy(x, st->xnew, st->rk.n * sizeof(double));
+  deco_rk_fsal(&st->rk);
+  return DECO_OK;
+}
+
+/* Hairer's RMS norm of the local error estimate h sum e_j k_j, each component
+ * scaled by atol + rtol max(|x_i|, |xnew_i|) (HNW I, II.4, eq. (4.11)). */
+static double error_norm(const dopri5_state *st, double h, const double *x,
+                         const double *xnew) {
+  const deco_tableau *tab = st->rk.tab;
+  size_t n = st->rk.n;
+  double sum = 0.0;
+  for (size_t i = 0; i < n; i++) {
+    double est = 0.0;
+    for (int j = 0; j < tab->s; j++)
+      if (tab->e[j] != 0.0) est += tab->e[j] * st->rk.k[j][i];
+    est *= h;
+    double sc = st->atol + st->rtol * fmax(fabs(x[i]), fabs(xnew[i]));
+    double q = sc > 0.0 ? est / sc : (est == 0.0 ? 0.0 : INFINITY);
+    sum += q * q;
+  }
+  return n > 0 ? sqrt(sum / (double)n) : 0.0;
+}
+
+static int dopri5_try(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
+                      const double *x, double *xnew, double *err) {
+  (void)ctx;
+  dopri5_state *st = p;
+  deco_rk_stages(&st->rk, f, t, h, x, xnew);
+  /* k[0] = f(t, x) stays valid for a retry after a rejection. */
+  st->rk.k1_valid = 1;
+  *err = error_norm(st, h, x, xnew);
+  return DECO_OK;
+}
+
+static void dopri5_accept(void *p, const double *x, const double *xnew, double h) {
+  dopri5_state *st = p;
+  const deco_tableau *tab = st->rk.tab;
+  size_t n = st->rk.n;
+  double *const *k = st->rk.k;
+  for (size_t i = 0; i < n; i++) {
+    double dx = xnew[i] - x[i];
+    double bspl = h * k[0][i] - dx;
+    double dk = 0.0;
+    for (int j = 0; j < tab->s; j++)
+      if (tab->d[j] != 0.0) dk += tab->d[j] * k[j][i];
+    st->r[0][i] = x[i];
+    st->r[1][i] = dx;
+    st->r[2][i] = bspl;
+    st->r[3][i] = dx - h * k[tab->s - 1][i] - bspl;
+    st->r[4][i] = h * dk;
+  }
+  /* The last stage, f(t + h, xnew), is the next step's first. */
+  deco_rk_fsal(&st->rk);
+}
+
+static void dopri5_dense(const void *p, double theta, double *xout) {
+  const dopri5_state *st = p;
+  double th1 = 1.0 - theta;
+  for (size_t i = 0; i < st->rk.n; i++)
+    xout[i] = st->r[0][i] +
+              theta * (st->r[1][i] +
+                       th1 * (st->r[2][i] + theta * (st->r[3][i] + th1 * st->r[4][i])));
+}
+
+const deco_stepper_type deco_stepper_dopri5 = {
+    "dopri5", 5, DECO_STEPPER_EXPLICIT | DECO_STEPPER_ADAPTIVE, &deco_tableau_dopri5, 0.0,
+    dopri5_alloc, dopri5_free, dopri5_reset, dopri5_step, dopri5_try, dopri5_accept,
+    dopri5_dense};

@@ -1,0 +1,43 @@
+/* The driver's run state, shared by the fixed-step walk (driver.c) and the
+ * adaptive step control (control.c).  Internal to src/integrate. */
+#ifndef DECOSIM_DRIVE_IMPL_H
+#define DECOSIM_DRIVE_IMPL_H
+
+#include "integrate/stepper_impl.h"
+
+typedef struct deco_run {
+  deco_ctx *ctx;
+  const deco_stepper_type *type;
+  const deco_system *sys;
+  const deco_env *env;
+  const deco_rhs *rhs;
+  int ninputs;
+  const deco_drive_opts *opts;
+  deco_sample_fn sample;
+  void *user;
+  deco_drive_stats *stats;
+  deco_field field;
+  void *st;      /* the stepper's state */
+  size_t n;
+  size_t count;  /* output samples */
+  double *x;     /* the state */
+  double *xnew;  /* adaptive: the attempted state */
+  double *xs;    /* adaptive: a state from dense output */
+  double *u;     /* the inputs passed to sample (at least one entry) */
+  double *bp;    /* breakpoints in (0, t_end) */
+  size_t nb, ib; /* their count, and the next one not yet reached */
+} deco_run;
+
+/* Sample k at time t with state x: checks that x is finite (DECO_EDIVERGE
+ * naming the block otherwise), calls the user's callback with u from the
+ * right, then checks the interrupt flag. */
+int deco_run_sample(deco_run *r, size_t k, double t, const double *x);
+/* Raise DECO_EDIVERGE for the first non-finite entry of x, at time t. */
+int deco_run_diverged(deco_run *r, const double *x, double t);
+/* Index of the first non-finite entry of x, or n when all are finite. */
+size_t deco_run_first_nonfinite(const deco_run *r, const double *x);
+/* The adaptive walk: steps chosen by the error estimate, landing on
+ * breakpoints and t_end, samples from dense output (control.c). */
+int deco_run_adaptive(deco_run *r);
+
+#endif

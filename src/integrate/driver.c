@@ -1,0 +1,228 @@
+/* The driver: walks the output grid with a stepper (the "evolve" and
+ * "driver" layers of GSL's odeiv2, in one place).
+ *
+ * Fixed-step walk.  Output times t_k come from the grid of core.h (products,
+ * never sums).  Each output interval [t_k, t_k+1] is cut into steps of
+ * h_eff = dt_out / m, m = dt_out / h rounded up (an integer ratio within 1e-9
+ * is taken as that integer), at the times t_k + j h_eff, the last one exactly
+ * t_k+1; a breakpoint inside a step splits it there.  A step is passed to the
+ * stepper with its nominal size: h_eff when its length is h_eff up to 1e-9
+ * (relative), its actual length otherwise.  So the step size the stepper sees
+ * is the same double all run long, and its caches (factorisations, matrix
+ * exponentials, multistep history) key on it exactly, while the rounding of
+ * t_k + j h_eff stays in the time axis where it belongs.  After landing on a
+ * breakpoint the stepper is reset: the signal changes piece there, and no
+ * history or first-same-as-last stage from before it may be used after it.
+ *
+ * All memory (state, sample buffers, breakpoints, the field, the stepper) is
+ * allocated before the first step and freed after the last. */
+#include "integrate/drive_impl.h"
+
+#include <math.h>
+#include <string.h>
+
+#define RATIO_TOL 1e-9
+
+/* Steps of size h that cover a length L: L / h, rounded up unless it is
+ * within RATIO_TOL of an integer.  *exact tells whether it was. */
+static size_t steps_for(double L, double h, int *exact) {
+  double r = L / h, m = nearbyint(r);
+  if (m >= 1.0 && fabs(r - m) <= RATIO_TOL * m) {
+    if (exact) *exact = 1;
+    return (size_t)m;
+  }
+  if (exact) *exact = 0;
+  double c = ceil(r);
+  return c < 1.0 ? 1 : (size_t)c;
+}
+
+size_t deco_run_first_nonfinite(const deco_run *r, const double *x) {
+  for (size_t i = 0; i < r->n; i++)
+    if (!isfinite(x[i])) return i;
+  return r->n;
+}
+
+int deco_run_diverged(deco_run *r, const double *x, double t) {
+  size_t i = deco_run_first_nonfinite(r, x);
+  const char *name = NULL;
+  for (int g = 0; g < deco_system_ngroups(r->sys) && !name; g++) {
+    size_t first = deco_system_group_first(r->sys, g);
+    if (i >= first && i < first + deco_system_group_count(r->sys, g))
+      name = deco_system_group_name(r->sys, g);
+  }
+  if (!name)
+    return DECO_RAISE(r->ctx, DECO_EDIVERGE, "state %zu is not finite at t = %.9g", i + 1, t);
+  return DECO_RAISE(r->ctx, DECO_EDIVERGE, "state of block %s is not finite at t = %.9g", name,
+                    t);
+}
+
+int deco_run_sample(deco_run *r, size_t k, double t, const double *x) {
+  if (deco_run_first_nonfinite(r, x) < r->n) return deco_run_diverged(r, x, t);
+  if (r->sample) {
+    if (r->ninputs > 0) deco_env_eval(r->env, t, DECO_SIDE_RIGHT, r->u);
+    int status = r->sample(r->user, k, t, x, r->u);
+    if (status < 0) return status;
+  }
+  if (r->opts->interrupt && *r->opts->interrupt)
+    return DECO_RAISE(r->ctx, DECO_EINTERRUPT, "interrupted at t = %.9g", t);
+  return DECO_OK;
+}
+
+/* One step from t to tb (no breakpoint inside). */
+static int advance(deco_run *r, double t, double tb, double h_eff) {
+  double len = tb - t;
+  double h = fabs(len - h_eff) <= RATIO_TOL * h_eff ? h_eff : len;
+  deco_field_set_step(&r->field, t, tb);
+  int status = r->type->step(r->ctx, r->st, &r->field, t, h, r->x);
+  r->stats->steps++;
+  return status;
+}
+
+static int reset(deco_run *r, double t) {
+  return r->type->reset(r->ctx, r->st, &r->field, t, r->x);
+}
+
+/* From t to tn, splitting at the breakpoints inside and resetting after each
+ * breakpoint reached (including one at tn itself). */
+static int cover(deco_run *r, double t, double tn, double h_eff) {
+  int status = DECO_OK;
+  while (status == DECO_OK && r->ib < r->nb && r->bp[r->ib] < tn) {
+    double b = r->bp[r->ib++];
+    if (b > t) {
+      status = advance(r, t, b, h_eff);
+      t = b;
+    }
+    if (status == DECO_OK) status = reset(r, t);
+  }
+  if (status == DECO_OK && tn > t) status = advance(r, t, tn, h_eff);
+  if (status == DECO_OK && r->ib < r->nb && r->bp[r->ib] == tn) {
+    r->ib++;
+    status = reset(r, tn);
+  }
+  return status;
+}
+
+static int run_fixed(deco_run *r) {
+  const deco_drive_opts *o = r->opts;
+  int exact = 0;
+  size_t m = steps_for(o->dt_out, o->h, &exact);
+  double h_eff = o->dt_out / (double)m;
+  r->stats->h_used = h_eff;
+  r->stats->h_adjusted = !exact;
+  int status = reset(r, 0.0);
+  if (status == DECO_OK) status = deco_run_sample(r, 0, 0.0, r->x);
+  for (size_t k = 0; status == DECO_OK && k + 1 < r->count; k++) {
+    double tk = deco_grid_time(k, r->count, o->t_end, o->dt_out);
+    double tk1 = deco_grid_time(k + 1, r->count, o->t_end, o->dt_out);
+    size_t mk = steps_for(tk1 - tk, h_eff, NULL);
+    double t = tk;
+    for (size_t j = 1; status == DECO_OK && j <= mk; j++) {
+      double tn = j == mk ? tk1 : tk + (double)j * h_eff;
+      if (tn > tk1) tn = tk1;
+      status = cover(r, t, tn, h_eff);
+      t = tn;
+    }
+    if (status == DECO_OK) status = deco_run_sample(r, k + 1, tk1, r->x);
+  }
+  return status;
+}
+
+static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
+                      const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *o) {
+  if (!type || !sys || !rhs || !rhs->apply || !o)
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_drive: missing stepper, system, rhs or options");
+  if (!type->alloc || !type->free || !type->reset || !type->step)
+    return DECO_RAISE(ctx, DECO_EINVAL, "stepper %s lacks a required operation", type->name);
+  if ((type->flags & DECO_STEPPER_ADAPTIVE) && (!type->try_step || !type->accept || !type->dense))
+    return DECO_RAISE(ctx, DECO_EINVAL, "adaptive stepper %s lacks an operation", type->name);
+  if (!(o->t_end > 0.0 && isfinite(o->t_end)))
+    return DECO_RAISE(ctx, DECO_EINVAL, "t_end must be positive and finite, not %g", o->t_end);
+  if (!(o->dt_out > 0.0 && isfinite(o->dt_out)))
+    return DECO_RAISE(ctx, DECO_EINVAL, "dt_out must be positive and finite, not %g", o->dt_out);
+  if (!(o->h > 0.0 && isfinite(o->h)))
+    return DECO_RAISE(ctx, DECO_EINVAL, "the step h must be positive and finite, not %g", o->h);
+  if ((type->flags & DECO_STEPPER_ADAPTIVE) && !o->fixed_step &&
+      !(o->rtol >= 0.0 && o->atol >= 0.0 && isfinite(o->rtol) && isfinite(o->atol) &&
+        o->rtol + o->atol > 0.0))
+    return DECO_RAISE(ctx, DECO_EINVAL,
+                      "rtol and atol must be finite and non-negative, not both zero "
+                      "(rtol %g, atol %g)", o->rtol, o->atol);
+  if (rhs->n != deco_system_nstates(sys) || rhs->ninputs != deco_system_ninputs(sys))
+    return DECO_RAISE(ctx, DECO_EINVAL,
+                      "the rhs has %zu states and %d inputs but the system %zu and %d", rhs->n,
+                      rhs->ninputs, deco_system_nstates(sys), deco_system_ninputs(sys));
+  if (rhs->ninputs > 0 && (!env || deco_env_ninputs(env) != rhs->ninputs || !deco_env_complete(env)))
+    return DECO_RAISE(ctx, DECO_EINVAL, "the environment must give a signal for each of the %d inputs",
+                      rhs->ninputs);
+  return DECO_OK;
+}
+
+static void run_clear(deco_run *r) {
+  if (r->st) r->type->free(r->st);
+  deco_field_clear(&r->field);
+  deco_free(r->x);
+  deco_free(r->xnew);
+  deco_free(r->xs);
+  deco_free(r->u);
+  deco_free(r->bp);
+}
+
+static int run_setup(deco_run *r) {
+  deco_ctx *ctx = r->ctx;
+  int ninputs = r->ninputs;
+  if (deco_field_init(ctx, &r->field, r->rhs, r->env) != DECO_OK)
+    return DECO_ENOMEM;
+  r->x = deco_alloc(ctx, r->n, sizeof(double));
+  r->xnew = deco_alloc(ctx, r->n, sizeof(double));
+  r->xs = deco_alloc(ctx, r->n, sizeof(double));
+  r->u = deco_alloc(ctx, ninputs > 0 ? (size_t)ninputs : 1, sizeof(double));
+  if (!r->x || !r->xnew || !r->xs || !r->u) return DECO_ENOMEM;
+  const double *x0 = deco_system_x0(r->sys);
+  if (x0 && r->n) memcpy(r->x, x0, r->n * sizeof(double));
+  if (ninputs > 0) {
+    int status = deco_env_breakpoints(ctx, r->env, 0.0, r->opts->t_end, &r->bp, &r->nb);
+    if (status != DECO_OK) return status;
+  }
+  deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol};
+  if (!(r->type->flags & DECO_STEPPER_ADAPTIVE) || r->opts->fixed_step) {
+    int exact = 0;
+    s.h = r->opts->dt_out / (double)steps_for(r->opts->dt_out, r->opts->h, &exact);
+  }
+  r->st = r->type->alloc(ctx, r->type, &s);
+  if (!r->st) return deco_ctx_status(ctx) != DECO_OK ? deco_ctx_status(ctx) : DECO_ENOMEM;
+  return DECO_OK;
+}
+
+int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
+               const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
+               deco_sample_fn sample, void *user, deco_drive_stats *stats) {
+  deco_drive_stats local;
+  if (!stats) stats = &local;
+  memset(stats, 0, sizeof *stats);
+  int status = check_args(ctx, type, sys, env, rhs, opts);
+  if (status != DECO_OK) return status;
+  deco_run r;
+  memset(&r, 0, sizeof r);
+  r.ctx = ctx;
+  r.type = type;
+  r.sys = sys;
+  r.env = env;
+  r.rhs = rhs;
+  r.ninputs = rhs->ninputs;
+  r.opts = opts;
+  r.sample = sample;
+  r.user = user;
+  r.stats = stats;
+  r.n = rhs->n;
+  r.count = deco_grid_count(opts->t_end, opts->dt_out);
+  status = run_setup(&r);
+  if (status == DECO_OK) {
+    if ((type->flags & DECO_STEPPER_ADAPTIVE) && !opts->fixed_step)
+      status = deco_run_adaptive(&r);
+    else
+      status = run_fixed(&r);
+  }
+  stats->rhs_evals = r.field.evals;
+  run_clear(&r);
+  return status;
+}

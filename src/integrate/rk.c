@@ -1,0 +1,147 @@
+/* One explicit Runge-Kutta engine for every tableau (SUNDIALS' ERKStep and
+ * GSL's rk steppers keep the coefficients as data the same way), and the
+ * fixed-step steppers built on it: euler, heun, rk4.
+ *
+ * Stage i evaluates f(t + c_i h, x + h sum_{j<i} a_ij k_j), skipping zero
+ * a_ij; the new state is x + h sum b_j k_j, skipping zero b_j (Hairer,
+ * Norsett & Wanner, Solving ODEs I, II.1, definition 1.1).  Every element's sum
+ * runs over j in increasing order, so the result does not depend on how the
+ * loops are nested. */
+#include "integrate/stepper_impl.h"
+
+#include <string.h>
+
+int deco_rk_init(deco_ctx *ctx, deco_rk *rk, const deco_tableau *tab, size_t n) {
+  memset(rk, 0, sizeof *rk);
+  rk->tab = tab;
+  rk->n = n;
+  for (int i = 0; i < tab->s; i++) {
+    rk->k[i] = deco_alloc(ctx, n, sizeof(double));
+    if (!rk->k[i]) {
+      deco_rk_clear(rk);
+      return DECO_ENOMEM;
+    }
+  }
+  rk->arg = deco_alloc(ctx, n, sizeof(double));
+  if (!rk->arg) {
+    deco_rk_clear(rk);
+    return DECO_ENOMEM;
+  }
+  return DECO_OK;
+}
+
+void deco_rk_clear(deco_rk *rk) {
+  for (int i = 0; i < DECO_RK_MAX_STAGES; i++) {
+    deco_free(rk->k[i]);
+    rk->k[i] = NULL;
+  }
+  deco_free(rk->arg);
+  rk->arg = NULL;
+}
+
+/* out = x + h sum_j w[j] k[j] over the nonzero w[j], j < m. */
+static void combine(const deco_rk *rk, const double *x, double h, const double *w, int m,
+                    double *out) {
+  size_t n = rk->n;
+  int first = 1;
+  for (int j = 0; j < m; j++) {
+    if (w[j] == 0.0) continue;
+    const double *kj = rk->k[j];
+    if (first) {
+      for (size_t e = 0; e < n; e++) out[e] = w[j] * kj[e];
+      first = 0;
+    } else {
+      for (size_t e = 0; e < n; e++) out[e] += w[j] * kj[e];
+    }
+  }
+  if (first) {
+    memcpy(out, x, n * sizeof(double));
+    return;
+  }
+  for (size_t e = 0; e < n; e++) out[e] = x[e] + h * out[e];
+}
+
+void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const double *x,
+                    double *xnew) {
+  const deco_tableau *tab = rk->tab;
+  int s = tab->s;
+  if (!rk->k1_valid) deco_field_eval(f, t + tab->c[0] * h, x, rk->k[0]);
+  rk->k1_valid = 0;
+  for (int i = 1; i < s; i++) {
+    /* An FSAL tableau's last stage argument is the new state itself. */
+    double *arg = (tab->fsal && i == s - 1) ? xnew : rk->arg;
+    combine(rk, x, h, tab->a + (size_t)i * (size_t)s, i, arg);
+    deco_field_eval(f, t + tab->c[i] * h, arg, rk->k[i]);
+  }
+  if (!tab->fsal) combine(rk, x, h, tab->b, s, xnew);
+}
+
+void deco_rk_fsal(deco_rk *rk) {
+  int s = rk->tab->s;
+  if (!rk->tab->fsal) return;
+  double *tmp = rk->k[0];
+  rk->k[0] = rk->k[s - 1];
+  rk->k[s - 1] = tmp;
+  rk->k1_valid = 1;
+}
+
+/* ---- The fixed-step explicit steppers ---- */
+
+typedef struct explicit_state {
+  deco_rk rk;
+  double *xnew;
+} explicit_state;
+
+static void explicit_free(void *p) {
+  explicit_state *st = p;
+  if (!st) return;
+  deco_rk_clear(&st->rk);
+  deco_free(st->xnew);
+  deco_free(st);
+}
+
+static void *explicit_alloc(deco_ctx *ctx, const deco_stepper_type *type,
+                            const deco_stepper_setup *s) {
+  explicit_state *st = deco_alloc(ctx, 1, sizeof *st);
+  if (!st) return NULL;
+  if (deco_rk_init(ctx, &st->rk, type->tab, s->n) != DECO_OK) {
+    deco_free(st);
+    return NULL;
+  }
+  st->xnew = deco_alloc(ctx, s->n, sizeof(double));
+  if (!st->xnew) {
+    explicit_free(st);
+    return NULL;
+  }
+  return st;
+}
+
+static int explicit_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const double *x) {
+  (void)ctx;
+  (void)f;
+  (void)t;
+  (void)x;
+  explicit_state *st = p;
+  st->rk.k1_valid = 0;
+  return DECO_OK;
+}
+
+static int explicit_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
+                         double *x) {
+  (void)ctx;
+  explicit_state *st = p;
+  deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
+  memcpy(x, st->xnew, st->rk.n * sizeof(double));
+  deco_rk_fsal(&st->rk);
+  return DECO_OK;
+}
+
+const deco_stepper_type deco_stepper_euler = {
+    "euler", 1, DECO_STEPPER_EXPLICIT, &deco_tableau_euler, 0.0, explicit_alloc,
+    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL};
+const deco_stepper_type deco_stepper_heun = {
+    "heun", 2, DECO_STEPPER_EXPLICIT, &deco_tableau_heun, 0.0, explicit_alloc,
+    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL};
+const deco_stepper_type deco_stepper_rk4 = {
+    "rk4", 4, DECO_STEPPER_EXPLICIT, &deco_tableau_rk4, 0.0, explicit_alloc,
+    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL};

@@ -1,0 +1,160 @@
+/* decosim simulator internals: the stepper ops table, the field body, the
+ * explicit Runge-Kutta engine, and the step-size cache that implicit and exact
+ * steppers share.  Only src/integrate (and its tests) include this file. */
+#ifndef DECOSIM_STEPPER_IMPL_H
+#define DECOSIM_STEPPER_IMPL_H
+
+#include <stddef.h>
+#include "decosim/core.h"
+#include "decosim/integrate.h"
+#include "decosim/model.h"
+#include "decosim/signal.h"
+
+/* ---- The field (driver-owned) ---- */
+
+/* f(tau, x) = A x + B u(tau) over the current step [ta, tb].  A stage time
+ * tau >= tb is clamped to tb and takes u from the LEFT; every other stage time
+ * takes u from the RIGHT (so a stage at ta sees the value after a breakpoint
+ * at ta).  u is NULL when the system has no inputs. */
+struct deco_field {
+  const deco_rhs *rhs;
+  const deco_env *env;
+  double *u;    /* ninputs entries, or NULL */
+  double *zero; /* n zeros: the state argument of a forcing-only product */
+  double ta, tb;
+  long evals;   /* rhs products made */
+};
+
+/* Set up f (allocates u and zero); deco_field_clear frees them.  env may be
+ * NULL only when rhs->ninputs == 0. */
+int deco_field_init(deco_ctx *ctx, deco_field *f, const deco_rhs *rhs, const deco_env *env);
+void deco_field_clear(deco_field *f);
+/* The step the next evaluations belong to. */
+void deco_field_set_step(deco_field *f, double ta, double tb);
+
+/* ---- Butcher tableaux (const data, tableau.c) ---- */
+
+#define DECO_RK_MAX_STAGES 7
+
+/* s stages; a is s-by-s row-major (strictly lower triangular), b and c have s
+ * entries.  e (or NULL) holds b - bhat of an embedded pair, d (or NULL) the
+ * dense-output coefficients of Hairer's DOPRI5 code.  fsal: the last stage is
+ * evaluated at the new state (its a row equals b), so it is the next step's
+ * first stage. */
+typedef struct deco_tableau {
+  int s;
+  int order;
+  const double *a, *b, *c;
+  const double *e;
+  const double *d;
+  int fsal;
+} deco_tableau;
+
+extern const deco_tableau deco_tableau_euler;
+extern const deco_tableau deco_tableau_heun;
+extern const deco_tableau deco_tableau_rk4;
+extern const deco_tableau deco_tableau_dopri5;
+
+/* ---- Stepper types ---- */
+
+/* What a stepper's alloc may use.  sys and env are borrowed for the stepper's
+ * life; h is the usual (nominal) step of the run. */
+typedef struct deco_stepper_setup {
+  const deco_system *sys;
+  const deco_env *env;
+  size_t n;
+  double h;
+  double rtol, atol;
+} deco_stepper_setup;
+
+/* The ops table.  Required for every type: alloc, free, reset, step.
+ * Adaptive types also: try_step, accept, dense.  The driver checks them once
+ * before it allocates anything.
+ *
+ * reset: forget history at time t with state x (the start of the run, and
+ *   after every breakpoint).
+ * step: advance x in place by one step of nominal size h from t; the field's
+ *   interval is already set to [t, t_end of the step] (which equals t + h up to
+ *   the rounding of time).
+ * try_step: attempt a step into xnew and return the scaled error norm in
+ *   *err (accept when <= 1; may be inf or NaN).  x is left alone.
+ * accept: the attempt was accepted; prepare dense output over [t, t + h].
+ * dense: the state at t + theta h of the last accepted step (0 <= theta <= 1). */
+struct deco_stepper_type {
+  const char *name;
+  int order;
+  unsigned flags;
+  const deco_tableau *tab; /* explicit RK types; NULL for the others */
+  double param;            /* implicit: theta; multistep: steps k */
+  void *(*alloc)(deco_ctx *ctx, const deco_stepper_type *type, const deco_stepper_setup *s);
+  void (*free)(void *st);
+  int (*reset)(deco_ctx *ctx, void *st, deco_field *f, double t, const double *x);
+  int (*step)(deco_ctx *ctx, void *st, deco_field *f, double t, double h, double *x);
+  int (*try_step)(deco_ctx *ctx, void *st, deco_field *f, double t, double h,
+                  const double *x, double *xnew, double *err);
+  void (*accept)(void *st, const double *x, const double *xnew, double h);
+  void (*dense)(const void *st, double theta, double *xout);
+};
+
+extern const deco_stepper_type deco_stepper_euler;
+extern const deco_stepper_type deco_stepper_backward_euler;
+extern const deco_stepper_type deco_stepper_trapezoid;
+extern const deco_stepper_type deco_stepper_heun;
+extern const deco_stepper_type deco_stepper_rk4;
+extern const deco_stepper_type deco_stepper_ab2;
+extern const deco_stepper_type deco_stepper_ab3;
+extern const deco_stepper_type deco_stepper_dopri5;
+extern const deco_stepper_type deco_stepper_exact;
+
+/* ---- The explicit Runge-Kutta engine (rk.c) ---- */
+
+/* Stage derivatives k[0..s-1] and the stage argument.  k1_valid says k[0]
+ * already holds f(t, x) for the next step (FSAL, or supplied by a caller such
+ * as the multistep starter); the engine then skips that evaluation. */
+typedef struct deco_rk {
+  const deco_tableau *tab;
+  size_t n;
+  double *k[DECO_RK_MAX_STAGES];
+  double *arg;
+  int k1_valid;
+} deco_rk;
+
+/* Allocates the stage arrays; on failure frees what it took. */
+int deco_rk_init(deco_ctx *ctx, deco_rk *rk, const deco_tableau *tab, size_t n);
+void deco_rk_clear(deco_rk *rk);
+/* All stages of one step of size h from (t, x); xnew (distinct from x) gets
+ * x + h sum b_j k_j.  For an FSAL tableau k[s-1] = f(t + h, xnew).  Does not
+ * allocate. */
+void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const double *x,
+                    double *xnew);
+/* After an accepted step of an FSAL tableau: the last stage becomes the next
+ * step's first. */
+void deco_rk_fsal(deco_rk *rk);
+
+/* ---- Step-size cache (hcache.c) ---- */
+
+/* Which precomputed object (an LU factorisation, a matrix exponential) holds
+ * which step size.  Slot roles: 0 is the usual step, 1 .. nroles-2 the kept
+ * shortened steps, nroles-1 the scratch that every other step size is redone
+ * into.  A scratch entry used more often than the least used kept one takes
+ * its place (the storage is not moved: roles swap physical slots). */
+#define DECO_HCACHE_MAX 5
+typedef struct deco_hcache {
+  int nroles;
+  struct {
+    int phys;
+    double h;
+    long uses;
+    int valid;
+  } role[DECO_HCACHE_MAX];
+} deco_hcache;
+
+/* Number of slots (2 .. DECO_HCACHE_MAX) that fit a fixed memory budget. */
+int deco_hcache_slots(size_t slot_bytes);
+void deco_hcache_init(deco_hcache *c, int nslots, double h_usual);
+/* The physical slot for h; *fresh = 1 when the caller must compute it there
+ * (and call deco_hcache_drop if that fails). */
+int deco_hcache_find(deco_hcache *c, double h, int *fresh);
+void deco_hcache_drop(deco_hcache *c, int phys);
+
+#endif

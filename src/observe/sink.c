@@ -1,0 +1,84 @@
+/* The generic sink: call order and failure state around a kind's ops table,
+ * so that each kind (csv, later json, plot, live) implements only its work.
+ * The later ring buffer and sink thread will drive sinks through these same
+ * calls; the capability flags tell it which sinks must see every sample. */
+#include "observe_impl.h"
+
+enum sink_state { SINK_NEW, SINK_OPEN, SINK_COMMITTED, SINK_FAILED, SINK_ABORTED };
+
+struct deco_sink {
+  const deco_sink_ops *ops;
+  void *self;
+  int state;            /* enum sink_state */
+  int opened;           /* open was called (successfully or not) */
+  const char *partial;  /* what abort returned, owned by the kind */
+};
+
+deco_sink *deco_sink_wrap(deco_ctx *ctx, const deco_sink_ops *ops, void *self) {
+  if (!ops || !ops->open || !ops->write || !ops->commit || !ops->abort || !ops->free) {
+    DECO_RAISE(ctx, DECO_EINVAL, "sink ops table '%s' lacks a required entry",
+               ops && ops->kind ? ops->kind : "?");
+    if (ops && ops->abort) ops->abort(self, 0);
+    if (ops && ops->free) ops->free(self);
+    return NULL;
+  }
+  deco_sink *s = deco_alloc(ctx, 1, sizeof *s);
+  if (!s) {
+    ops->abort(self, 0);
+    ops->free(self);
+    return NULL;
+  }
+  s->ops = ops;
+  s->self = self;
+  s->state = SINK_NEW;
+  return s;
+}
+
+static int out_of_order(deco_ctx *ctx, const deco_sink *s, const char *call) {
+  static const char *const names[] = {"new", "open", "committed", "failed", "aborted"};
+  return DECO_RAISE(ctx, DECO_EINVAL, "%s sink: %s called while the sink is %s", s->ops->kind,
+                    call, names[s->state]);
+}
+
+int deco_sink_open(deco_ctx *ctx, deco_sink *s, const deco_sink_header *h) {
+  if (!s || !h || h->noutputs < 0 || (h->noutputs > 0 && (!h->names || !h->units)))
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_sink_open: bad arguments");
+  if (s->state != SINK_NEW) return out_of_order(ctx, s, "open");
+  s->opened = 1;
+  int rc = s->ops->open(ctx, s->self, h);
+  s->state = rc == DECO_OK ? SINK_OPEN : SINK_FAILED;
+  return rc;
+}
+
+int deco_sink_write(deco_ctx *ctx, deco_sink *s, double t, const double *y) {
+  if (s->state != SINK_OPEN) return out_of_order(ctx, s, "write");
+  int rc = s->ops->write(ctx, s->self, t, y);
+  if (rc != DECO_OK) s->state = SINK_FAILED;
+  return rc;
+}
+
+int deco_sink_commit(deco_ctx *ctx, deco_sink *s) {
+  if (s->state != SINK_OPEN) return out_of_order(ctx, s, "commit");
+  int rc = s->ops->commit(ctx, s->self);
+  s->state = rc == DECO_OK ? SINK_COMMITTED : SINK_FAILED;
+  return rc;
+}
+
+const char *deco_sink_abort(deco_sink *s) {
+  if (!s || s->state == SINK_COMMITTED) return NULL;
+  if (s->state != SINK_ABORTED) {
+    s->partial = s->ops->abort(s->self, s->opened);
+    s->state = SINK_ABORTED;
+  }
+  return s->partial;
+}
+
+void deco_sink_free(deco_sink *s) {
+  if (!s) return;
+  if (s->state != SINK_COMMITTED) deco_sink_abort(s);
+  s->ops->free(s->self);
+  deco_free(s);
+}
+
+unsigned deco_sink_caps(const deco_sink *s) { return s->ops->caps; }
+const char *deco_sink_kind(const deco_sink *s) { return s->ops->kind; }

@@ -1,0 +1,105 @@
+/* The environment: one signal per model input, evaluated together, with the
+ * breakpoints of all of them merged. */
+#include "signal_impl.h"
+
+#include <stdlib.h>
+
+struct deco_env {
+  int n;
+  deco_signal **sig; /* n entries, owned; NULL until set */
+};
+
+deco_env *deco_env_alloc(deco_ctx *ctx, int ninputs) {
+  if (ninputs < 0) {
+    DECO_RAISE(ctx, DECO_EINVAL, "environment: negative number of inputs %d", ninputs);
+    return NULL;
+  }
+  deco_env *env = deco_alloc(ctx, 1, sizeof *env);
+  if (!env) return NULL;
+  env->n = ninputs;
+  env->sig = deco_alloc(ctx, ninputs > 0 ? (size_t)ninputs : 1, sizeof *env->sig);
+  if (!env->sig) {
+    deco_free(env);
+    return NULL;
+  }
+  return env;
+}
+
+void deco_env_free(deco_env *env) {
+  if (!env) return;
+  for (int i = 0; i < env->n; i++) deco_signal_free(env->sig[i]);
+  deco_free(env->sig);
+  deco_free(env);
+}
+
+int deco_env_set(deco_ctx *ctx, deco_env *env, int i, deco_signal *sig) {
+  if (!sig) return DECO_RAISE(ctx, DECO_EINVAL, "environment: input %d has no signal", i);
+  if (i < 0 || i >= env->n) {
+    deco_signal_free(sig);
+    return DECO_RAISE(ctx, DECO_EINVAL, "environment: input %d is out of range 0..%d", i,
+                      env->n - 1);
+  }
+  deco_signal_free(env->sig[i]);
+  env->sig[i] = sig;
+  return DECO_OK;
+}
+
+int deco_env_ninputs(const deco_env *env) { return env->n; }
+
+const deco_signal *deco_env_signal(const deco_env *env, int i) {
+  return i >= 0 && i < env->n ? env->sig[i] : NULL;
+}
+
+int deco_env_complete(const deco_env *env) {
+  for (int i = 0; i < env->n; i++)
+    if (!env->sig[i]) return 0;
+  return 1;
+}
+
+void deco_env_eval(const deco_env *env, double t, int side, double *u) {
+  for (int i = 0; i < env->n; i++)
+    u[i] = env->sig[i] ? deco_signal_value(env->sig[i], t, side) : 0.0;
+}
+
+static int cmp_double(const void *a, const void *b) {
+  double x = *(const double *)a, y = *(const double *)b;
+  return (x > y) - (x < y);
+}
+
+int deco_env_breakpoints(deco_ctx *ctx, const deco_env *env, double t0, double t1,
+                         double **bp, size_t *n) {
+  *bp = NULL;
+  *n = 0;
+  size_t total = 0;
+  for (int i = 0; i < env->n; i++)
+    if (env->sig[i]) total += deco_signal_breakpoints(env->sig[i], NULL);
+  if (total == 0) return DECO_OK;
+  double *all = deco_alloc(ctx, total, sizeof *all);
+  if (!all) return DECO_ENOMEM;
+  size_t m = 0;
+  for (int i = 0; i < env->n; i++) {
+    if (!env->sig[i]) continue;
+    const double *b;
+    size_t nb = deco_signal_breakpoints(env->sig[i], &b);
+    for (size_t j = 0; j < nb; j++)
+      if (b[j] > t0 && b[j] < t1) all[m++] = b[j];
+  }
+  qsort(all, m, sizeof *all, cmp_double);
+  size_t u = 0;
+  for (size_t j = 0; j < m; j++)
+    if (u == 0 || all[j] != all[u - 1]) all[u++] = all[j];
+  if (u == 0) {
+    deco_free(all);
+    return DECO_OK;
+  }
+  *bp = all;
+  *n = u;
+  return DECO_OK;
+}
+
+int deco_env_exo_dim(const deco_env *env) {
+  int k = 0;
+  for (int i = 0; i < env->n; i++)
+    if (env->sig[i]) k += deco_signal_exo_dim(env->sig[i]);
+  return k;
+}
