@@ -54,12 +54,14 @@ fuzz: deps
 	    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDECO_FUZZ=ON -DDECO_SANITIZE=ON
 	$(CMAKE) --build $(FUZZ) -j $(JOBS)
 	@mkdir -p $(FUZZ)/corpus $(FUZZ)/artifacts
-	@bins=$$(find $(FUZZ) -type f -perm -u+x -name 'fuzz_*' ! -name '*.so' | sort); \
-	if [ -z "$$bins" ]; then echo "make fuzz: no fuzz_* target was built in $(FUZZ)"; exit 1; fi; \
+	@bins=$$(find $(FUZZ) -path '*/CMakeFiles' -prune -o -type f -perm -u+x -name '*fuzz*' \
+	    ! -name '*.so' ! -name '*.sh' -print | sort); \
+	if [ -z "$$bins" ]; then echo "make fuzz: no *fuzz* executable was built in $(FUZZ)"; exit 1; fi; \
+	seeds=; if [ -d tests/fuzz/corpus ]; then seeds=tests/fuzz/corpus; fi; \
 	for b in $$bins; do \
 	  echo "fuzzing with $$b for $(FUZZ_SECONDS) s"; \
 	  $(SANITIZER_ENV) $$b -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 \
-	      -artifact_prefix=$(FUZZ)/artifacts/ $(FUZZ)/corpus tests/fuzz/corpus || exit 1; \
+	      -artifact_prefix=$(FUZZ)/artifacts/ $(FUZZ)/corpus $$seeds || exit 1; \
 	done
 
 bench: build

@@ -133,6 +133,7 @@ def chain_sweep(a):
                 res[N][name] = {"error": runs[-1]["error"] if runs else "not run"}
                 continue
             res[N][name] = {"t": statistics.median(r["t"] for r in ok),
+                            "t_min": min(r["t"] for r in ok),
                             "process": statistics.median(r["process"] for r in ok),
                             "reps": len(ok), "err": max_err(ok[0]["out"], ref)}
     return res
@@ -183,27 +184,28 @@ def table(a, info, air, chain):
     if "error" in air:
         L.append("failed: `%s`" % air["error"].replace("\n", " "))
     else:
-        L.append("| command | mean ms | sd ms | min ms | runs |")
-        L.append("|---|---|---|---|---|")
+        L.append("| command | mean ms | sd ms | median ms | min ms | runs |")
+        L.append("|---|---|---|---|---|---|")
         for name in ("decosim", "hand_O2"):
             r = air.get(name)
             if r:
-                L.append("| %s | %.2f | %.2f | %.2f | %d |" % (
+                L.append("| %s | %.2f | %.2f | %.2f | %.2f | %d |" % (
                     "decosim run examples/aircraft.deco --quiet" if name == "decosim"
                     else "peers hand_O2 aircraft rk4 1e-3", 1e3 * r["mean"], 1e3 * r["stddev"],
-                    1e3 * r["min"], len(r["times"])))
+                    1e3 * r["median"], 1e3 * r["min"], len(r["times"])))
     L.append("")
     L.append("### Chain, rk4 h = 1e-3, t in [0, 10] (%d steps), median of %d interleaved runs"
              % (NSTEPS, a.reps))
     L.append("")
-    L.append("Times in s: decosim's solve (the JSON's wall_s) and whole process, the baselines' "
-             "step loop.  ns = ns per state per step.  err = max |y - ref| on the grid "
-             "against peers/ref/chain_N.txt.")
+    L.append("Times in s (medians): decosim's solve (the JSON's wall_s) and whole process, the "
+             "baselines' step loop.  ns = ns per state per step.  \"same, fastest runs\": the "
+             "ratio of the two tools' fastest repetitions, less sensitive to a shared machine's "
+             "load.  err = max |y - ref| on the grid against peers/ref/chain_N.txt.")
     L.append("")
     L.append("| N | states | decosim solve | decosim process | csr_hand | hand_O2 | hand_O3n "
              "| ns decosim | ns csr_hand | ns hand_O2 | ns hand_O3n | decosim / csr_hand "
-             "| err decosim | err csr_hand |")
-    L.append("|" + "---|" * 14)
+             "| same, fastest runs | err decosim | err csr_hand |")
+    L.append("|" + "---|" * 15)
     for N in a.sizes:
         r = chain[N]
         n = 4 * N
@@ -212,10 +214,12 @@ def table(a, info, air, chain):
         def ns(k):
             return None if t(k) is None else 1e9 * t(k) / (n * NSTEPS)
         ratio = t("decosim") / t("csr_hand") if t("decosim") and t("csr_hand") else None
+        rmin = (r["decosim"]["t_min"] / r["csr_hand"]["t_min"]
+                if ratio is not None else None)
         cells = [str(N), str(n), fmt(t("decosim")), fmt(r["decosim"].get("process")),
                  fmt(t("csr_hand")), fmt(t("hand_O2")), fmt(t("hand_O3n")),
                  fmt(ns("decosim"), 3), fmt(ns("csr_hand"), 3), fmt(ns("hand_O2"), 3),
-                 fmt(ns("hand_O3n"), 3), fmt(ratio, 3),
+                 fmt(ns("hand_O3n"), 3), fmt(ratio, 3), fmt(rmin, 3),
                  fmt(r["decosim"].get("err"), 2), fmt(r["csr_hand"].get("err"), 2)]
         L.append("| " + " | ".join(cells) + " |")
     errs = [(N, k, v["error"]) for N in a.sizes for k, v in chain[N].items() if "error" in v]

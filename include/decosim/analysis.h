@@ -26,8 +26,11 @@ extern "C" {
 typedef struct deco_exact deco_exact;
 
 /* Build M for sys driven by env.  Borrows sys and env (they must outlive the
- * object).  Allocates every workspace it will need. */
+ * object).  Allocates every workspace it will need.  env may be NULL when sys
+ * has no inputs; otherwise it must have one signal per input (DECO_EINVAL).
+ * DECO_ELIMIT when n + k > DECO_DENSE_MAX (checked before allocating). */
 deco_exact *deco_exact_alloc(deco_ctx *ctx, const deco_system *sys, const deco_env *env);
+/* NULL is a no-op. */
 void deco_exact_free(deco_exact *ex);
 /* n + k: the augmented dimension. */
 int deco_exact_dim(const deco_exact *ex);
@@ -35,13 +38,23 @@ int deco_exact_dim(const deco_exact *ex);
 int deco_exact_expm(deco_ctx *ctx, deco_exact *ex, double h, double *E);
 /* The exosystem state at time t from the right (k entries): the piece that
  * contains t starts at the last breakpoint tb <= t (or 0), w = e^{S (t - tb)}
- * w0(tb).  Does not allocate. */
+ * w0(tb).  Evaluated in closed form (deco_signal_exo at t), which is that
+ * value without the rounding of an exponential.  Does not allocate. */
 int deco_exact_exo_at(deco_ctx *ctx, deco_exact *ex, double t, double *w);
 
 /* The exact outputs on the output grid of (t_end, dt_out): Y[k * p + i] for
  * sample k and output i (p = deco_system_noutputs), y = C x + D u(t_k) with u
  * from the right.  Also the exact state at t_end in x_end (n entries) when not
- * NULL.  Allocates only inside the call (workspace freed before return). */
+ * NULL.  Allocates only inside the call (workspace freed before return).
+ * Y has deco_grid_count(t_end, dt_out) * p entries (caller's storage).
+ * Accuracy: up to 256 augmented states e^{M dt_out} and the propagation are
+ * in long double, which keeps the result at the round-off of the outputs
+ * (aircraft: 2.3e-16 relative to each output's peak over 2501 samples);
+ * larger systems use double exponentials (errors of a few ulps per output
+ * step, which accumulate over the slowest time constant).  Cost: one
+ * exponential for dt_out plus two per breakpoint in (0, t_end), each O(dim^3),
+ * and O(dim^2) per output interval.  Memory: about 12 dim^2 doubles (18 up to
+ * 256 states). */
 int deco_exact_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                          double t_end, double dt_out, double *Y, double *x_end);
 

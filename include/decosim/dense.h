@@ -73,7 +73,20 @@ int deco_coo_from_dense(deco_ctx *ctx, deco_coo *m, int rows, int cols, const do
  * that named the file.  Sizes over max_dim rows or columns, or nnz beyond
  * what rows*cols allows, are DECO_ELIMIT errors before anything large is
  * allocated.  Non-finite values are DECO_EVALUE.  On success m owns the
- * arrays. */
+ * arrays.
+ * Details: keywords are case-insensitive; skew-symmetric is read too
+ * (a_ji = -a_ij); symmetric kinds store only the lower triangle (an entry
+ * above the diagonal is an error) and are returned with both triangles;
+ * array files keep only their nonzeros.  '%' comment lines and blank lines
+ * may appear after the banner; CRLF is fine.  Codes: DECO_EIO for a file that
+ * cannot be opened or read (raised at `from`: "cannot open matrix file 'x':
+ * No such file or directory"), DECO_EUNSUPPORTED for pattern, complex and
+ * hermitian files and other objects than 'matrix', DECO_EMODEL for malformed
+ * content and wrong entry counts (also a count that the rest of the file is
+ * too short to hold, so a hostile size line cannot make it allocate),
+ * DECO_EVALUE for indices out of range and non-finite values, DECO_ELIMIT
+ * for sizes over max_dim (max_dim <= 0: INT_MAX) or a file over 1 GiB.
+ * On failure m is zeroed.  Allocates the file buffer (freed) and m. */
 int deco_mtx_read(deco_ctx *ctx, const char *path, deco_loc from, int max_dim,
                   deco_coo *m);
 

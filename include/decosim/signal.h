@@ -73,7 +73,8 @@ int deco_signal_exo_dim(const deco_signal *sig);
  *   sine:  w = (sin, cos)(omega t + phase), w1' = omega w2, w2' = -omega w1,
  *          c = (amp, 0).
  *   table: w = (value, slope of the piece), w1' = w2, c = (1, 0); the slope
- *          is 0 before the first and after the last point. */
+ *          is 0 before the first and after the last point.
+ * S and c are the same on every piece of a signal; only z0 changes. */
 void deco_signal_exo(const deco_signal *sig, double tb, double *S, double *c, double *z0);
 
 /* ---- The environment: one signal per model input, same indices ---- */
@@ -84,7 +85,10 @@ typedef struct deco_env deco_env;
 deco_env *deco_env_alloc(deco_ctx *ctx, int ninputs);
 /* Frees the environment and its signals; NULL is a no-op. */
 void deco_env_free(deco_env *env);
-/* Takes ownership of sig (also on failure). */
+/* Takes ownership of sig (also on failure).  sig may be NULL, the result of a
+ * constructor that failed: the status is then the context's error if there
+ * is one (so deco_env_set(ctx, env, i, deco_signal_step(ctx, ...)) reports the
+ * constructor's error), else DECO_EINVAL. */
 int deco_env_set(deco_ctx *ctx, deco_env *env, int i, deco_signal *sig);
 int deco_env_ninputs(const deco_env *env);
 const deco_signal *deco_env_signal(const deco_env *env, int i);

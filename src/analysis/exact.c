@@ -53,20 +53,25 @@ static void build_m(deco_exact *ex) {
     int o = n + ex->off[i], ki = ex->off[i + 1] - ex->off[i];
     deco_signal_exo(sig, 0.0, e.S, e.c, e.z0);
     for (int a = 0; a < ki; a++)
-      for (int b = 0; b < ki; b++) M[(o + a) + (size_t)(o + b) * dim] = e.S[a + b * ki];
+      for (int b = 0; b < ki; b++)
+        M[(o + a) + (size_t)(o + b) * dim] = e.S[a + b * ki];
     for (int r = 0; r < n; r++)
       for (size_t p = B.rowptr[r]; p < B.rowptr[r + 1]; p++) {
-        if (B.col[p] != i) continue;
-        for (int j = 0; j < ki; j++) M[r + (size_t)(o + j) * dim] += B.val[p] * e.c[j];
+        if (B.col[p] != i)
+          continue;
+        for (int j = 0; j < ki; j++)
+          M[r + (size_t)(o + j) * dim] += B.val[p] * e.c[j];
       }
   }
 }
 
 deco_exact *deco_exact_alloc(deco_ctx *ctx, const deco_system *sys, const deco_env *env) {
   int k = 0;
-  if (check_dims(ctx, sys, env, &k) != DECO_OK) return NULL;
+  if (check_dims(ctx, sys, env, &k) != DECO_OK)
+    return NULL;
   deco_exact *ex = deco_alloc(ctx, 1, sizeof *ex);
-  if (!ex) return NULL;
+  if (!ex)
+    return NULL;
   ex->sys = sys;
   ex->env = env;
   ex->n = (int)deco_system_nstates(sys);
@@ -89,7 +94,8 @@ deco_exact *deco_exact_alloc(deco_ctx *ctx, const deco_system *sys, const deco_e
 }
 
 void deco_exact_free(deco_exact *ex) {
-  if (!ex) return;
+  if (!ex)
+    return;
   deco_free(ex->off);
   deco_free(ex->M);
   deco_free(ex->work);
@@ -97,7 +103,9 @@ void deco_exact_free(deco_exact *ex) {
   deco_free(ex);
 }
 
-int deco_exact_dim(const deco_exact *ex) { return ex->dim; }
+int deco_exact_dim(const deco_exact *ex) {
+  return ex->dim;
+}
 
 int deco_exact_expm(deco_ctx *ctx, deco_exact *ex, double h, double *E) {
   return deco_expm(ctx, ex->dim, ex->M, h, E, ex->work, ex->iwork);
@@ -107,12 +115,13 @@ int deco_exact_expm(deco_ctx *ctx, deco_exact *ex, double h, double *E) {
  * t: deco_signal_exo gives the state at any time of its piece, which equals
  * e^{S (t - tb)} w0(tb) without the rounding of an exponential. */
 int deco_exact_exo_at(deco_ctx *ctx, deco_exact *ex, double t, double *w) {
-  if (!isfinite(t)) return DECO_RAISE(ctx, DECO_EVALUE, "exact reference: time %g", t);
+  if (!isfinite(t))
+    return DECO_RAISE(ctx, DECO_EVALUE, "exact reference: time %g", t);
   for (int i = 0; i < ex->nin; i++) {
     exo_piece e;
     deco_signal_exo(deco_env_signal(ex->env, i), t, e.S, e.c, e.z0);
-    for (int j = 0; j < ex->off[i + 1] - ex->off[i]; j++) w[ex->off[i] + j] = e.z0[j];
+    for (int j = 0; j < ex->off[i + 1] - ex->off[i]; j++)
+      w[ex->off[i] + j] = e.z0[j];
   }
   return DECO_OK;
 }
-

@@ -30,12 +30,12 @@ typedef long double ldbl;
 typedef struct ref_run {
   deco_exact *ex;
   double dt_out;
-  ldbl *E_out;    /* e^{M dt_out}, dim * dim */
-  double *E;      /* other lengths, dim * dim */
-  ldbl *ework;    /* deco_exact_expm_ext workspace (small systems) */
-  ldbl *z, *zn;   /* state and the next one, dim */
-  double *w;      /* exosystem state, k */
-  double *u;      /* inputs */
+  ldbl *E_out;  /* e^{M dt_out}, dim * dim */
+  double *E;    /* other lengths, dim * dim */
+  ldbl *ework;  /* deco_exact_expm_ext workspace (small systems) */
+  ldbl *z, *zn; /* state and the next one, dim */
+  double *w;    /* exosystem state, k */
+  double *u;    /* inputs */
   const double *bp;
   size_t nbp, ib; /* breakpoints in (0, t_end) and the next one */
 } ref_run;
@@ -43,13 +43,16 @@ typedef struct ref_run {
 /* zn = E z with E long double or double (one of them NULL), then z = zn. */
 static void apply(ref_run *r, const ldbl *El, const double *Ed) {
   int d = r->ex->dim;
-  for (int i = 0; i < d; i++) r->zn[i] = 0.0L;
+  for (int i = 0; i < d; i++)
+    r->zn[i] = 0.0L;
   for (int j = 0; j < d; j++) {
     ldbl zj = r->z[j];
     if (El)
-      for (int i = 0; i < d; i++) r->zn[i] += El[i + (size_t)j * d] * zj;
+      for (int i = 0; i < d; i++)
+        r->zn[i] += El[i + (size_t)j * d] * zj;
     else
-      for (int i = 0; i < d; i++) r->zn[i] += (ldbl)Ed[i + (size_t)j * d] * zj;
+      for (int i = 0; i < d; i++)
+        r->zn[i] += (ldbl)Ed[i + (size_t)j * d] * zj;
   }
   memcpy(r->z, r->zn, (size_t)d * sizeof *r->z);
 }
@@ -58,20 +61,23 @@ static void apply(ref_run *r, const ldbl *El, const double *Ed) {
  * grid times is no step at all, or exactly dt_out. */
 static int advance(deco_ctx *ctx, ref_run *r, double dt, double t) {
   double ulps = 8.0 * DBL_EPSILON * fmax(fabs(t), r->dt_out);
-  if (!(dt > 0.5 * ulps)) return DECO_OK;
+  if (!(dt > 0.5 * ulps))
+    return DECO_OK;
   if (fabs(dt - r->dt_out) <= ulps) {
     apply(r, r->E_out, NULL);
     return DECO_OK;
   }
   int rc = deco_exact_expm(ctx, r->ex, dt, r->E);
-  if (rc == DECO_OK) apply(r, NULL, r->E);
+  if (rc == DECO_OK)
+    apply(r, NULL, r->E);
   return rc;
 }
 
 /* w from the piece of every signal that contains t (from the right). */
 static int reset_exo(deco_ctx *ctx, ref_run *r, double t) {
   int rc = deco_exact_exo_at(ctx, r->ex, t, r->w);
-  for (int j = 0; j < r->ex->k; j++) r->z[r->ex->n + j] = r->w[j];
+  for (int j = 0; j < r->ex->k; j++)
+    r->z[r->ex->n + j] = r->w[j];
   return rc;
 }
 
@@ -79,11 +85,14 @@ static int reset_exo(deco_ctx *ctx, ref_run *r, double t) {
 static void sample(ref_run *r, double t, double *y) {
   const deco_system *sys = r->ex->sys;
   deco_csr C = deco_system_C(sys), D = deco_system_D(sys);
-  if (r->ex->nin > 0) deco_env_eval(r->ex->env, t, DECO_SIDE_RIGHT, r->u);
+  if (r->ex->nin > 0)
+    deco_env_eval(r->ex->env, t, DECO_SIDE_RIGHT, r->u);
   for (int i = 0; i < C.rows; i++) {
     ldbl sum = 0.0L;
-    for (size_t p = C.rowptr[i]; p < C.rowptr[i + 1]; p++) sum += (ldbl)C.val[p] * r->z[C.col[p]];
-    for (size_t p = D.rowptr[i]; p < D.rowptr[i + 1]; p++) sum += (ldbl)D.val[p] * r->u[D.col[p]];
+    for (size_t p = C.rowptr[i]; p < C.rowptr[i + 1]; p++)
+      sum += (ldbl)C.val[p] * r->z[C.col[p]];
+    for (size_t p = D.rowptr[i]; p < D.rowptr[i + 1]; p++)
+      sum += (ldbl)D.val[p] * r->u[D.col[p]];
     y[i] = (double)sum;
   }
 }
@@ -94,11 +103,14 @@ static int interval(deco_ctx *ctx, ref_run *r, double t_prev, double t_next) {
   int rc;
   while (r->ib < r->nbp && r->bp[r->ib] <= t_next) {
     double b = r->bp[r->ib++];
-    if ((rc = advance(ctx, r, b - ta, b)) != DECO_OK) return rc;
-    if ((rc = reset_exo(ctx, r, b)) != DECO_OK) return rc;
+    if ((rc = advance(ctx, r, b - ta, b)) != DECO_OK)
+      return rc;
+    if ((rc = reset_exo(ctx, r, b)) != DECO_OK)
+      return rc;
     ta = b;
   }
-  if ((rc = advance(ctx, r, t_next - ta, t_next)) != DECO_OK) return rc;
+  if ((rc = advance(ctx, r, t_next - ta, t_next)) != DECO_OK)
+    return rc;
   return reset_exo(ctx, r, t_next);
 }
 
@@ -112,12 +124,13 @@ static int output_step(deco_ctx *ctx, ref_run *r) {
     deco_exact_expm_ext(d, r->ex->M, r->dt_out, r->E_out, r->ework);
     for (size_t e = 0; e < dd; e++)
       if (!isfinite((double)r->E_out[e]))
-        return DECO_RAISE(ctx, DECO_EVALUE,
-                          "exact reference: e^{M dt_out} overflows (dt_out = %g)", r->dt_out);
+        return DECO_RAISE(ctx, DECO_EVALUE, "exact reference: e^{M dt_out} overflows (dt_out = %g)",
+                          r->dt_out);
     return DECO_OK;
   }
   int rc = deco_exact_expm(ctx, r->ex, r->dt_out, r->E);
-  for (size_t e = 0; rc == DECO_OK && e < dd; e++) r->E_out[e] = r->E[e];
+  for (size_t e = 0; rc == DECO_OK && e < dd; e++)
+    r->E_out[e] = r->E[e];
   return rc;
 }
 
@@ -126,14 +139,18 @@ static int run_grid(deco_ctx *ctx, ref_run *r, double t_end, double *Y) {
   int n = r->ex->n, p = deco_system_noutputs(sys), rc;
   size_t count = deco_grid_count(t_end, r->dt_out);
   const double *x0 = deco_system_x0(sys);
-  for (int i = 0; i < n; i++) r->z[i] = x0[i];
-  if ((rc = reset_exo(ctx, r, 0.0)) != DECO_OK) return rc;
-  if ((rc = output_step(ctx, r)) != DECO_OK) return rc;
+  for (int i = 0; i < n; i++)
+    r->z[i] = x0[i];
+  if ((rc = reset_exo(ctx, r, 0.0)) != DECO_OK)
+    return rc;
+  if ((rc = output_step(ctx, r)) != DECO_OK)
+    return rc;
   sample(r, 0.0, Y);
   for (size_t k = 1; k < count; k++) {
     double t_prev = deco_grid_time(k - 1, count, t_end, r->dt_out);
     double t_k = deco_grid_time(k, count, t_end, r->dt_out);
-    if ((rc = interval(ctx, r, t_prev, t_k)) != DECO_OK) return rc;
+    if ((rc = interval(ctx, r, t_prev, t_k)) != DECO_OK)
+      return rc;
     sample(r, t_k, Y + k * (size_t)p);
   }
   return DECO_OK;
@@ -164,22 +181,26 @@ static int run_alloc(deco_ctx *ctx, ref_run *r) {
   return DECO_OK;
 }
 
-int deco_exact_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
-                         double t_end, double dt_out, double *Y, double *x_end) {
+int deco_exact_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env, double t_end,
+                         double dt_out, double *Y, double *x_end) {
   if (!(t_end > 0.0) || !isfinite(t_end) || !(dt_out > 0.0) || !isfinite(dt_out))
     return DECO_RAISE(ctx, DECO_EINVAL,
                       "exact reference: t_end (%g) and dt_out (%g) must be positive and finite",
                       t_end, dt_out);
   ref_run r = {0};
   r.dt_out = dt_out;
-  if (!(r.ex = deco_exact_alloc(ctx, sys, env))) return deco_ctx_status(ctx);
+  if (!(r.ex = deco_exact_alloc(ctx, sys, env)))
+    return deco_ctx_status(ctx);
   double *bp = NULL;
   int rc = run_alloc(ctx, &r);
-  if (rc == DECO_OK && r.ex->nin > 0) rc = deco_env_breakpoints(ctx, env, 0.0, t_end, &bp, &r.nbp);
+  if (rc == DECO_OK && r.ex->nin > 0)
+    rc = deco_env_breakpoints(ctx, env, 0.0, t_end, &bp, &r.nbp);
   r.bp = bp;
-  if (rc == DECO_OK) rc = run_grid(ctx, &r, t_end, Y);
+  if (rc == DECO_OK)
+    rc = run_grid(ctx, &r, t_end, Y);
   if (rc == DECO_OK && x_end)
-    for (int i = 0; i < r.ex->n; i++) x_end[i] = (double)r.z[i];
+    for (int i = 0; i < r.ex->n; i++)
+      x_end[i] = (double)r.z[i];
   deco_free(bp);
   run_free(&r);
   return rc;

@@ -56,13 +56,16 @@ void deco_coo_clear(deco_coo *m) {
 int deco_coo_from_dense(deco_ctx *ctx, deco_coo *m, int rows, int cols, const double *a) {
   size_t count = 0, total = (size_t)rows * (size_t)cols;
   for (size_t e = 0; e < total; e++)
-    if (a[e] != 0.0) count++;
+    if (a[e] != 0.0)
+      count++;
   int rc = deco_coo_init(ctx, m, rows, cols, count);
-  if (rc != DECO_OK) return rc;
+  if (rc != DECO_OK)
+    return rc;
   for (int j = 0; j < cols; j++)
     for (int i = 0; i < rows; i++) {
       double x = a[i + (size_t)j * rows];
-      if (x == 0.0) continue;
+      if (x == 0.0)
+        continue;
       m->row[m->nnz] = i;
       m->col[m->nnz] = j;
       m->val[m->nnz++] = x;
@@ -100,7 +103,8 @@ static int mm_vraise(const mm *r, int code, int line, int col, const char *fmt, 
   vsnprintf(msg, sizeof msg, fmt, ap);
   deco_loc loc = {r->path, line, col};
   DECO_RAISE_AT(r->ctx, code, loc, "%s", msg);
-  if (r->from.file) deco_ctx_note(r->ctx, r->from, "matrix file named here");
+  if (r->from.file)
+    deco_ctx_note(r->ctx, r->from, "matrix file named here");
   return code;
 }
 
@@ -166,11 +170,14 @@ static int read_whole(deco_ctx *ctx, const char *path, deco_loc from, char **out
   return DECO_OK;
 }
 
-static int is_blank(char ch) { return ch == ' ' || ch == '\t'; }
+static int is_blank(char ch) {
+  return ch == ' ' || ch == '\t';
+}
 
 /* Advances to the next line; 0 at the end of the buffer. */
 static int next_line(mm *r) {
-  if (r->p >= r->end) return 0;
+  if (r->p >= r->end)
+    return 0;
   const char *nl = memchr(r->p, '\n', (size_t)(r->end - r->p));
   const char *e = nl ? nl : r->end;
   r->ls = r->p;
@@ -184,8 +191,10 @@ static int next_line(mm *r) {
 static int next_content_line(mm *r) {
   while (next_line(r)) {
     const char *q = r->ls;
-    while (q < r->le && is_blank(*q)) q++;
-    if (q < r->le && *q != '%') return 1;
+    while (q < r->le && is_blank(*q))
+      q++;
+    if (q < r->le && *q != '%')
+      return 1;
   }
   return 0;
 }
@@ -193,9 +202,11 @@ static int next_content_line(mm *r) {
 /* The next whitespace-separated token on the line: [*s, *e); 0 at its end. */
 static int token(const mm *r, const char **pos, const char **s, const char **e) {
   const char *q = *pos;
-  while (q < r->le && is_blank(*q)) q++;
+  while (q < r->le && is_blank(*q))
+    q++;
   *s = q;
-  while (q < r->le && !is_blank(*q)) q++;
+  while (q < r->le && !is_blank(*q))
+    q++;
   *e = q;
   *pos = q;
   return *s < *e;
@@ -218,10 +229,11 @@ static int read_int(const mm *r, const char **pos, const char *what, long long *
   errno = 0;
   long long x = (*s >= '0' && *s <= '9') ? strtoll(s, &stop, 10) : 0;
   if (stop != e)
-    return mm_raise(r, DECO_EMODEL, s, "expected %s (a non-negative integer), found '%.*s'",
-                    what, (int)(e - s > 40 ? 40 : e - s), s);
-  if (errno == ERANGE) return mm_raise(r, DECO_ELIMIT, s, "%s '%.*s' is too large", what,
-                                       (int)(e - s > 40 ? 40 : e - s), s);
+    return mm_raise(r, DECO_EMODEL, s, "expected %s (a non-negative integer), found '%.*s'", what,
+                    (int)(e - s > 40 ? 40 : e - s), s);
+  if (errno == ERANGE)
+    return mm_raise(r, DECO_ELIMIT, s, "%s '%.*s' is too large", what,
+                    (int)(e - s > 40 ? 40 : e - s), s);
   *out = x;
   return DECO_OK;
 }
@@ -246,8 +258,8 @@ static int read_value(const mm *r, const char **pos, double *out) {
     return mm_raise(r, DECO_EMODEL, s, "expected %s value, found '%.*s'",
                     r->integer ? "an integer" : "a real", (int)(e - s > 40 ? 40 : e - s), s);
   if (!isfinite(*out))
-    return mm_raise(r, DECO_EVALUE, s, "value '%.*s' is not finite",
-                    (int)(e - s > 40 ? 40 : e - s), s);
+    return mm_raise(r, DECO_EVALUE, s, "value '%.*s' is not finite", (int)(e - s > 40 ? 40 : e - s),
+                    s);
   return DECO_OK;
 }
 
@@ -259,60 +271,78 @@ static int line_done(const mm *r, const char *pos) {
   return DECO_OK;
 }
 
-/* Line 1: the banner. */
-static int read_banner(mm *r) {
-  if (!next_line(r)) r->line = 1; /* an empty file */
-  if (r->line == 0 || r->le - r->ls < 14 || strncasecmp(r->ls, "%%MatrixMarket", 14) != 0)
-    return mm_raise(r, DECO_EMODEL, NULL,
-                    "not a Matrix Market file: the first line must start with '%%%%MatrixMarket'");
-  const char *pos = r->ls + 14, *s, *e;
-  if (pos < r->le && !is_blank(*pos))
-    return mm_raise(r, DECO_EMODEL, NULL,
-                    "not a Matrix Market file: the first line must start with '%%%%MatrixMarket'");
-  static const char *const what[4] = {"the object", "the format", "the field", "the symmetry"};
-  const char *tok[4][2];
-  for (int k = 0; k < 4; k++) {
-    if (!token(r, &pos, &s, &e))
-      return mm_raise(r, DECO_EMODEL, e, "the banner ends before %s", what[k]);
-    tok[k][0] = s;
-    tok[k][1] = e;
-  }
-  int rc = line_done(r, pos);
-  if (rc != DECO_OK) return rc;
-#define TOK(k) tok[k][0], tok[k][1]
-#define SHOW(k) (int)(tok[k][1] - tok[k][0] > 40 ? 40 : tok[k][1] - tok[k][0]), tok[k][0]
-  if (!token_is(TOK(0), "matrix"))
-    return mm_raise(r, DECO_EUNSUPPORTED, tok[0][0], "only 'matrix' objects are supported, not '%.*s'",
-                    SHOW(0));
-  if (token_is(TOK(1), "array"))
+/* A token of the banner, for its keyword checks and messages. */
+typedef struct span {
+  const char *s, *e;
+} span;
+
+static int span_is(span t, const char *word) {
+  return token_is(t.s, t.e, word);
+}
+static int span_len(span t) {
+  return (int)(t.e - t.s > 40 ? 40 : t.e - t.s);
+}
+
+/* The object and format keywords. */
+static int banner_format(mm *r, span object, span format) {
+  if (!span_is(object, "matrix"))
+    return mm_raise(r, DECO_EUNSUPPORTED, object.s,
+                    "only 'matrix' objects are supported, not '%.*s'", span_len(object), object.s);
+  if (span_is(format, "array"))
     r->array = 1;
-  else if (!token_is(TOK(1), "coordinate"))
-    return mm_raise(r, DECO_EMODEL, tok[1][0],
-                    "unknown format '%.*s' (expected 'coordinate' or 'array')", SHOW(1));
-  if (token_is(TOK(2), "integer"))
+  else if (!span_is(format, "coordinate"))
+    return mm_raise(r, DECO_EMODEL, format.s,
+                    "unknown format '%.*s' (expected 'coordinate' or 'array')", span_len(format),
+                    format.s);
+  return DECO_OK;
+}
+
+/* The field and symmetry keywords. */
+static int banner_field(mm *r, span field, span sym) {
+  if (span_is(field, "integer"))
     r->integer = 1;
-  else if (token_is(TOK(2), "pattern") || token_is(TOK(2), "complex"))
-    return mm_raise(r, DECO_EUNSUPPORTED, tok[2][0],
+  else if (span_is(field, "pattern") || span_is(field, "complex"))
+    return mm_raise(r, DECO_EUNSUPPORTED, field.s,
                     "%.*s matrices are not supported: a model matrix needs real values",
-                    SHOW(2));
-  else if (!token_is(TOK(2), "real"))
-    return mm_raise(r, DECO_EMODEL, tok[2][0],
-                    "unknown field '%.*s' (expected 'real' or 'integer')", SHOW(2));
-  if (token_is(TOK(3), "symmetric"))
+                    span_len(field), field.s);
+  else if (!span_is(field, "real"))
+    return mm_raise(r, DECO_EMODEL, field.s, "unknown field '%.*s' (expected 'real' or 'integer')",
+                    span_len(field), field.s);
+  if (span_is(sym, "symmetric"))
     r->sym = SYM_SYMMETRIC;
-  else if (token_is(TOK(3), "skew-symmetric"))
+  else if (span_is(sym, "skew-symmetric"))
     r->sym = SYM_SKEW;
-  else if (token_is(TOK(3), "hermitian"))
-    return mm_raise(r, DECO_EUNSUPPORTED, tok[3][0],
+  else if (span_is(sym, "hermitian"))
+    return mm_raise(r, DECO_EUNSUPPORTED, sym.s,
                     "hermitian symmetry needs complex values, which are not supported");
-  else if (!token_is(TOK(3), "general"))
-    return mm_raise(r, DECO_EMODEL, tok[3][0],
+  else if (!span_is(sym, "general"))
+    return mm_raise(r, DECO_EMODEL, sym.s,
                     "unknown symmetry '%.*s' (expected 'general', 'symmetric' or "
                     "'skew-symmetric')",
-                    SHOW(3));
-#undef TOK
-#undef SHOW
+                    span_len(sym), sym.s);
   return DECO_OK;
+}
+
+/* Line 1: the banner, "%%MatrixMarket" and four keywords. */
+static int read_banner(mm *r) {
+  static const char *const what[4] = {"the object", "the format", "the field", "the symmetry"};
+  if (!next_line(r))
+    r->line = 1; /* an empty file */
+  if (r->line == 0 || r->le - r->ls < 14 || strncasecmp(r->ls, "%%MatrixMarket", 14) != 0 ||
+      (r->le - r->ls > 14 && !is_blank(r->ls[14])))
+    return mm_raise(r, DECO_EMODEL, NULL,
+                    "not a Matrix Market file: the first line must start with '%%%%MatrixMarket'");
+  const char *pos = r->ls + 14;
+  span tok[4];
+  for (int k = 0; k < 4; k++)
+    if (!token(r, &pos, &tok[k].s, &tok[k].e))
+      return mm_raise(r, DECO_EMODEL, tok[k].e, "the banner ends before %s", what[k]);
+  int rc = line_done(r, pos);
+  if (rc == DECO_OK)
+    rc = banner_format(r, tok[0], tok[1]);
+  if (rc == DECO_OK)
+    rc = banner_field(r, tok[2], tok[3]);
+  return rc;
 }
 
 typedef struct mm_size {
@@ -324,8 +354,10 @@ typedef struct mm_size {
 /* How many entries a rows-by-cols matrix of this symmetry can store. */
 static unsigned long long capacity(const mm *r, long long rows, long long cols) {
   unsigned long long n = (unsigned long long)rows, m = (unsigned long long)cols;
-  if (r->sym == SYM_SYMMETRIC) return n * (n + 1) / 2;
-  if (r->sym == SYM_SKEW) return n * (n - 1) / 2;
+  if (r->sym == SYM_SYMMETRIC)
+    return n * (n + 1) / 2;
+  if (r->sym == SYM_SKEW)
+    return n * (n - 1) / 2;
   return n * m;
 }
 
@@ -340,11 +372,12 @@ static int read_size(mm *r, int max_dim, mm_size *sz) {
     return rc;
   if (!r->array && (rc = read_int(r, &pos, "the number of entries", &sz->stored, &sz->at_nnz)))
     return rc;
-  if ((rc = line_done(r, pos))) return rc;
+  if ((rc = line_done(r, pos)))
+    return rc;
   if (sz->rows < 1 || sz->cols < 1)
     return mm_raise(r, DECO_EMODEL, sz->rows < 1 ? sz->at_rows : sz->at_cols,
-                    "a matrix needs at least one row and one column, not %lld-by-%lld",
-                    sz->rows, sz->cols);
+                    "a matrix needs at least one row and one column, not %lld-by-%lld", sz->rows,
+                    sz->cols);
   if (sz->rows > max_dim || sz->cols > max_dim)
     return mm_raise(r, DECO_ELIMIT, sz->rows > max_dim ? sz->at_rows : sz->at_cols,
                     "a %lld-by-%lld matrix is larger than the limit of %d rows and columns",
@@ -359,8 +392,8 @@ static int read_size(mm *r, int max_dim, mm_size *sz) {
   } else if ((unsigned long long)sz->stored > cap) {
     return mm_raise(r, DECO_ELIMIT, sz->at_nnz,
                     "%lld entries are more than a %s %lld-by-%lld matrix can hold (%llu)",
-                    sz->stored, r->sym == SYM_GENERAL ? "general" : "symmetric", sz->rows,
-                    sz->cols, cap);
+                    sz->stored, r->sym == SYM_GENERAL ? "general" : "symmetric", sz->rows, sz->cols,
+                    cap);
   }
   /* The rest of the file must have room for the entries: at least "i j v\n"
    * (6 bytes, 5 on the last line) each, or "v\n" for array values. */
@@ -393,7 +426,8 @@ static int store(const mm *r, deco_coo *m, long long i, long long j, double v, c
                     "entry (%lld, %lld) is on the diagonal of a skew-symmetric matrix", i + 1,
                     j + 1);
   push(m, i, j, v);
-  if (r->sym != SYM_GENERAL && i != j) push(m, j, i, r->sym == SYM_SKEW ? -v : v);
+  if (r->sym != SYM_GENERAL && i != j)
+    push(m, j, i, r->sym == SYM_SKEW ? -v : v);
   return DECO_OK;
 }
 
@@ -408,14 +442,15 @@ static int read_coordinate(mm *r, const mm_size *sz, deco_coo *m) {
     long long i, j;
     double v;
     if ((rc = read_int(r, &pos, "a row index", &i, &ai)) ||
-        (rc = read_int(r, &pos, "a column index", &j, &aj)) ||
-        (rc = read_value(r, &pos, &v)) || (rc = line_done(r, pos)))
+        (rc = read_int(r, &pos, "a column index", &j, &aj)) || (rc = read_value(r, &pos, &v)) ||
+        (rc = line_done(r, pos)))
       return rc;
     if (i < 1 || i > sz->rows)
       return mm_raise(r, DECO_EVALUE, ai, "row index %lld is outside 1..%lld", i, sz->rows);
     if (j < 1 || j > sz->cols)
       return mm_raise(r, DECO_EVALUE, aj, "column index %lld is outside 1..%lld", j, sz->cols);
-    if ((rc = store(r, m, i - 1, j - 1, v, ai))) return rc;
+    if ((rc = store(r, m, i - 1, j - 1, v, ai)))
+      return rc;
   }
   return DECO_OK;
 }
@@ -432,8 +467,10 @@ static int read_array(mm *r, const mm_size *sz, deco_coo *m) {
                              sz->stored);
       const char *pos = r->ls;
       double v;
-      if ((rc = read_value(r, &pos, &v)) || (rc = line_done(r, pos))) return rc;
-      if (v != 0.0 && (rc = store(r, m, i, j, v, r->ls))) return rc;
+      if ((rc = read_value(r, &pos, &v)) || (rc = line_done(r, pos)))
+        return rc;
+      if (v != 0.0 && (rc = store(r, m, i, j, v, r->ls)))
+        return rc;
     }
   }
   return DECO_OK;
@@ -442,14 +479,17 @@ static int read_array(mm *r, const mm_size *sz, deco_coo *m) {
 static int read_body(mm *r, int max_dim, deco_coo *m) {
   mm_size sz;
   int rc;
-  if ((rc = read_banner(r)) || (rc = read_size(r, max_dim, &sz))) return rc;
+  if ((rc = read_banner(r)) || (rc = read_size(r, max_dim, &sz)))
+    return rc;
   size_t cap = (size_t)sz.stored * (r->sym == SYM_GENERAL ? 1u : 2u);
-  if (deco_coo_init(r->ctx, m, (int)sz.rows, (int)sz.cols, cap) != DECO_OK) return DECO_ENOMEM;
+  if (deco_coo_init(r->ctx, m, (int)sz.rows, (int)sz.cols, cap) != DECO_OK)
+    return DECO_ENOMEM;
   rc = r->array ? read_array(r, &sz, m) : read_coordinate(r, &sz, m);
   if (rc == DECO_OK && next_content_line(r))
     rc = mm_raise(r, DECO_EMODEL, NULL, "more %s than the %lld declared on line %d",
                   r->array ? "values" : "entries", sz.stored, sz.line);
-  if (rc != DECO_OK) deco_coo_clear(m);
+  if (rc != DECO_OK)
+    deco_coo_clear(m);
   return rc;
 }
 
@@ -458,7 +498,8 @@ int deco_mtx_read(deco_ctx *ctx, const char *path, deco_loc from, int max_dim, d
   char *buf = NULL;
   size_t len = 0;
   int rc = read_whole(ctx, path, from, &buf, &len);
-  if (rc != DECO_OK) return rc;
+  if (rc != DECO_OK)
+    return rc;
   mm r = {ctx, path, from, buf, buf + len, buf, buf, 0, 0, 0, SYM_GENERAL};
   rc = read_body(&r, max_dim > 0 ? max_dim : INT_MAX, m);
   deco_free(buf);

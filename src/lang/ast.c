@@ -27,7 +27,8 @@ void *arena_alloc(arena *a, size_t size) {
   if (!c || c->cap - c->used < size) {
     size_t cap = size > CHUNK_BYTES ? size : CHUNK_BYTES;
     c = deco_alloc(a->ctx, 1, sizeof(arena_chunk) + cap);
-    if (!c) return NULL;
+    if (!c)
+      return NULL;
     c->cap = cap;
     c->next = a->head;
     a->head = c;

@@ -17,7 +17,8 @@
 /* A module that raised without a place (signal constructors, for one) gets
  * the place of the statement part that caused the error. */
 static int relocate(builder *b, int rc, deco_loc at) {
-  if (rc == DECO_OK || rc == DECO_ENOMEM || deco_ctx_loc(b->ctx).file) return rc;
+  if (rc == DECO_OK || rc == DECO_ENOMEM || deco_ctx_loc(b->ctx).file)
+    return rc;
   char msg[1024];
   snprintf(msg, sizeof msg, "%s", deco_ctx_message(b->ctx));
   return DECO_RAISE_AT(b->ctx, rc, at, "%s", msg);
@@ -34,9 +35,11 @@ static char *model_path(builder *b, span file, int line, int col) {
   size_t nb = strlen(base);
   int slash = nb > 0 && base[nb - 1] != '/';
   char *p = deco_alloc(b->ctx, nb + (size_t)slash + file.n + 1, 1);
-  if (!p) return NULL;
+  if (!p)
+    return NULL;
   memcpy(p, base, nb);
-  if (slash) p[nb] = '/';
+  if (slash)
+    p[nb] = '/';
   memcpy(p + nb + (size_t)slash, file.p, file.n);
   return p;
 }
@@ -44,7 +47,8 @@ static char *model_path(builder *b, span file, int line, int col) {
 /* A NUL-terminated copy of a span (caller frees). */
 static char *span_dup(builder *b, span s) {
   char *p = deco_alloc(b->ctx, s.n + 1, 1);
-  if (p) memcpy(p, s.p, s.n);
+  if (p)
+    memcpy(p, s.p, s.n);
   return p;
 }
 
@@ -65,22 +69,32 @@ int build_input(builder *b, stmt *s, const sym *y) {
   double a[3] = {0.0, 0.0, 0.0};
   for (int i = 0; i < s->nargs; i++) {
     int rc = eval_real(b, s->arg[i], &a[i]);
-    if (rc) return rc;
+    if (rc)
+      return rc;
   }
   deco_signal *sig = NULL;
   switch (s->sub) {
-  case SRC_STEP: sig = deco_signal_step(b->ctx, a[0], a[1]); break;
-  case SRC_RAMP: sig = deco_signal_ramp(b->ctx, a[0], a[1]); break;
-  case SRC_SINE: sig = deco_signal_sine(b->ctx, a[0], a[1], a[2]); break;
-  case SRC_PULSE: sig = deco_signal_pulse(b->ctx, a[0], a[1], a[2]); break;
-  default: sig = make_table(b, s); break;
+  case SRC_STEP:
+    sig = deco_signal_step(b->ctx, a[0], a[1]);
+    break;
+  case SRC_RAMP:
+    sig = deco_signal_ramp(b->ctx, a[0], a[1]);
+    break;
+  case SRC_SINE:
+    sig = deco_signal_sine(b->ctx, a[0], a[1], a[2]);
+    break;
+  case SRC_PULSE:
+    sig = deco_signal_pulse(b->ctx, a[0], a[1], a[2]);
+    break;
+  default:
+    sig = make_table(b, s);
+    break;
   }
   if (!sig) {
     /* The only argument a constructor refuses after our finiteness checks
      * is a pulse's width. */
     const node *at = s->sub == SRC_PULSE ? s->arg[2] : NULL;
-    return relocate(b, deco_ctx_status(b->ctx),
-                    at ? node_loc(b, at) : b_loc(b, s->sline, s->scol));
+    return relocate(b, deco_ctx_status(b->ctx), at ? node_loc(b, at) : b_loc(b, s->sline, s->scol));
   }
   return deco_env_set(b->ctx, b->env, y->index, sig);
 }
@@ -103,8 +117,8 @@ static int shape(builder *b, const node *m, const char *what, int *rows, int *co
   for (const node *r = m->kids; r; r = r->next, i++)
     if (r->ival != *cols)
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, r),
-                           "ragged matrix: row %d of %s has %ld element%s, row 1 has %d", i,
-                           what, r->ival, r->ival == 1 ? "" : "s", *cols);
+                           "ragged matrix: row %d of %s has %ld element%s, row 1 has %d", i, what,
+                           r->ival, r->ival == 1 ? "" : "s", *cols);
   return DECO_OK;
 }
 
@@ -114,18 +128,22 @@ static int eval_dense(builder *b, node *n, const char *what, dmat *d) {
   if (n->kind != N_MATRIX) {
     d->rows = d->cols = 1;
     d->bare = 1;
-    if (!(d->a = deco_alloc(b->ctx, 1, sizeof(double)))) return DECO_ENOMEM;
+    if (!(d->a = deco_alloc(b->ctx, 1, sizeof(double))))
+      return DECO_ENOMEM;
     return eval_real(b, n, &d->a[0]);
   }
   int rc = shape(b, n, what, &d->rows, &d->cols);
-  if (rc) return rc;
+  if (rc)
+    return rc;
   d->a = deco_alloc(b->ctx, (size_t)d->rows * (size_t)d->cols, sizeof(double));
-  if (!d->a) return DECO_ENOMEM;
+  if (!d->a)
+    return DECO_ENOMEM;
   int i = 0;
   for (node *r = n->kids; r; r = r->next, i++) {
     int j = 0;
     for (node *e = r->kids; e; e = e->next, j++)
-      if ((rc = eval_real(b, e, &d->a[i + (size_t)j * (size_t)d->rows]))) return rc;
+      if ((rc = eval_real(b, e, &d->a[i + (size_t)j * (size_t)d->rows])))
+        return rc;
   }
   return DECO_OK;
 }
@@ -137,7 +155,8 @@ static int eval_clist(builder *b, node *n, const char *what, double **re, double
   *re = *im = NULL;
   *len = 0;
   if (n->kind == N_MATRIX) {
-    if ((rc = shape(b, n, what, &rows, &cols))) return rc;
+    if ((rc = shape(b, n, what, &rows, &cols)))
+      return rc;
     if (rows > 1 && cols > 1)
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                            "%s must be one row or one column, not %d-by-%d", what, rows, cols);
@@ -145,10 +164,12 @@ static int eval_clist(builder *b, node *n, const char *what, double **re, double
   size_t count = (size_t)rows * (size_t)cols;
   *re = deco_alloc(b->ctx, count, sizeof(double));
   *im = deco_alloc(b->ctx, count, sizeof(double));
-  if (!*re || !*im) return DECO_ENOMEM;
+  if (!*re || !*im)
+    return DECO_ENOMEM;
   if (n->kind != N_MATRIX) {
     cval v;
-    if ((rc = eval_const(b, n, 1, &v))) return rc;
+    if ((rc = eval_const(b, n, 1, &v)))
+      return rc;
     (*re)[0] = v.re;
     (*im)[0] = v.im;
     *len = 1;
@@ -157,7 +178,8 @@ static int eval_clist(builder *b, node *n, const char *what, double **re, double
   for (node *r = n->kids; r; r = r->next)
     for (node *e = r->kids; e; e = e->next) {
       cval v;
-      if ((rc = eval_const(b, e, 1, &v))) return rc;
+      if ((rc = eval_const(b, e, 1, &v)))
+        return rc;
       (*re)[*len] = v.re;
       (*im)[*len] = v.im;
       (*len)++;
@@ -170,7 +192,8 @@ static int eval_clist(builder *b, node *n, const char *what, double **re, double
 static int build_tf(builder *b, stmt *s, int block, deco_sigref in) {
   deco_ratfn g;
   int rc = eval_ratfn(b, s->arg[0], &g);
-  if (rc) return rc;
+  if (rc)
+    return rc;
   rc = deco_model_set_tf(b->ctx, b->m, block, node_loc(b, s->arg[0]), g.num.c, g.num.deg, g.den.c,
                          g.den.deg, in);
   deco_ratfn_clear(&g);
@@ -180,7 +203,12 @@ static int build_tf(builder *b, stmt *s, int block, deco_sigref in) {
 static int build_sum(builder *b, stmt *s, int block) {
   lincomb l;
   int rc = eval_lincomb(b, s->arg[0], &l);
-  if (rc) return rc;
+  if (!rc)
+    rc = lincomb_merge(b, &l);
+  if (rc) {
+    lincomb_clear(&l);
+    return rc;
+  }
   if (l.is_const) {
     lincomb_clear(&l);
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, s->arg[0]),
@@ -193,7 +221,8 @@ static int build_sum(builder *b, stmt *s, int block) {
     c[i] = l.t[i].c;
     g[i] = l.t[i].sig;
   }
-  if (!rc) rc = deco_model_set_sum(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), l.n, c, g);
+  if (!rc)
+    rc = deco_model_set_sum(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), l.n, c, g);
   deco_free(c);
   deco_free(g);
   lincomb_clear(&l);
@@ -204,8 +233,10 @@ static int build_zpk(builder *b, stmt *s, int block, deco_sigref in) {
   double *zre = NULL, *zim = NULL, *pre = NULL, *pim = NULL, k = 0.0;
   int nz = 0, np = 0;
   int rc = eval_clist(b, s->kw[KW_ZEROS].val, "zeros", &zre, &zim, &nz);
-  if (!rc) rc = eval_clist(b, s->kw[KW_POLES].val, "poles", &pre, &pim, &np);
-  if (!rc) rc = eval_real(b, s->kw[KW_GAIN].val, &k);
+  if (!rc)
+    rc = eval_clist(b, s->kw[KW_POLES].val, "poles", &pre, &pim, &np);
+  if (!rc)
+    rc = eval_real(b, s->kw[KW_GAIN].val, &k);
   if (!rc)
     rc = deco_model_set_zpk(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), zre, zim, nz, pre,
                             pim, np, k, in);
@@ -219,7 +250,8 @@ static int build_zpk(builder *b, stmt *s, int block, deco_sigref in) {
 static int build_gain(builder *b, stmt *s, int block, deco_sigref in) {
   double k;
   int rc = eval_real(b, s->arg[0], &k);
-  if (rc) return rc;
+  if (rc)
+    return rc;
   return deco_model_set_gain(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), k, in);
 }
 
@@ -229,21 +261,24 @@ static int ss_inputs(builder *b, node *n, deco_sigref **in, int *nin) {
   *in = NULL;
   *nin = 0;
   if (n->kind == N_MATRIX) {
-    if ((rc = shape(b, n, "the signal list", &rows, &cols))) return rc;
+    if ((rc = shape(b, n, "the signal list", &rows, &cols)))
+      return rc;
     if (rows > 1 && cols > 1)
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                            "the signal list must be one row or one column, not %d-by-%d", rows,
                            cols);
   }
   *in = deco_alloc(b->ctx, (size_t)rows * (size_t)cols, sizeof **in);
-  if (!*in) return DECO_ENOMEM;
+  if (!*in)
+    return DECO_ENOMEM;
   if (n->kind != N_MATRIX) {
     *nin = 1;
     return resolve_sig(b, n, &(*in)[0]);
   }
   for (node *r = n->kids; r; r = r->next)
     for (node *e = r->kids; e; e = e->next)
-      if ((rc = resolve_sig(b, e, &(*in)[(*nin)++]))) return rc;
+      if ((rc = resolve_sig(b, e, &(*in)[(*nin)++])))
+        return rc;
   return DECO_OK;
 }
 
@@ -255,7 +290,8 @@ static int ss_matrix(builder *b, const kwarg *k, const char *what, int zero_ok, 
   if (k->is_mtx) {
     *at = b_loc(b, k->fline, k->fcol);
     char *path = model_path(b, k->file, k->fline, k->fcol);
-    if (!path) return deco_ctx_status(b->ctx);
+    if (!path)
+      return deco_ctx_status(b->ctx);
     int rc = deco_mtx_read(b->ctx, path, *at, DECO_MAX_STATES, m);
     deco_free(path);
     return rc;
@@ -263,8 +299,10 @@ static int ss_matrix(builder *b, const kwarg *k, const char *what, int zero_ok, 
   dmat d;
   int rc = eval_dense(b, k->val, what, &d);
   *at = d.loc;
-  if (!rc && zero_ok && d.bare && d.a[0] == 0.0) *zero = 1;
-  else if (!rc) rc = relocate(b, deco_coo_from_dense(b->ctx, m, d.rows, d.cols, d.a), d.loc);
+  if (!rc && zero_ok && d.bare && d.a[0] == 0.0)
+    *zero = 1;
+  else if (!rc)
+    rc = relocate(b, deco_coo_from_dense(b->ctx, m, d.rows, d.cols, d.a), d.loc);
   deco_free(d.a);
   return rc;
 }
@@ -272,14 +310,16 @@ static int ss_matrix(builder *b, const kwarg *k, const char *what, int zero_ok, 
 /* x0 as a vector: the entries of a one-row or one-column matrix. */
 static int ss_x0(builder *b, const deco_coo *m, deco_loc at, double **x0, int *len) {
   if (m->rows > 1 && m->cols > 1)
-    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, at,
-                         "x0 must be one row or one column, not %d-by-%d", m->rows, m->cols);
+    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, at, "x0 must be one row or one column, not %d-by-%d",
+                         m->rows, m->cols);
   *len = m->rows * m->cols;
   if (*len == 0)
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, at, "x0 is empty; write x0 = 0 for a zero state");
   *x0 = deco_alloc(b->ctx, (size_t)*len, sizeof **x0);
-  if (!*x0) return DECO_ENOMEM;
-  for (size_t i = 0; i < m->nnz; i++) (*x0)[m->row[i] + m->col[i]] += m->val[i];
+  if (!*x0)
+    return DECO_ENOMEM;
+  for (size_t i = 0; i < m->nnz; i++)
+    (*x0)[m->row[i] + m->col[i]] += m->val[i];
   return DECO_OK;
 }
 
@@ -299,8 +339,10 @@ static int build_ss(builder *b, stmt *s, int block) {
       rc = ss_matrix(b, &s->kw[mats[i].key], mats[i].name, i >= 3, &m[i], &at[i], &zero[i]);
   double *x0 = NULL;
   deco_sigref *in = NULL;
-  if (!rc && !zero[4]) rc = ss_x0(b, &m[4], at[4], &x0, &def.x0_len);
-  if (!rc) rc = ss_inputs(b, s->kw[KW_IN].val, &in, &def.nin);
+  if (!rc && !zero[4])
+    rc = ss_x0(b, &m[4], at[4], &x0, &def.x0_len);
+  if (!rc)
+    rc = ss_inputs(b, s->kw[KW_IN].val, &in, &def.nin);
   if (!rc) {
     def.A = &m[0];
     def.B = &m[1];
@@ -315,7 +357,8 @@ static int build_ss(builder *b, stmt *s, int block) {
     def.in = in;
     rc = deco_model_set_ss(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), &def);
   }
-  for (int i = 0; i < 5; i++) deco_coo_clear(&m[i]);
+  for (int i = 0; i < 5; i++)
+    deco_coo_clear(&m[i]);
   deco_free(x0);
   deco_free(in);
   return rc;
@@ -325,15 +368,22 @@ int build_block(builder *b, stmt *s, const sym *y) {
   deco_sigref in;
   int rc;
   switch (s->sub) {
-  case BLK_SUM: return build_sum(b, s, y->index);
-  case BLK_SS: return build_ss(b, s, y->index);
-  default: break;
+  case BLK_SUM:
+    return build_sum(b, s, y->index);
+  case BLK_SS:
+    return build_ss(b, s, y->index);
+  default:
+    break;
   }
-  if ((rc = resolve_sig(b, s->kw[KW_IN].val, &in))) return rc;
+  if ((rc = resolve_sig(b, s->kw[KW_IN].val, &in)))
+    return rc;
   switch (s->sub) {
-  case BLK_TF: return build_tf(b, s, y->index, in);
-  case BLK_GAIN: return build_gain(b, s, y->index, in);
-  default: return build_zpk(b, s, y->index, in);
+  case BLK_TF:
+    return build_tf(b, s, y->index, in);
+  case BLK_GAIN:
+    return build_gain(b, s, y->index, in);
+  default:
+    return build_zpk(b, s, y->index, in);
   }
 }
 
@@ -342,12 +392,13 @@ int build_block(builder *b, stmt *s, const sym *y) {
 int build_output(builder *b, stmt *s) {
   deco_sigref sig;
   int rc = resolve_sig(b, s->arg[0], &sig);
-  if (rc) return rc;
+  if (rc)
+    return rc;
   char *unit = span_dup(b, s->has_unit ? s->unit : (span){"", 0});
   char *name = span_dup(b, s->name);
-  rc = unit && name ? deco_model_add_output(b->ctx, b->m, name, unit, sig,
-                                            b_loc(b, s->nline, s->ncol))
-                    : DECO_ENOMEM;
+  rc = unit && name
+           ? deco_model_add_output(b->ctx, b->m, name, unit, sig, b_loc(b, s->nline, s->ncol))
+           : DECO_ENOMEM;
   deco_free(unit);
   deco_free(name);
   return rc;
@@ -356,7 +407,8 @@ int build_output(builder *b, stmt *s) {
 int build_decompose(builder *b, stmt *s) {
   sym *y = b_lookup(b, s->name);
   deco_loc at = b_loc(b, s->nline, s->ncol);
-  if (!y) return DECO_RAISE_AT(b->ctx, DECO_EMODEL, at, "unknown name '%s'", b_name(b, s->name));
+  if (!y)
+    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, at, "unknown name '%s'", b_name(b, s->name));
   if (y->kind != SYM_BLOCK)
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, at, "'%s' is %s; decompose needs a block",
                          b_name(b, s->name), y->kind == SYM_LET ? "a let" : "an input");
@@ -365,33 +417,47 @@ int build_decompose(builder *b, stmt *s) {
 
 static char *word_field(deco_settings *set, int key) {
   switch (key) {
-  case DECO_KEY_METHOD: return set->method;
-  case DECO_KEY_PRECISION: return set->precision;
-  case DECO_KEY_COUPLING: return set->coupling;
-  case DECO_KEY_REFERENCE: return set->reference;
-  default: return NULL;
+  case DECO_KEY_METHOD:
+    return set->method;
+  case DECO_KEY_PRECISION:
+    return set->precision;
+  case DECO_KEY_COUPLING:
+    return set->coupling;
+  case DECO_KEY_REFERENCE:
+    return set->reference;
+  default:
+    return NULL;
   }
 }
 
 static double *number_field(deco_settings *set, int key) {
   switch (key) {
-  case DECO_KEY_T_END: return &set->t_end;
-  case DECO_KEY_H: return &set->h;
-  case DECO_KEY_DT_OUT: return &set->dt_out;
-  case DECO_KEY_COUPLING_STEP: return &set->coupling_step;
-  case DECO_KEY_TARGET: return &set->target;
-  case DECO_KEY_RTOL: return &set->rtol;
-  default: return &set->atol;
+  case DECO_KEY_T_END:
+    return &set->t_end;
+  case DECO_KEY_H:
+    return &set->h;
+  case DECO_KEY_DT_OUT:
+    return &set->dt_out;
+  case DECO_KEY_COUPLING_STEP:
+    return &set->coupling_step;
+  case DECO_KEY_TARGET:
+    return &set->target;
+  case DECO_KEY_RTOL:
+    return &set->rtol;
+  default:
+    return &set->atol;
   }
 }
 
 static int setting_value(builder *b, setting *st) {
   deco_loc at = b_loc(b, st->vline, st->vcol);
   char *w = word_field(&b->set, st->key);
-  if (!w) return eval_real(b, st->val, number_field(&b->set, st->key));
+  if (!w)
+    return eval_real(b, st->val, number_field(&b->set, st->key));
   if (st->word.n >= DECO_WORD_MAX)
-    return DECO_RAISE_AT(b->ctx, DECO_ELIMIT, at, "the value of '%s' is too long (at most %d bytes)",
-                         deco_key_name(st->key), DECO_WORD_MAX - 1);
+    return DECO_RAISE_AT(b->ctx, DECO_ELIMIT, at,
+                         "the value of '%s' is too long (at most %d bytes)", deco_key_name(st->key),
+                         DECO_WORD_MAX - 1);
   memcpy(w, st->word.p, st->word.n);
   w[st->word.n] = '\0';
   return DECO_OK;
@@ -408,7 +474,8 @@ int build_simulate(builder *b, stmt *s) {
       return rc;
     }
     int rc = setting_value(b, st);
-    if (rc) return rc;
+    if (rc)
+      return rc;
     b->set.given |= bit;
     b->set.loc[st->key] = b_loc(b, st->vline, st->vcol);
     b->keyloc[st->key] = b_loc(b, st->line, st->col);

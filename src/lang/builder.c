@@ -10,7 +10,9 @@
  *     so that a chain of 100000 lets cannot overflow the stack), reporting a
  *     cycle by naming it, and evaluate them in that order;
  *  3. build inputs, blocks, outputs, decompose requests and settings in
- *     source order (blocks.c).
+ *     source order (blocks.c);
+ *  4. refuse a model without blocks ("no blocks", an error of the file as a
+ *     whole: its loc has line 0).
  * Names are looked up in hash tables, because a generated model may have a
  * hundred thousand of them. */
 #include "lang_impl.h"
@@ -24,7 +26,9 @@ deco_loc b_loc(const builder *b, int line, int col) {
   return l;
 }
 
-deco_loc node_loc(const builder *b, const node *n) { return b_loc(b, n->line, n->col); }
+deco_loc node_loc(const builder *b, const node *n) {
+  return b_loc(b, n->line, n->col);
+}
 
 const char *b_name(builder *b, span name) {
   size_t n = name.n < DECO_LANG_MAX_NAME ? name.n : DECO_LANG_MAX_NAME;
@@ -38,19 +42,25 @@ const char *b_name(builder *b, span name) {
 /* FNV-1a (Fowler, Noll, Vo), 64 bits. */
 static size_t hash_span(span s) {
   uint64_t h = 1469598103934665603u;
-  for (size_t i = 0; i < s.n; i++) h = (h ^ (unsigned char)s.p[i]) * 1099511628211u;
+  for (size_t i = 0; i < s.n; i++)
+    h = (h ^ (unsigned char)s.p[i]) * 1099511628211u;
   return (size_t)h;
 }
 
-static int span_same(span a, span b) { return a.n == b.n && memcmp(a.p, b.p, a.n) == 0; }
+static int span_same(span a, span b) {
+  return a.n == b.n && memcmp(a.p, b.p, a.n) == 0;
+}
 
 /* A table for up to n entries, kept at most half full (linear probing). */
 static int table_init(builder *b, symtab *t, int n) {
   size_t cap = 16;
-  while (cap < 2 * (size_t)n + 2) cap *= 2;
+  while (cap < 2 * (size_t)n + 2)
+    cap *= 2;
   t->slot = deco_alloc(b->ctx, cap, sizeof(int));
-  if (!t->slot) return DECO_ENOMEM;
-  for (size_t i = 0; i < cap; i++) t->slot[i] = -1;
+  if (!t->slot)
+    return DECO_ENOMEM;
+  for (size_t i = 0; i < cap; i++)
+    t->slot[i] = -1;
   t->cap = cap;
   t->count = 0;
   return DECO_OK;
@@ -61,12 +71,17 @@ static int table_init(builder *b, symtab *t, int n) {
 static size_t table_slot(const symtab *t, span name, const builder *b,
                          span (*name_of)(const builder *, int)) {
   size_t i = hash_span(name) & (t->cap - 1);
-  while (t->slot[i] >= 0 && !span_same(name_of(b, t->slot[i]), name)) i = (i + 1) & (t->cap - 1);
+  while (t->slot[i] >= 0 && !span_same(name_of(b, t->slot[i]), name))
+    i = (i + 1) & (t->cap - 1);
   return i;
 }
 
-static span sym_name(const builder *b, int e) { return b->syms[e].name; }
-static span out_name(const builder *b, int e) { return b->outs[e]->name; }
+static span sym_name(const builder *b, int e) {
+  return b->syms[e].name;
+}
+static span out_name(const builder *b, int e) {
+  return b->outs[e]->name;
+}
 
 sym *b_lookup(builder *b, span name) {
   size_t i = table_slot(&b->names, name, b, sym_name);
@@ -79,24 +94,28 @@ static int duplicate(builder *b, const stmt *s, const stmt *first, const char *w
   const char *n = b_name(b, s->name);
   int rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, b_loc(b, s->nline, s->ncol),
                          "%s'%s' is already declared", what, n);
-  deco_ctx_note(b->ctx, b_loc(b, first->nline, first->ncol), "%s'%s' was first declared here",
-                what, n);
+  deco_ctx_note(b->ctx, b_loc(b, first->nline, first->ncol), "%s'%s' was first declared here", what,
+                n);
   return rc;
 }
 
 static int declare_output(builder *b, stmt *s) {
   size_t i = table_slot(&b->outnames, s->name, b, out_name);
-  if (b->outnames.slot[i] >= 0) return duplicate(b, s, b->outs[b->outnames.slot[i]], "output ");
+  if (b->outnames.slot[i] >= 0)
+    return duplicate(b, s, b->outs[b->outnames.slot[i]], "output ");
   b->outs[b->nouts] = s;
   b->outnames.slot[i] = b->nouts++;
   return DECO_OK;
 }
 
 static int declare(builder *b, stmt *s) {
-  if (s->kind == S_OUTPUT) return declare_output(b, s);
-  if (s->kind != S_LET && s->kind != S_INPUT && s->kind != S_BLOCK) return DECO_OK;
+  if (s->kind == S_OUTPUT)
+    return declare_output(b, s);
+  if (s->kind != S_LET && s->kind != S_INPUT && s->kind != S_BLOCK)
+    return DECO_OK;
   size_t i = table_slot(&b->names, s->name, b, sym_name);
-  if (b->names.slot[i] >= 0) return duplicate(b, s, b->syms[b->names.slot[i]].st, "");
+  if (b->names.slot[i] >= 0)
+    return duplicate(b, s, b->syms[b->names.slot[i]].st, "");
   sym *y = &b->syms[b->nsyms];
   y->name = s->name;
   y->st = s;
@@ -109,7 +128,8 @@ static int declare(builder *b, stmt *s) {
     y->kind = s->kind == S_INPUT ? SYM_INPUT : SYM_BLOCK;
     y->index = s->kind == S_INPUT ? deco_model_declare_input(b->ctx, b->m, b_name(b, s->name), at)
                                   : deco_model_declare_block(b->ctx, b->m, b_name(b, s->name), at);
-    if (y->index < 0) return y->index;
+    if (y->index < 0)
+      return y->index;
   }
   b->names.slot[i] = b->nsyms++;
   return DECO_OK;
@@ -125,11 +145,14 @@ static int pass_declare(builder *b) {
   b->syms = deco_alloc(b->ctx, (size_t)nsym, sizeof *b->syms);
   b->lets = deco_alloc(b->ctx, (size_t)nlet, sizeof *b->lets);
   b->outs = deco_alloc(b->ctx, (size_t)nout, sizeof *b->outs);
-  if (!b->syms || !b->lets || !b->outs) return DECO_ENOMEM;
-  if (table_init(b, &b->names, nsym) || table_init(b, &b->outnames, nout)) return DECO_ENOMEM;
+  if (!b->syms || !b->lets || !b->outs)
+    return DECO_ENOMEM;
+  if (table_init(b, &b->names, nsym) || table_init(b, &b->outnames, nout))
+    return DECO_ENOMEM;
   for (stmt *s = b->t.first; s; s = s->next) {
     int rc = declare(b, s);
-    if (rc) return rc;
+    if (rc)
+      return rc;
   }
   b->env = deco_env_alloc(b->ctx, deco_model_ninputs(b->m));
   return b->env ? DECO_OK : deco_ctx_status(b->ctx);
@@ -141,7 +164,8 @@ static int push_dep(builder *b, int let) {
   if (b->ndeps == b->cap_deps) {
     int cap = b->cap_deps ? 2 * b->cap_deps : 64;
     int *d = deco_realloc(b->ctx, b->deps, (size_t)cap, sizeof *d);
-    if (!d) return DECO_ENOMEM;
+    if (!d)
+      return DECO_ENOMEM;
     b->deps = d;
     b->cap_deps = cap;
   }
@@ -167,11 +191,13 @@ static int collect(builder *b, const node *n) {
         return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                              "'%s' is a let; only a block has outputs NAME.y[k]",
                              b_name(b, n->name));
-      if (push_dep(b, y->index)) return DECO_ENOMEM;
+      if (push_dep(b, y->index))
+        return DECO_ENOMEM;
     }
     if (n->kids) {
       int rc = collect(b, n->kids);
-      if (rc) return rc;
+      if (rc)
+        return rc;
     }
   }
   return DECO_OK;
@@ -190,7 +216,8 @@ static int cycle_error(builder *b, const int *stack, int from, int top) {
     const stmt *s = b->lets[stack[i <= top ? i : from]].st;
     int w = snprintf(msg + n, sizeof msg - n, "%s%.*s", i > from ? " -> " : "", (int)s->name.n,
                      s->name.p);
-    if (w < 0) break;
+    if (w < 0)
+      break;
     n += (size_t)w;
   }
   int rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, at, "let cycle: %s", msg);
@@ -213,10 +240,12 @@ static int visit(builder *b, int root, int *stack, int *iter, int *order, int *n
     letval *v = &b->lets[stack[top]];
     if (v->dep0 + iter[top] < v->dep1) {
       int w = b->deps[v->dep0 + iter[top]++];
-      if (b->lets[w].state == LET_DONE) continue;
+      if (b->lets[w].state == LET_DONE)
+        continue;
       if (b->lets[w].state == LET_ACTIVE) {
         int from = top;
-        while (stack[from] != w) from--;
+        while (stack[from] != w)
+          from--;
         return cycle_error(b, stack, from, top);
       }
       stack[++top] = w;
@@ -250,13 +279,17 @@ static int pass_lets(builder *b) {
     rc = collect(b, b->lets[i].st->arg[0]);
     b->lets[i].dep1 = b->ndeps;
   }
-  if (rc || b->nlets == 0) return rc;
+  if (rc || b->nlets == 0)
+    return rc;
   int *stack = deco_alloc(b->ctx, (size_t)b->nlets * 3, sizeof(int));
-  if (!stack) return DECO_ENOMEM;
+  if (!stack)
+    return DECO_ENOMEM;
   int *iter = stack + b->nlets, *order = iter + b->nlets, norder = 0;
   for (int i = 0; i < b->nlets && !rc; i++)
-    if (b->lets[i].state == LET_TODO) rc = visit(b, i, stack, iter, order, &norder);
-  for (int i = 0; i < norder && !rc; i++) rc = eval_let(b, &b->lets[order[i]]);
+    if (b->lets[i].state == LET_TODO)
+      rc = visit(b, i, stack, iter, order, &norder);
+  for (int i = 0; i < norder && !rc; i++)
+    rc = eval_let(b, &b->lets[order[i]]);
   deco_free(stack);
   return rc;
 }
@@ -267,20 +300,33 @@ static int pass_build(builder *b) {
   for (stmt *s = b->t.first; s; s = s->next) {
     int rc = DECO_OK;
     switch (s->kind) {
-    case S_INPUT: rc = build_input(b, s, b_lookup(b, s->name)); break;
-    case S_BLOCK: rc = build_block(b, s, b_lookup(b, s->name)); break;
-    case S_OUTPUT: rc = build_output(b, s); break;
-    case S_DECOMPOSE: rc = build_decompose(b, s); break;
-    case S_SIMULATE: rc = build_simulate(b, s); break;
-    default: break;
+    case S_INPUT:
+      rc = build_input(b, s, b_lookup(b, s->name));
+      break;
+    case S_BLOCK:
+      rc = build_block(b, s, b_lookup(b, s->name));
+      break;
+    case S_OUTPUT:
+      rc = build_output(b, s);
+      break;
+    case S_DECOMPOSE:
+      rc = build_decompose(b, s);
+      break;
+    case S_SIMULATE:
+      rc = build_simulate(b, s);
+      break;
+    default:
+      break;
     }
-    if (rc) return rc;
+    if (rc)
+      return rc;
   }
   return DECO_OK;
 }
 
 static void builder_free(builder *b) {
-  for (int i = 0; i < b->nlets; i++) deco_ratfn_clear(&b->lets[i].r);
+  for (int i = 0; i < b->nlets; i++)
+    deco_ratfn_clear(&b->lets[i].r);
   deco_free(b->syms);
   deco_free(b->lets);
   deco_free(b->outs);
@@ -295,9 +341,12 @@ int deco_lang_load(deco_ctx *ctx, const char *path, const char *buf, size_t len,
                    deco_settings *settings) {
   builder b;
   memset(&b, 0, sizeof b);
-  if (model) *model = NULL;
-  if (env) *env = NULL;
-  if (settings) deco_settings_init(settings);
+  if (model)
+    *model = NULL;
+  if (env)
+    *env = NULL;
+  if (settings)
+    deco_settings_init(settings);
   if (!model || !env || !settings || (!buf && len))
     return DECO_RAISE(ctx, DECO_EINVAL, "deco_lang_load needs a buffer and three outputs");
   b.ctx = ctx;
@@ -305,10 +354,20 @@ int deco_lang_load(deco_ctx *ctx, const char *path, const char *buf, size_t len,
   b.base_dir = base_dir;
   deco_settings_init(&b.set);
   int rc = parse_model(ctx, path, buf, len, &b.t);
-  if (!rc) rc = (b.m = deco_model_alloc(ctx)) ? DECO_OK : deco_ctx_status(ctx);
-  if (!rc) rc = pass_declare(&b);
-  if (!rc) rc = pass_lets(&b);
-  if (!rc) rc = pass_build(&b);
+  if (!rc)
+    rc = (b.m = deco_model_alloc(ctx)) ? DECO_OK : deco_ctx_status(ctx);
+  if (!rc)
+    rc = pass_declare(&b);
+  if (!rc)
+    rc = pass_lets(&b);
+  if (!rc)
+    rc = pass_build(&b);
+  /* A file without blocks (an empty one, say) is refused here, after every
+   * other check, as an error of the whole file (line 0): the model stage
+   * would refuse it too, but only after the settings are resolved, and "no
+   * end time" would hide the real problem. */
+  if (!rc && deco_model_nblocks(b.m) == 0)
+    rc = DECO_RAISE_AT(ctx, DECO_EMODEL, b_loc(&b, 0, 0), "no blocks");
   builder_free(&b);
   if (rc) {
     deco_model_free(b.m);

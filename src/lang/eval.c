@@ -10,21 +10,27 @@
  * the tree, whose depth the bracket limit bounds (lists are loops). */
 #include "lang_impl.h"
 
+#include <limits.h>
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 /* ---- Names ---- */
 
-static const char *kind_word(int kind) { return kind == SYM_INPUT ? "an input" : "a block"; }
+static const char *kind_word(int kind) {
+  return kind == SYM_INPUT ? "an input" : "a block";
+}
 
 static int unknown(builder *b, const node *n) {
-  return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n), "unknown name '%s'", b_name(b, n->name));
+  return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n), "unknown name '%s'",
+                       b_name(b, n->name));
 }
 
 /* The let behind a N_NAME node, or an error naming what the name is. */
 static int let_of(builder *b, const node *n, const char *need, letval **lv) {
   sym *y = b_lookup(b, n->name);
-  if (!y) return unknown(b, n);
+  if (!y)
+    return unknown(b, n);
   if (y->kind != SYM_LET)
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n), "'%s' is %s (a signal); %s",
                          b_name(b, n->name), kind_word(y->kind), need);
@@ -39,7 +45,8 @@ int resolve_sig(builder *b, const node *n, deco_sigref *ref) {
   sym *y = b_lookup(b, n->name);
   memset(ref, 0, sizeof *ref);
   ref->loc = node_loc(b, n);
-  if (!y) return unknown(b, n);
+  if (!y)
+    return unknown(b, n);
   if (y->kind == SYM_LET)
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, ref->loc, "'%s' is a let, not a signal",
                          b_name(b, n->name));
@@ -54,7 +61,8 @@ int resolve_sig(builder *b, const node *n, deco_sigref *ref) {
 }
 
 int node_is_const(builder *b, node *n) {
-  if (n->cst) return n->cst == 1;
+  if (n->cst)
+    return n->cst == 1;
   int c = 1;
   if (n->kind == N_S) {
     c = 0;
@@ -62,11 +70,14 @@ int node_is_const(builder *b, node *n) {
     /* Unknown names count as constant so that the constant evaluator is the
      * one that reports them. */
     sym *y = b_lookup(b, n->name);
-    if (y && y->kind == SYM_LET) c = b->lets[y->index].is_const;
-    else if (y) c = 0;
+    if (y && y->kind == SYM_LET)
+      c = b->lets[y->index].is_const;
+    else if (y)
+      c = 0;
   } else {
     for (node *k = n->kids; k; k = k->next)
-      if (!node_is_const(b, k)) c = 0;
+      if (!node_is_const(b, k))
+        c = 0;
   }
   n->cst = c ? 1 : 2;
   return c;
@@ -75,7 +86,8 @@ int node_is_const(builder *b, node *n) {
 /* ---- Constants ---- */
 
 static int finite(builder *b, const node *n, cval v) {
-  if (isfinite(v.re) && isfinite(v.im)) return DECO_OK;
+  if (isfinite(v.re) && isfinite(v.im))
+    return DECO_OK;
   return DECO_RAISE_AT(b->ctx, DECO_EVALUE, node_loc(b, n),
                        "constant is not finite (the arithmetic overflows)");
 }
@@ -121,9 +133,11 @@ static cval cval_pow(cval a, long k) {
     return r;
   }
   while (k > 0) {
-    if (k & 1) r = cval_mul(r, a);
+    if (k & 1)
+      r = cval_mul(r, a);
     k >>= 1;
-    if (k > 0) a = cval_mul(a, a);
+    if (k > 0)
+      a = cval_mul(a, a);
   }
   return r;
 }
@@ -136,12 +150,14 @@ static int const_list(builder *b, node *n, int allow_imag, cval *v) {
   int rc = eval_const(b, n->kids, allow_imag, v);
   for (node *k = n->kids->next; k && !rc; k = k->next) {
     cval x;
-    if ((rc = eval_const(b, k, allow_imag, &x))) break;
+    if ((rc = eval_const(b, k, allow_imag, &x)))
+      break;
     if (n->kind == N_SUM) {
       v->re = k->op == '+' ? v->re + x.re : v->re - x.re;
       v->im = k->op == '+' ? v->im + x.im : v->im - x.im;
     } else if (n->kind == N_PROD && k->op == '/') {
-      if (x.re == 0.0 && x.im == 0.0) return div_zero(b, k);
+      if (x.re == 0.0 && x.im == 0.0)
+        return div_zero(b, k);
       *v = cval_div(*v, x);
     } else {
       *v = cval_mul(*v, x);
@@ -156,7 +172,9 @@ int eval_const(builder *b, node *n, int allow_imag, cval *v) {
   int rc;
   v->re = v->im = 0.0;
   switch (n->kind) {
-  case N_NUM: v->re = n->num; return DECO_OK;
+  case N_NUM:
+    v->re = n->num;
+    return DECO_OK;
   case N_IMAG:
     if (!allow_imag)
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
@@ -167,24 +185,28 @@ int eval_const(builder *b, node *n, int allow_imag, cval *v) {
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                          "'s' is not allowed here: a constant is needed");
   case N_NAME:
-    if ((rc = let_of(b, n, "a constant is needed here", &lv))) return rc;
+    if ((rc = let_of(b, n, "a constant is needed here", &lv)))
+      return rc;
     if (!lv->is_const)
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                            "'%s' depends on s, but a constant is needed here", b_name(b, n->name));
     v->re = lv->c;
     return DECO_OK;
   case N_NEG:
-    if ((rc = eval_const(b, n->kids, allow_imag, v))) return rc;
+    if ((rc = eval_const(b, n->kids, allow_imag, v)))
+      return rc;
     v->re = -v->re;
     v->im = -v->im;
     return DECO_OK;
   case N_POW:
-    if ((rc = eval_const(b, n->kids, allow_imag, v))) return rc;
+    if ((rc = eval_const(b, n->kids, allow_imag, v)))
+      return rc;
     *v = cval_pow(*v, n->ival);
     return finite(b, n, *v);
   case N_SUM:
   case N_PROD:
-  case N_IMPL: return const_list(b, n, allow_imag, v);
+  case N_IMPL:
+    return const_list(b, n, allow_imag, v);
   default:
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                          "a matrix is not allowed here: a single value is needed");
@@ -201,25 +223,31 @@ int eval_real(builder *b, node *n, double *v) {
 /* ---- Rational functions ---- */
 
 /* r = a op b for the operator of a list element. */
-static int ratfn_op(builder *b, const node *n, int kind, int op, deco_ratfn *r,
-                    const deco_ratfn *x, const deco_ratfn *y) {
+static int ratfn_op(builder *b, const node *n, int kind, int op, deco_ratfn *r, const deco_ratfn *x,
+                    const deco_ratfn *y) {
   deco_loc l = node_loc(b, n);
   if (kind == N_SUM)
     return op == '+' ? deco_ratfn_add(b->ctx, l, r, x, y) : deco_ratfn_sub(b->ctx, l, r, x, y);
-  if (kind == N_PROD && op == '/') return deco_ratfn_div(b->ctx, l, r, x, y);
+  if (kind == N_PROD && op == '/')
+    return deco_ratfn_div(b->ctx, l, r, x, y);
   return deco_ratfn_mul(b->ctx, l, r, x, y);
 }
 
 static int ratfn_list(builder *b, node *n, deco_ratfn *out) {
   deco_ratfn acc, x, r;
   int rc = eval_ratfn(b, n->kids, &acc);
-  if (rc) return rc;
+  if (rc)
+    return rc;
   for (node *k = n->kids->next; k; k = k->next) {
-    if ((rc = eval_ratfn(b, k, &x))) break;
-    if (n->kind == N_PROD && k->op == '/' && deco_poly_is_zero(&x.num)) rc = div_zero(b, k);
-    else rc = ratfn_op(b, n, n->kind, k->op, &r, &acc, &x);
+    if ((rc = eval_ratfn(b, k, &x)))
+      break;
+    if (n->kind == N_PROD && k->op == '/' && deco_poly_is_zero(&x.num))
+      rc = div_zero(b, k);
+    else
+      rc = ratfn_op(b, n, n->kind, k->op, &r, &acc, &x);
     deco_ratfn_clear(&x);
-    if (rc) break;
+    if (rc)
+      break;
     deco_ratfn_clear(&acc);
     acc = r;
   }
@@ -239,22 +267,29 @@ int eval_ratfn(builder *b, node *n, deco_ratfn *out) {
   memset(out, 0, sizeof *out);
   if (node_is_const(b, n)) {
     double v;
-    if ((rc = eval_real(b, n, &v))) return rc;
+    if ((rc = eval_real(b, n, &v)))
+      return rc;
     return deco_ratfn_const(b->ctx, out, v);
   }
   switch (n->kind) {
-  case N_S: return deco_ratfn_s(b->ctx, out);
+  case N_S:
+    return deco_ratfn_s(b->ctx, out);
   case N_NAME:
-    if ((rc = let_of(b, n, "only numbers, 's' and let names may appear here", &lv))) return rc;
+    if ((rc = let_of(b, n, "only numbers, 's' and let names may appear here", &lv)))
+      return rc;
     return deco_ratfn_copy(b->ctx, out, &lv->r);
   case N_NEG:
   case N_POW:
-    if ((rc = eval_ratfn(b, n->kids, &x))) return rc;
-    if (n->kind == N_NEG) rc = deco_ratfn_neg(b->ctx, node_loc(b, n), out, &x);
-    else rc = deco_ratfn_pow(b->ctx, node_loc(b, n), out, &x, (int)n->ival);
+    if ((rc = eval_ratfn(b, n->kids, &x)))
+      return rc;
+    if (n->kind == N_NEG)
+      rc = deco_ratfn_neg(b->ctx, node_loc(b, n), out, &x);
+    else
+      rc = deco_ratfn_pow(b->ctx, node_loc(b, n), out, &x, (int)n->ival);
     deco_ratfn_clear(&x);
     return rc;
-  default: return ratfn_list(b, n, out);
+  default:
+    return ratfn_list(b, n, out);
   }
 }
 
@@ -265,32 +300,92 @@ void lincomb_clear(lincomb *l) {
   memset(l, 0, sizeof *l);
 }
 
-static int same_sig(const deco_sigref *a, const deco_sigref *b) {
-  return a->kind == b->kind && a->index == b->index && a->port == b->port;
-}
-
-/* acc += k * x (terms of the same signal are merged). */
+/* acc += k * x.  Terms are appended; terms of the same signal are merged
+ * once at the end (lincomb_merge), so that a sum of many distinct signals
+ * stays linear in time. */
 static int lin_add(builder *b, const node *n, lincomb *acc, const lincomb *x, double k) {
+  if (acc->n > INT_MAX - x->n)
+    return DECO_RAISE_AT(b->ctx, DECO_ELIMIT, node_loc(b, n), "too many terms");
+  if (acc->n + x->n > acc->cap) {
+    int cap = acc->cap ? acc->cap : 4;
+    while (cap < acc->n + x->n)
+      cap = cap > INT_MAX / 2 ? acc->n + x->n : 2 * cap;
+    lterm *t = deco_realloc(b->ctx, acc->t, (size_t)cap, sizeof *t);
+    if (!t)
+      return DECO_ENOMEM;
+    acc->t = t;
+    acc->cap = cap;
+  }
   for (int i = 0; i < x->n; i++) {
-    int j = 0;
-    while (j < acc->n && !same_sig(&acc->t[j].sig, &x->t[i].sig)) j++;
-    if (j == acc->n) {
-      if (acc->n == acc->cap) {
-        int cap = acc->cap ? 2 * acc->cap : 4;
-        lterm *t = deco_realloc(b->ctx, acc->t, (size_t)cap, sizeof *t);
-        if (!t) return DECO_ENOMEM;
-        acc->t = t;
-        acc->cap = cap;
-      }
-      acc->t[j].sig = x->t[i].sig;
-      acc->t[j].c = 0.0;
-      acc->n++;
-    }
-    acc->t[j].c += k * x->t[i].c;
-    if (!isfinite(acc->t[j].c))
+    lterm *t = &acc->t[acc->n++];
+    t->sig = x->t[i].sig;
+    t->c = k * x->t[i].c;
+    if (!isfinite(t->c))
       return DECO_RAISE_AT(b->ctx, DECO_EVALUE, node_loc(b, n),
                            "coefficient is not finite (the arithmetic overflows)");
   }
+  return DECO_OK;
+}
+
+/* Orders terms by signal, then by position (so a stable merge). */
+typedef struct keyed {
+  int kind, index, port, pos, first;
+  double c;
+  deco_loc loc;
+} keyed;
+
+static int by_signal(const void *pa, const void *pb) {
+  const keyed *a = pa, *b = pb;
+  if (a->kind != b->kind)
+    return a->kind < b->kind ? -1 : 1;
+  if (a->index != b->index)
+    return a->index < b->index ? -1 : 1;
+  if (a->port != b->port)
+    return a->port < b->port ? -1 : 1;
+  return a->pos < b->pos ? -1 : a->pos > b->pos;
+}
+
+static int by_first(const void *pa, const void *pb) {
+  const keyed *a = pa, *b = pb;
+  return a->first < b->first ? -1 : a->first > b->first;
+}
+
+int lincomb_merge(builder *b, lincomb *l) {
+  if (l->n < 2)
+    return DECO_OK;
+  keyed *k = deco_alloc(b->ctx, (size_t)l->n, sizeof *k);
+  if (!k)
+    return DECO_ENOMEM;
+  for (int i = 0; i < l->n; i++) {
+    k[i].kind = l->t[i].sig.kind;
+    k[i].index = l->t[i].sig.index;
+    k[i].port = l->t[i].sig.port;
+    k[i].loc = l->t[i].sig.loc;
+    k[i].pos = i;
+    k[i].c = l->t[i].c;
+  }
+  qsort(k, (size_t)l->n, sizeof *k, by_signal);
+  /* Coefficients of one signal are added in source order; the merged term
+   * keeps the place of the signal's first appearance. */
+  int m = 0;
+  for (int i = 0; i < l->n; i++) {
+    if (m > 0 && k[m - 1].kind == k[i].kind && k[m - 1].index == k[i].index &&
+        k[m - 1].port == k[i].port) {
+      k[m - 1].c += k[i].c;
+      continue;
+    }
+    k[m] = k[i];
+    k[m].first = k[i].pos;
+    m++;
+  }
+  qsort(k, (size_t)m, sizeof *k, by_first);
+  for (int i = 0; i < m; i++) {
+    deco_sigref r = {k[i].kind, k[i].index, k[i].port, k[i].loc};
+    l->t[i].sig = r;
+    l->t[i].c = k[i].c;
+  }
+  l->n = m;
+  deco_free(k);
   return DECO_OK;
 }
 
@@ -315,8 +410,10 @@ static int lin_mul(builder *b, const node *k, int op, lincomb *acc, lincomb *x) 
   if (op == '/') {
     if (!x->is_const)
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, x->loc, "sum() cannot divide by a signal");
-    if (x->c == 0.0) return div_zero(b, k);
-    if (!acc->is_const) return lin_scale(b, k, acc, 1.0 / x->c);
+    if (x->c == 0.0)
+      return div_zero(b, k);
+    if (!acc->is_const)
+      return lin_scale(b, k, acc, 1.0 / x->c);
     acc->c /= x->c;
     if (!isfinite(acc->c))
       return DECO_RAISE_AT(b->ctx, DECO_EVALUE, node_loc(b, k),
@@ -345,17 +442,22 @@ static int lin_list(builder *b, node *n, lincomb *out) {
   int rc = eval_lincomb(b, n->kids, out);
   for (node *k = n->kids->next; k && !rc; k = k->next) {
     lincomb x;
-    if ((rc = eval_lincomb(b, k, &x))) break;
+    if ((rc = eval_lincomb(b, k, &x)))
+      break;
     if (n->kind == N_SUM) {
-      if (x.is_const) rc = constant_term(b, &x);
-      else if (out->is_const) rc = constant_term(b, out);
-      else rc = lin_add(b, k, out, &x, k->op == '+' ? 1.0 : -1.0);
+      if (x.is_const)
+        rc = constant_term(b, &x);
+      else if (out->is_const)
+        rc = constant_term(b, out);
+      else
+        rc = lin_add(b, k, out, &x, k->op == '+' ? 1.0 : -1.0);
     } else {
       rc = lin_mul(b, k, n->kind == N_PROD ? k->op : '*', out, &x);
     }
     lincomb_clear(&x);
   }
-  if (rc) lincomb_clear(out);
+  if (rc)
+    lincomb_clear(out);
   return rc;
 }
 
@@ -378,21 +480,26 @@ int eval_lincomb(builder *b, node *n, lincomb *out) {
                            "'%s' depends on s; sum() takes only constant coefficients",
                            b_name(b, n->name));
     lterm t = {{0, 0, 0, {NULL, 0, 0}}, 1.0};
-    if ((rc = resolve_sig(b, n, &t.sig))) return rc;
+    if ((rc = resolve_sig(b, n, &t.sig)))
+      return rc;
     lincomb one = {&t, 1, 1, 0, 0.0, out->loc};
     rc = lin_add(b, n, out, &one, 1.0);
-    if (rc) lincomb_clear(out);
+    if (rc)
+      lincomb_clear(out);
     return rc;
   }
   case N_NEG:
-    if ((rc = eval_lincomb(b, n->kids, out))) return rc;
-    if ((rc = lin_scale(b, n, out, -1.0))) lincomb_clear(out);
+    if ((rc = eval_lincomb(b, n->kids, out)))
+      return rc;
+    if ((rc = lin_scale(b, n, out, -1.0)))
+      lincomb_clear(out);
     return rc;
   case N_POW:
     if (n->ival != 1)
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, out->loc,
                            "sum() cannot raise a signal to a power: it must be linear");
     return eval_lincomb(b, n->kids, out);
-  default: return lin_list(b, n, out);
+  default:
+    return lin_list(b, n, out);
   }
 }

@@ -7,8 +7,8 @@
  * time and stack depth is bounded by the bracket nesting limit (the lexer
  * refuses a 257th open bracket).  The one place the recursion nests is a
  * bracket: primary -> "(" expr ")" and the matrix rules. */
-#include "lang_impl.h"
 #include "decosim/poly.h"
+#include "lang_impl.h"
 
 #include <stdio.h>
 #include <string.h>
@@ -23,7 +23,9 @@ static int starts_operand(int kind) {
   return kind == T_NUMBER || kind == T_IMAG || kind == T_NAME || kind == T_LPAREN;
 }
 
-static int ends_row(int kind) { return kind == T_ROW || kind == T_SEMI || kind == T_RBRACK; }
+static int ends_row(int kind) {
+  return kind == T_ROW || kind == T_SEMI || kind == T_RBRACK;
+}
 
 /* Raises "missing operator before X" (an operand touching the last one). */
 static node *missing_operator(parser *p, const char *what) {
@@ -35,8 +37,7 @@ static node *missing_operator(parser *p, const char *what) {
 }
 
 static node *sign_ends_row(parser *p, int line, int col, int op) {
-  DECO_RAISE_AT(p->ctx, DECO_ESYNTAX, p_loc(p, line, col),
-                "a '%c' cannot end a matrix row", op);
+  DECO_RAISE_AT(p->ctx, DECO_ESYNTAX, p_loc(p, line, col), "a '%c' cannot end a matrix row", op);
   return NULL;
 }
 
@@ -54,26 +55,35 @@ node *parse_sig(parser *p, int mode) {
     return NULL;
   }
   node *n = p_node(p, N_NAME, p->tok.line, p->tok.col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   n->name = p->tok.text;
-  if (p_advance(p, mode)) return NULL;
-  if (p->tok.kind != T_DOT) return n;
+  if (p_advance(p, mode))
+    return NULL;
+  if (p->tok.kind != T_DOT)
+    return n;
   const char *form = "a block output is written NAME.y[k], without spaces";
-  if (p->tok.ws_before) goto spaced;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
+  if (p->tok.ws_before)
+    goto spaced;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
   if (p->tok.kind != T_NAME || !span_eq(p->tok.text, "y")) {
     p_expected(p, "'y[k]' after '.' (a block output is written NAME.y[k])");
     return NULL;
   }
-  if (p->tok.ws_before) goto spaced;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
+  if (p->tok.ws_before)
+    goto spaced;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
   if (p->tok.kind != T_LBRACK) {
     p_expected(p, "'[' after '.y' (a block output is written NAME.y[k])");
     return NULL;
   }
-  if (p->tok.ws_before) goto spaced;
+  if (p->tok.ws_before)
+    goto spaced;
   token open = p->tok;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
   if (p->tok.kind != T_NUMBER || !p->tok.is_int) {
     p_expected(p, "an output number in 'y[k]'");
     return NULL;
@@ -84,8 +94,10 @@ node *parse_sig(parser *p, int mode) {
     return NULL;
   }
   n->ival = p->tok.ival;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
-  if (p_close(p, &open, T_RBRACK, "']'", mode)) return NULL;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
+  if (p_close(p, &open, T_RBRACK, "']'", mode))
+    return NULL;
   return n;
 spaced:
   DECO_RAISE_AT(p->ctx, DECO_ESYNTAX, p_loc(p, p->tok.line, p->tok.col), "unexpected space: %s",
@@ -96,20 +108,26 @@ spaced:
 /* sigrow = sig { sep sig } [ "," ] ;  sep = "," | GAP ; */
 static node *sigrow(parser *p) {
   node *row = p_node(p, N_ROW, p->tok.line, p->tok.col);
-  if (!row) return NULL;
+  if (!row)
+    return NULL;
   node **tail = &row->kids;
   for (;;) {
     node *s = parse_sig(p, LEX_NORMAL);
-    if (!s) return NULL;
+    if (!s)
+      return NULL;
     append(&tail, s);
     row->ival++;
     if (p->tok.kind == T_COMMA) {
-      if (p_advance(p, LEX_NORMAL)) return NULL;
-      if (ends_row(p->tok.kind)) return row;
+      if (p_advance(p, LEX_NORMAL))
+        return NULL;
+      if (ends_row(p->tok.kind))
+        return row;
       continue;
     }
-    if (p->tok.kind == T_NAME && p->tok.ws_before) continue;
-    if (p->tok.kind == T_NAME) return missing_operator(p, "',' or a space");
+    if (p->tok.kind == T_NAME && p->tok.ws_before)
+      continue;
+    if (p->tok.kind == T_NAME)
+      return missing_operator(p, "',' or a space");
     return row;
   }
 }
@@ -118,22 +136,29 @@ static node *sigrow(parser *p) {
 node *parse_siglist(parser *p) {
   token open = p->tok;
   node *m = p_node(p, N_MATRIX, open.line, open.col);
-  if (!m) return NULL;
+  if (!m)
+    return NULL;
   node **tail = &m->kids;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
   for (;;) {
-    if (p->tok.kind == T_RBRACK) break;
+    if (p->tok.kind == T_RBRACK)
+      break;
     if (p->tok.kind == T_SEMI || p->tok.kind == T_ROW) {
-      if (p_advance(p, LEX_NORMAL)) return NULL;
+      if (p_advance(p, LEX_NORMAL))
+        return NULL;
       continue;
     }
-    if (p->tok.kind != T_NAME) break;
+    if (p->tok.kind != T_NAME)
+      break;
     node *r = sigrow(p);
-    if (!r) return NULL;
+    if (!r)
+      return NULL;
     append(&tail, r);
     m->ival++;
   }
-  if (p_close(p, &open, T_RBRACK, "']'", LEX_NORMAL)) return NULL;
+  if (p_close(p, &open, T_RBRACK, "']'", LEX_NORMAL))
+    return NULL;
   return m;
 }
 
@@ -144,8 +169,10 @@ static node *primary(parser *p);
 /* power = primary [ "^" INT ] ;  (INT 0..1000; "^" after "^ INT" is an error) */
 static node *power(parser *p) {
   node *base = primary(p);
-  if (!base || p->tok.kind != T_CARET) return base;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
+  if (!base || p->tok.kind != T_CARET)
+    return base;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
   if (p->tok.kind != T_NUMBER || !p->tok.is_int || p->tok.ival > DECO_POLY_MAX_DEGREE) {
     DECO_RAISE_AT(p->ctx, DECO_ESYNTAX, p_loc(p, p->tok.line, p->tok.col),
                   "transfer function exponent must be an integer literal 0..%d",
@@ -153,10 +180,12 @@ static node *power(parser *p) {
     return NULL;
   }
   node *n = p_node(p, N_POW, base->line, base->col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   n->kids = base;
   n->ival = p->tok.ival;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
   if (p->tok.kind == T_CARET) {
     DECO_RAISE_AT(p->ctx, DECO_ESYNTAX, p_loc(p, p->tok.line, p->tok.col),
                   "an exponent cannot be raised again: write (x^a)^b");
@@ -173,17 +202,24 @@ static node *primary(parser *p) {
   case T_NUMBER:
   case T_IMAG:
     n = p_node(p, t.kind == T_NUMBER ? N_NUM : N_IMAG, t.line, t.col);
-    if (!n) return NULL;
+    if (!n)
+      return NULL;
     n->num = t.num;
     return p_advance(p, LEX_NORMAL) ? NULL : n;
   case T_NAME:
-    if (!span_eq(t.text, "s")) return parse_sig(p, LEX_NORMAL);
+    if (!span_eq(t.text, "s"))
+      return parse_sig(p, LEX_NORMAL);
     n = p_node(p, N_S, t.line, t.col);
     return !n || p_advance(p, LEX_NORMAL) ? NULL : n;
   case T_LPAREN:
-    if (p_advance(p, LEX_NORMAL)) return NULL;
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
     n = parse_expr(p);
-    if (!n || p_close(p, &t, T_RPAREN, "')'", LEX_NORMAL)) return NULL;
+    if (!n || p_close(p, &t, T_RPAREN, "')'", LEX_NORMAL))
+      return NULL;
+    /* A parenthesised expression starts at its '(' (errors point there). */
+    n->line = t.line;
+    n->col = t.col;
     return n;
   default:
     p_expected(p, "a number, a name or '('");
@@ -195,19 +231,24 @@ static node *primary(parser *p) {
  * never a NUMBER or IMAG: "2 3" and "s 2" are errors) */
 static node *implicit(parser *p) {
   node *first = power(p);
-  if (!first) return NULL;
+  if (!first)
+    return NULL;
   node *list = NULL, **tail = NULL;
   for (;;) {
-    if (p->tok.kind == T_NUMBER || p->tok.kind == T_IMAG) return missing_operator(p, "operator");
-    if (p->tok.kind != T_NAME && p->tok.kind != T_LPAREN) return list ? list : first;
+    if (p->tok.kind == T_NUMBER || p->tok.kind == T_IMAG)
+      return missing_operator(p, "operator");
+    if (p->tok.kind != T_NAME && p->tok.kind != T_LPAREN)
+      return list ? list : first;
     if (!list) {
       list = p_node(p, N_IMPL, first->line, first->col);
-      if (!list) return NULL;
+      if (!list)
+        return NULL;
       tail = &list->kids;
       append(&tail, first);
     }
     node *f = power(p);
-    if (!f) return NULL;
+    if (!f)
+      return NULL;
     append(&tail, f);
   }
 }
@@ -217,12 +258,15 @@ static node *unary(parser *p) {
   int neg = 0, line = p->tok.line, col = p->tok.col;
   while (p->tok.kind == T_PLUS || p->tok.kind == T_MINUS) {
     neg ^= p->tok.kind == T_MINUS;
-    if (p_advance(p, LEX_NORMAL)) return NULL;
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
   }
   node *x = implicit(p);
-  if (!x || !neg) return x;
+  if (!x || !neg)
+    return x;
   node *n = p_node(p, N_NEG, line, col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   n->kids = x;
   return n;
 }
@@ -230,17 +274,21 @@ static node *unary(parser *p) {
 /* term = unary { ( "*" | "/" ) unary } ;  (left-associative) */
 static node *term(parser *p) {
   node *first = unary(p);
-  if (!first || (p->tok.kind != T_STAR && p->tok.kind != T_SLASH)) return first;
+  if (!first || (p->tok.kind != T_STAR && p->tok.kind != T_SLASH))
+    return first;
   node *n = p_node(p, N_PROD, first->line, first->col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   node **tail = &n->kids;
   first->op = '*';
   append(&tail, first);
   while (p->tok.kind == T_STAR || p->tok.kind == T_SLASH) {
     int op = p->tok.kind == T_STAR ? '*' : '/';
-    if (p_advance(p, LEX_NORMAL)) return NULL;
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
     node *f = unary(p);
-    if (!f) return NULL;
+    if (!f)
+      return NULL;
     f->op = op;
     append(&tail, f);
   }
@@ -250,17 +298,21 @@ static node *term(parser *p) {
 /* expr = term { ( "+" | "-" ) term } ;  (+/- after a complete operand: binary) */
 node *parse_expr(parser *p) {
   node *first = term(p);
-  if (!first || (p->tok.kind != T_PLUS && p->tok.kind != T_MINUS)) return first;
+  if (!first || (p->tok.kind != T_PLUS && p->tok.kind != T_MINUS))
+    return first;
   node *n = p_node(p, N_SUM, first->line, first->col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   node **tail = &n->kids;
   first->op = '+';
   append(&tail, first);
   while (p->tok.kind == T_PLUS || p->tok.kind == T_MINUS) {
     int op = p->tok.kind == T_PLUS ? '+' : '-';
-    if (p_advance(p, LEX_NORMAL)) return NULL;
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
     node *t = term(p);
-    if (!t) return NULL;
+    if (!t)
+      return NULL;
     t->op = op;
     append(&tail, t);
   }
@@ -276,13 +328,17 @@ static node *munary(parser *p) {
     int op = p->tok.kind == T_PLUS ? '+' : '-';
     int l = p->tok.line, c = p->tok.col;
     neg ^= op == '-';
-    if (p_advance(p, LEX_NORMAL)) return NULL;
-    if (ends_row(p->tok.kind)) return sign_ends_row(p, l, c, op);
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
+    if (ends_row(p->tok.kind))
+      return sign_ends_row(p, l, c, op);
   }
   node *x = power(p);
-  if (!x || !neg) return x;
+  if (!x || !neg)
+    return x;
   node *n = p_node(p, N_NEG, line, col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   n->kids = x;
   return n;
 }
@@ -290,17 +346,21 @@ static node *munary(parser *p) {
 /* mterm = munary { ( "*" | "/" ) munary } ; */
 static node *mterm(parser *p) {
   node *first = munary(p);
-  if (!first || (p->tok.kind != T_STAR && p->tok.kind != T_SLASH)) return first;
+  if (!first || (p->tok.kind != T_STAR && p->tok.kind != T_SLASH))
+    return first;
   node *n = p_node(p, N_PROD, first->line, first->col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   node **tail = &n->kids;
   first->op = '*';
   append(&tail, first);
   while (p->tok.kind == T_STAR || p->tok.kind == T_SLASH) {
     int op = p->tok.kind == T_STAR ? '*' : '/';
-    if (p_advance(p, LEX_NORMAL)) return NULL;
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
     node *f = munary(p);
-    if (!f) return NULL;
+    if (!f)
+      return NULL;
     f->op = op;
     append(&tail, f);
   }
@@ -319,17 +379,21 @@ static node *melem(parser *p) {
   if (!first || (p->tok.kind != T_PLUS && p->tok.kind != T_MINUS) || is_gap_sign(&p->tok))
     return first;
   node *n = p_node(p, N_SUM, first->line, first->col);
-  if (!n) return NULL;
+  if (!n)
+    return NULL;
   node **tail = &n->kids;
   first->op = '+';
   append(&tail, first);
   while ((p->tok.kind == T_PLUS || p->tok.kind == T_MINUS) && !is_gap_sign(&p->tok)) {
     int op = p->tok.kind == T_PLUS ? '+' : '-';
     int l = p->tok.line, c = p->tok.col;
-    if (p_advance(p, LEX_NORMAL)) return NULL;
-    if (ends_row(p->tok.kind)) return sign_ends_row(p, l, c, op);
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
+    if (ends_row(p->tok.kind))
+      return sign_ends_row(p, l, c, op);
     node *t = mterm(p);
-    if (!t) return NULL;
+    if (!t)
+      return NULL;
     t->op = op;
     append(&tail, t);
   }
@@ -345,24 +409,31 @@ static node *missing_element(parser *p) {
 /* row = melem { sep melem } [ "," ] ;  sep = "," | GAP ; */
 static node *row(parser *p) {
   node *r = p_node(p, N_ROW, p->tok.line, p->tok.col);
-  if (!r) return NULL;
+  if (!r)
+    return NULL;
   node **tail = &r->kids;
   for (;;) {
-    if (p->tok.kind == T_COMMA) return missing_element(p);
+    if (p->tok.kind == T_COMMA)
+      return missing_element(p);
     node *e = melem(p);
-    if (!e) return NULL;
+    if (!e)
+      return NULL;
     append(&tail, e);
     r->ival++;
     if (p->tok.kind == T_COMMA) {
-      if (p_advance(p, LEX_NORMAL)) return NULL;
-      if (ends_row(p->tok.kind)) return r;
+      if (p_advance(p, LEX_NORMAL))
+        return NULL;
+      if (ends_row(p->tok.kind))
+        return r;
       continue;
     }
     if (starts_operand(p->tok.kind)) {
-      if (!p->tok.ws_before) return missing_operator(p, "operator or separator");
+      if (!p->tok.ws_before)
+        return missing_operator(p, "operator or separator");
       continue;
     }
-    if (is_gap_sign(&p->tok)) continue;
+    if (is_gap_sign(&p->tok))
+      continue;
     return r;
   }
 }
@@ -371,24 +442,33 @@ static node *row(parser *p) {
 node *parse_matrix(parser *p) {
   token open = p->tok;
   node *m = p_node(p, N_MATRIX, open.line, open.col);
-  if (!m) return NULL;
+  if (!m)
+    return NULL;
   node **tail = &m->kids;
-  if (p_advance(p, LEX_NORMAL)) return NULL;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
   for (;;) {
     int k = p->tok.kind;
-    if (k == T_RBRACK) break;
+    if (k == T_RBRACK)
+      break;
     if (k == T_SEMI || k == T_ROW) {
-      if (p_advance(p, LEX_NORMAL)) return NULL;
+      if (p_advance(p, LEX_NORMAL))
+        return NULL;
       continue;
     }
-    if (k == T_COMMA) return missing_element(p);
-    if (!starts_operand(k) && k != T_PLUS && k != T_MINUS) break;
+    if (k == T_COMMA)
+      return missing_element(p);
+    if (!starts_operand(k) && k != T_PLUS && k != T_MINUS)
+      break;
     node *r = row(p);
-    if (!r) return NULL;
+    if (!r)
+      return NULL;
     append(&tail, r);
     m->ival++;
-    if (!ends_row(p->tok.kind)) break;
+    if (!ends_row(p->tok.kind))
+      break;
   }
-  if (p_close(p, &open, T_RBRACK, "']'", LEX_NORMAL)) return NULL;
+  if (p_close(p, &open, T_RBRACK, "']'", LEX_NORMAL))
+    return NULL;
   return m;
 }

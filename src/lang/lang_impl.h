@@ -67,10 +67,10 @@ enum lex_mode {
 typedef struct token {
   int kind;
   int line, col;
-  span text;              /* the token's bytes (STRING, UNIT: the content) */
-  double num;             /* NUMBER, IMAG */
-  int is_int;             /* NUMBER spelled with digits only */
-  long ival;              /* its value, saturated at INT_SAT */
+  span text;               /* the token's bytes (STRING, UNIT: the content) */
+  double num;              /* NUMBER, IMAG */
+  int is_int;              /* NUMBER spelled with digits only */
+  long ival;               /* its value, saturated at INT_SAT */
   unsigned char ws_before; /* whitespace or a comment right before the token */
   unsigned char ws_after;  /* the byte after it is a space, TAB, '#', line end or EOF */
 } token;
@@ -85,7 +85,7 @@ typedef struct lexer {
   size_t len, pos;
   int line;
   size_t line_start;
-  int eof_line, eof_col; /* where EOF is reported: after the last line's text */
+  int eof_line, eof_col;              /* where EOF is reported: after the last line's text */
   char brackets[DECO_LANG_MAX_DEPTH]; /* '(' or '[' for each open bracket */
   int depth;
   char *scratch; /* NUL-terminated copy of a number for strtod */
@@ -135,9 +135,9 @@ typedef struct node {
   int op;        /* the operator before this node in its parent's list */
   struct node *kids, *next;
   double num;
-  long ival;   /* N_POW exponent, N_NAME port (0: none), N_MATRIX/N_ROW count */
-  span name;   /* N_NAME */
-  int cst;     /* evaluator's memo: 0 unknown, 1 constant, 2 depends on s */
+  long ival; /* N_POW exponent, N_NAME port (0: none), N_MATRIX/N_ROW count */
+  span name; /* N_NAME */
+  int cst;   /* evaluator's memo: 0 unknown, 1 constant, 2 not (s, a let in s, a signal) */
 } node;
 
 enum stmt_kind { S_LET = 1, S_INPUT, S_BLOCK, S_OUTPUT, S_DECOMPOSE, S_SIMULATE };
@@ -148,38 +148,38 @@ enum kw_key { KW_ZEROS, KW_POLES, KW_GAIN, KW_A, KW_B, KW_C, KW_D, KW_X0, KW_IN,
 
 typedef struct kwarg {
   int given;
-  int line, col;  /* the keyword */
-  node *val;      /* expression, matrix, sig (N_NAME) or signal list (N_MATRIX) */
-  int is_mtx;     /* mtx("file"): file, at fline:fcol */
+  int line, col; /* the keyword */
+  node *val;     /* expression, matrix, sig (N_NAME) or signal list (N_MATRIX) */
+  int is_mtx;    /* mtx("file"): file, at fline:fcol */
   span file;
   int fline, fcol;
 } kwarg;
 
 typedef struct setting {
-  int key; /* enum deco_key */
-  int line, col; /* the key */
-  node *val;     /* numeric keys */
-  span word;     /* word keys (WORD or STRING content) */
+  int key;         /* enum deco_key */
+  int line, col;   /* the key */
+  node *val;       /* numeric keys */
+  span word;       /* word keys (WORD or STRING content) */
   int vline, vcol; /* the value */
   struct setting *next;
 } setting;
 
 typedef struct stmt {
   int kind;
-  int line, col;   /* the statement keyword */
-  span name;       /* let/input/block/output name, decompose's block */
+  int line, col; /* the statement keyword */
+  span name;     /* let/input/block/output name, decompose's block */
   int nline, ncol;
   int sub;         /* enum src_kind or enum blk_kind */
   int sline, scol; /* the signal or block type word */
   node *arg[3];    /* positional: signal arguments; tf/gain/sum expression in arg[0] */
   int nargs;
-  kwarg kw[KW_N];  /* zpk/ss keywords; kw[KW_IN] for tf and gain too */
+  kwarg kw[KW_N];    /* zpk/ss keywords; kw[KW_IN] for tf and gain too */
   span file, column; /* table("file"[, column = "name"]) */
   int has_column;
   int fline, fcol, cline, ccol;
-  span unit;       /* output unit text (trimmed) */
+  span unit; /* output unit text (trimmed) */
   int has_unit;
-  long nparts;     /* decompose ... into nparts */
+  long nparts; /* decompose ... into nparts */
   int pline, pcol;
   setting *settings;
   struct stmt *next;
@@ -236,9 +236,9 @@ enum sym_kind { SYM_LET = 1, SYM_INPUT, SYM_BLOCK };
 
 typedef struct sym {
   span name;
-  int kind;   /* enum sym_kind */
-  int index;  /* let number, or the model's input or block index */
-  stmt *st;   /* the declaring statement */
+  int kind;  /* enum sym_kind */
+  int index; /* let number, or the model's input or block index */
+  stmt *st;  /* the declaring statement */
 } sym;
 
 /* A name table: open addressing over indices into an array of entries. */
@@ -251,11 +251,11 @@ enum let_state { LET_TODO = 0, LET_ACTIVE, LET_DONE };
 
 typedef struct letval {
   stmt *st;
-  int state;     /* for the cycle search */
-  int done;      /* evaluated */
-  int is_const;  /* no s, only constant lets: the value is c */
+  int state;    /* for the cycle search */
+  int done;     /* evaluated */
+  int is_const; /* no s, only constant lets: the value is c */
   double c;
-  deco_ratfn r;  /* otherwise the rational function */
+  deco_ratfn r;   /* otherwise the rational function */
   int dep0, dep1; /* its references to other lets: deps[dep0 .. dep1) */
 } letval;
 
@@ -266,18 +266,18 @@ typedef struct builder {
   ast t;
   sym *syms;
   int nsyms;
-  symtab names;    /* let, input and block names */
-  stmt **outs;     /* output statements, for their own namespace */
+  symtab names; /* let, input and block names */
+  stmt **outs;  /* output statements, for their own namespace */
   int nouts;
   symtab outnames;
   letval *lets;
   int nlets;
-  int *deps;       /* let numbers referenced by each let, see letval */
+  int *deps; /* let numbers referenced by each let, see letval */
   int ndeps, cap_deps;
   deco_model *m;
   deco_env *env;
   deco_settings set;
-  deco_loc keyloc[DECO_NKEYS]; /* where each simulate key was first given */
+  deco_loc keyloc[DECO_NKEYS];       /* where each simulate key was first given */
   char name[DECO_LANG_MAX_NAME + 1]; /* a NUL-terminated copy of a span */
 } builder;
 
@@ -317,6 +317,9 @@ typedef struct lincomb {
   deco_loc loc; /* where the expression starts */
 } lincomb;
 void lincomb_clear(lincomb *l);
+/* Merges the terms of one signal (coefficients added in source order), in
+ * the order of each signal's first appearance. */
+int lincomb_merge(builder *b, lincomb *l);
 /* Evaluates sum()'s argument: signals with constant coefficients. */
 int eval_lincomb(builder *b, node *n, lincomb *out);
 /* The signal a N_NAME node refers to (an input, or a block's output). */

@@ -37,7 +37,8 @@ void lex_init(lexer *lx, deco_ctx *ctx, const char *path, const char *buf, size_
   lx->eof_col = 1;
   /* A leading UTF-8 byte order mark is skipped; columns still count its
    * bytes, so that every column is a byte offset in its line. */
-  if (lx->len >= 3 && memcmp(lx->buf, "\xEF\xBB\xBF", 3) == 0) lx->pos = 3;
+  if (lx->len >= 3 && memcmp(lx->buf, "\xEF\xBB\xBF", 3) == 0)
+    lx->pos = 3;
 }
 
 void lex_free(lexer *lx) {
@@ -45,7 +46,9 @@ void lex_free(lexer *lx) {
   lx->scratch = NULL;
 }
 
-static int col_at(const lexer *lx, size_t pos) { return (int)(pos - lx->line_start) + 1; }
+static int col_at(const lexer *lx, size_t pos) {
+  return (int)(pos - lx->line_start) + 1;
+}
 
 static deco_loc loc_at(const lexer *lx, size_t pos) {
   deco_loc l = {lx->path, lx->line, col_at(lx, pos)};
@@ -56,9 +59,15 @@ static int peekc(const lexer *lx, size_t pos) {
   return pos < lx->len ? (unsigned char)lx->buf[pos] : -1;
 }
 
-static int is_alpha(int c) { return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_'; }
-static int is_digit(int c) { return c >= '0' && c <= '9'; }
-static int is_alnum(int c) { return is_alpha(c) || is_digit(c); }
+static int is_alpha(int c) {
+  return (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || c == '_';
+}
+static int is_digit(int c) {
+  return c >= '0' && c <= '9';
+}
+static int is_alnum(int c) {
+  return is_alpha(c) || is_digit(c);
+}
 
 /* Length of the well-formed UTF-8 sequence at pos, or 0.  The ranges are the
  * Unicode Standard's Table 3-7 (no overlong forms, no surrogates, nothing
@@ -67,17 +76,27 @@ static size_t utf8_len(const lexer *lx, size_t pos) {
   const unsigned char *p = (const unsigned char *)lx->buf + pos;
   size_t avail = lx->len - pos, n;
   unsigned char c = p[0], lo = 0x80, hi = 0xBF;
-  if (c >= 0xC2 && c <= 0xDF) n = 2;
-  else if (c >= 0xE0 && c <= 0xEF) n = 3;
-  else if (c >= 0xF0 && c <= 0xF4) n = 4;
-  else return 0;
-  if (c == 0xE0) lo = 0xA0;
-  if (c == 0xED) hi = 0x9F;
-  if (c == 0xF0) lo = 0x90;
-  if (c == 0xF4) hi = 0x8F;
-  if (avail < n || p[1] < lo || p[1] > hi) return 0;
+  if (c >= 0xC2 && c <= 0xDF)
+    n = 2;
+  else if (c >= 0xE0 && c <= 0xEF)
+    n = 3;
+  else if (c >= 0xF0 && c <= 0xF4)
+    n = 4;
+  else
+    return 0;
+  if (c == 0xE0)
+    lo = 0xA0;
+  if (c == 0xED)
+    hi = 0x9F;
+  if (c == 0xF0)
+    lo = 0x90;
+  if (c == 0xF4)
+    hi = 0x8F;
+  if (avail < n || p[1] < lo || p[1] > hi)
+    return 0;
   for (size_t i = 2; i < n; i++)
-    if (p[i] < 0x80 || p[i] > 0xBF) return 0;
+    if (p[i] < 0x80 || p[i] > 0xBF)
+      return 0;
   return n;
 }
 
@@ -86,7 +105,8 @@ static size_t utf8_len(const lexer *lx, size_t pos) {
 static int bad_byte(lexer *lx, size_t pos) {
   int c = peekc(lx, pos);
   deco_loc at = loc_at(lx, pos);
-  if (c == 0) return DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, at, "NUL byte in the model text");
+  if (c == 0)
+    return DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, at, "NUL byte in the model text");
   if (c == '\r')
     return DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, at, "carriage return not followed by a line feed");
   if (c < 0x20 || c == 0x7F)
@@ -104,12 +124,16 @@ static int bad_byte(lexer *lx, size_t pos) {
  * end or the end of the buffer, and -1 (raised) for a bad byte. */
 static long text_byte(lexer *lx, size_t pos) {
   int c = peekc(lx, pos);
-  if (c < 0 || c == '\n') return 0;
-  if (c == '\r' && peekc(lx, pos + 1) == '\n') return 0;
-  if (c == '\t' || (c >= 0x20 && c < 0x7F)) return 1;
+  if (c < 0 || c == '\n')
+    return 0;
+  if (c == '\r' && peekc(lx, pos + 1) == '\n')
+    return 0;
+  if (c == '\t' || (c >= 0x20 && c < 0x7F))
+    return 1;
   if (c >= 0x80) {
     size_t n = utf8_len(lx, pos);
-    if (n) return (long)n;
+    if (n)
+      return (long)n;
   }
   bad_byte(lx, pos);
   return -1;
@@ -119,8 +143,10 @@ static long text_byte(lexer *lx, size_t pos) {
 static int skip_comment(lexer *lx) {
   for (;;) {
     long n = text_byte(lx, lx->pos);
-    if (n < 0) return DECO_ESYNTAX;
-    if (n == 0) return DECO_OK;
+    if (n < 0)
+      return DECO_ESYNTAX;
+    if (n == 0)
+      return DECO_OK;
     lx->pos += (size_t)n;
   }
 }
@@ -139,7 +165,9 @@ static int is_newline(const lexer *lx, size_t pos) {
   return c == '\n' || (c == '\r' && peekc(lx, pos + 1) == '\n');
 }
 
-static int innermost(const lexer *lx) { return lx->depth ? lx->brackets[lx->depth - 1] : 0; }
+static int innermost(const lexer *lx) {
+  return lx->depth ? lx->brackets[lx->depth - 1] : 0;
+}
 
 /* Skips blanks and comments, and line ends inside '('.  Sets *ws when
  * anything was skipped. */
@@ -149,7 +177,8 @@ static int skip_space(lexer *lx, unsigned char *ws) {
     if (c == ' ' || c == '\t') {
       lx->pos++;
     } else if (c == '#') {
-      if (skip_comment(lx)) return DECO_ESYNTAX;
+      if (skip_comment(lx))
+        return DECO_ESYNTAX;
     } else if (is_newline(lx, lx->pos) && innermost(lx) == '(') {
       take_newline(lx);
     } else {
@@ -180,7 +209,8 @@ static token error_token(void) {
 /* NAME = ( letter | "_" ) { letter | digit | "_" } ; at most 255 bytes. */
 static token lex_name(lexer *lx) {
   size_t start = lx->pos;
-  while (is_alnum(peekc(lx, lx->pos))) lx->pos++;
+  while (is_alnum(peekc(lx, lx->pos)))
+    lx->pos++;
   if (lx->pos - start > DECO_LANG_MAX_NAME) {
     DECO_RAISE_AT(lx->ctx, DECO_ELIMIT, loc_at(lx, start),
                   "name '%.16s...' is %zu bytes long; the limit is %d", lx->buf + start,
@@ -193,7 +223,8 @@ static token lex_name(lexer *lx) {
 /* WORD = ( letter | "_" ) { letter | digit | "_" | "-" } ; (word mode only) */
 static token lex_word(lexer *lx) {
   size_t start = lx->pos;
-  while (is_alnum(peekc(lx, lx->pos)) || peekc(lx, lx->pos) == '-') lx->pos++;
+  while (is_alnum(peekc(lx, lx->pos)) || peekc(lx, lx->pos) == '-')
+    lx->pos++;
   if (lx->pos - start > DECO_LANG_MAX_NAME) {
     DECO_RAISE_AT(lx->ctx, DECO_ELIMIT, loc_at(lx, start),
                   "word '%.16s...' is %zu bytes long; the limit is %d", lx->buf + start,
@@ -208,7 +239,8 @@ static long int_value(const char *p, size_t n) {
   long v = 0;
   for (size_t i = 0; i < n; i++) {
     v = v * 10 + (p[i] - '0');
-    if (v >= INT_SAT) return INT_SAT;
+    if (v >= INT_SAT)
+      return INT_SAT;
   }
   return v;
 }
@@ -220,7 +252,8 @@ static int number_value(lexer *lx, size_t start, size_t end, double *v) {
   if (n + 1 > lx->scratch_cap) {
     size_t cap = n + 1 < 64 ? 64 : n + 1;
     char *p = deco_realloc(lx->ctx, lx->scratch, cap, 1);
-    if (!p) return DECO_ENOMEM;
+    if (!p)
+      return DECO_ENOMEM;
     lx->scratch = p;
     lx->scratch_cap = cap;
   }
@@ -243,20 +276,24 @@ static int number_value(lexer *lx, size_t start, size_t end, double *v) {
 static token lex_number(lexer *lx) {
   size_t start = lx->pos;
   int only_digits = 1;
-  while (is_digit(peekc(lx, lx->pos))) lx->pos++;
+  while (is_digit(peekc(lx, lx->pos)))
+    lx->pos++;
   if (peekc(lx, lx->pos) == '.') {
     only_digits = 0;
     lx->pos++;
-    while (is_digit(peekc(lx, lx->pos))) lx->pos++;
+    while (is_digit(peekc(lx, lx->pos)))
+      lx->pos++;
   }
   int e = peekc(lx, lx->pos);
   if (e == 'e' || e == 'E') {
     size_t q = lx->pos + 1;
-    if (peekc(lx, q) == '+' || peekc(lx, q) == '-') q++;
+    if (peekc(lx, q) == '+' || peekc(lx, q) == '-')
+      q++;
     if (is_digit(peekc(lx, q))) {
       only_digits = 0;
       lx->pos = q;
-      while (is_digit(peekc(lx, lx->pos))) lx->pos++;
+      while (is_digit(peekc(lx, lx->pos)))
+        lx->pos++;
     }
   }
   size_t end = lx->pos;
@@ -266,7 +303,8 @@ static token lex_number(lexer *lx) {
     return error_token();
   }
   double v;
-  if (number_value(lx, start, end, &v)) return error_token();
+  if (number_value(lx, start, end, &v))
+    return error_token();
   int kind = T_NUMBER;
   if (peekc(lx, lx->pos) == 'j' && !is_alnum(peekc(lx, lx->pos + 1))) {
     kind = T_IMAG;
@@ -275,7 +313,8 @@ static token lex_number(lexer *lx) {
   token t = make(lx, kind, start, lx->pos);
   t.num = v;
   t.is_int = kind == T_NUMBER && only_digits;
-  if (t.is_int) t.ival = int_value(lx->buf + start, end - start);
+  if (t.is_int)
+    t.ival = int_value(lx->buf + start, end - start);
   return t;
 }
 
@@ -284,9 +323,11 @@ static token lex_string(lexer *lx) {
   size_t start = lx->pos;
   lx->pos++;
   for (;;) {
-    if (peekc(lx, lx->pos) == '"') break;
+    if (peekc(lx, lx->pos) == '"')
+      break;
     long n = text_byte(lx, lx->pos);
-    if (n < 0) return error_token();
+    if (n < 0)
+      return error_token();
     if (n == 0) {
       DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, loc_at(lx, start),
                     "string is not closed before the end of the line");
@@ -307,9 +348,11 @@ static token lex_unit(lexer *lx) {
   size_t start = lx->pos;
   lx->pos++;
   for (;;) {
-    if (peekc(lx, lx->pos) == ']') break;
+    if (peekc(lx, lx->pos) == ']')
+      break;
     long n = text_byte(lx, lx->pos);
-    if (n < 0) return error_token();
+    if (n < 0)
+      return error_token();
     if (n == 0) {
       DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, loc_at(lx, start),
                     "unit is not closed: expected ']' before the end of the line");
@@ -318,8 +361,10 @@ static token lex_unit(lexer *lx) {
     lx->pos += (size_t)n;
   }
   size_t a = start + 1, b = lx->pos;
-  while (a < b && (lx->buf[a] == ' ' || lx->buf[a] == '\t')) a++;
-  while (b > a && (lx->buf[b - 1] == ' ' || lx->buf[b - 1] == '\t')) b--;
+  while (a < b && (lx->buf[a] == ' ' || lx->buf[a] == '\t'))
+    a++;
+  while (b > a && (lx->buf[b - 1] == ' ' || lx->buf[b - 1] == '\t'))
+    b--;
   token t = make(lx, T_UNIT, start, lx->pos + 1);
   t.text.p = lx->buf + a;
   t.text.n = b - a;
@@ -339,7 +384,8 @@ static token open_bracket(lexer *lx, int kind, char c) {
 }
 
 static token close_bracket(lexer *lx, int kind) {
-  if (lx->depth > 0) lx->depth--;
+  if (lx->depth > 0)
+    lx->depth--;
   lx->pos++;
   return make(lx, kind, lx->pos - 1, lx->pos);
 }
@@ -364,29 +410,46 @@ static token lex_end(lexer *lx) {
 
 static int single_kind(int c) {
   switch (c) {
-  case ',': return T_COMMA;
-  case ';': return T_SEMI;
-  case '=': return T_EQ;
-  case '+': return T_PLUS;
-  case '-': return T_MINUS;
-  case '*': return T_STAR;
-  case '/': return T_SLASH;
-  case '^': return T_CARET;
-  default: return -1;
+  case ',':
+    return T_COMMA;
+  case ';':
+    return T_SEMI;
+  case '=':
+    return T_EQ;
+  case '+':
+    return T_PLUS;
+  case '-':
+    return T_MINUS;
+  case '*':
+    return T_STAR;
+  case '/':
+    return T_SLASH;
+  case '^':
+    return T_CARET;
+  default:
+    return -1;
   }
 }
 
 /* One token in normal mode, after the blanks. */
 static token lex_normal(lexer *lx) {
   int c = peekc(lx, lx->pos);
-  if (c < 0 || is_newline(lx, lx->pos)) return lex_end(lx);
-  if (is_alpha(c)) return lex_name(lx);
-  if (is_digit(c) || (c == '.' && is_digit(peekc(lx, lx->pos + 1)))) return lex_number(lx);
-  if (c == '"') return lex_string(lx);
-  if (c == '(') return open_bracket(lx, T_LPAREN, '(');
-  if (c == '[') return open_bracket(lx, T_LBRACK, '[');
-  if (c == ')') return close_bracket(lx, T_RPAREN);
-  if (c == ']') return close_bracket(lx, T_RBRACK);
+  if (c < 0 || is_newline(lx, lx->pos))
+    return lex_end(lx);
+  if (is_alpha(c))
+    return lex_name(lx);
+  if (is_digit(c) || (c == '.' && is_digit(peekc(lx, lx->pos + 1))))
+    return lex_number(lx);
+  if (c == '"')
+    return lex_string(lx);
+  if (c == '(')
+    return open_bracket(lx, T_LPAREN, '(');
+  if (c == '[')
+    return open_bracket(lx, T_LBRACK, '[');
+  if (c == ')')
+    return close_bracket(lx, T_RPAREN);
+  if (c == ']')
+    return close_bracket(lx, T_RBRACK);
   if (c == '.') {
     lx->pos++;
     return make(lx, T_DOT, lx->pos - 1, lx->pos);
@@ -402,13 +465,18 @@ static token lex_normal(lexer *lx) {
 
 token lex_next(lexer *lx, int mode) {
   unsigned char ws = 0;
-  if (skip_space(lx, &ws)) return error_token();
+  if (skip_space(lx, &ws))
+    return error_token();
   token t;
   int c = peekc(lx, lx->pos);
-  if (mode == LEX_WORD && is_alpha(c)) t = lex_word(lx);
-  else if (mode == LEX_UNIT && c == '[') t = lex_unit(lx);
-  else t = lex_normal(lx);
-  if (t.kind == T_ERROR) return t;
+  if (mode == LEX_WORD && is_alpha(c))
+    t = lex_word(lx);
+  else if (mode == LEX_UNIT && c == '[')
+    t = lex_unit(lx);
+  else
+    t = lex_normal(lx);
+  if (t.kind == T_ERROR)
+    return t;
   t.ws_before = ws;
   int n = peekc(lx, lx->pos);
   t.ws_after = n < 0 || n == ' ' || n == '\t' || n == '#' || n == '\n' || n == '\r';
@@ -417,13 +485,23 @@ token lex_next(lexer *lx, int mode) {
 
 void tok_describe(const token *t, char *out, size_t n) {
   switch (t->kind) {
-  case T_EOF: snprintf(out, n, "end of file"); break;
+  case T_EOF:
+    snprintf(out, n, "end of file");
+    break;
   case T_NL:
-  case T_ROW: snprintf(out, n, "end of line"); break;
-  case T_STRING: snprintf(out, n, "a string"); break;
-  case T_UNIT: snprintf(out, n, "a unit"); break;
+  case T_ROW:
+    snprintf(out, n, "end of line");
+    break;
+  case T_STRING:
+    snprintf(out, n, "a string");
+    break;
+  case T_UNIT:
+    snprintf(out, n, "a unit");
+    break;
   default:
-    if (t->text.n > 32) snprintf(out, n, "'%.32s...'", t->text.p);
-    else snprintf(out, n, "'%.*s'", (int)t->text.n, t->text.p);
+    if (t->text.n > 32)
+      snprintf(out, n, "'%.32s...'", t->text.p);
+    else
+      snprintf(out, n, "'%.*s'", (int)t->text.n, t->text.p);
   }
 }

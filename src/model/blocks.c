@@ -12,7 +12,9 @@
  * are taken as a pair. */
 #define CONJ_RTOL 1e-12
 
-static const char *plural(int n) { return n == 1 ? "" : "s"; }
+static const char *plural(int n) {
+  return n == 1 ? "" : "s";
+}
 
 /* Undoes a partly built definition. */
 static void undo(deco_mblock *b) {
@@ -29,10 +31,12 @@ static void undo(deco_mblock *b) {
 /* Copies nin signals into b->in. */
 static int copy_sigs(deco_ctx *ctx, deco_model *m, deco_mblock *b, int nin,
                      const deco_sigref *sig) {
-  if (!(b->in = deco_alloc(ctx, (size_t)nin, sizeof(deco_sigref)))) return DECO_ENOMEM;
+  if (!(b->in = deco_alloc(ctx, (size_t)nin, sizeof(deco_sigref))))
+    return DECO_ENOMEM;
   for (int i = 0; i < nin; i++) {
     int st = deco_model_copy_sig(ctx, m, &b->in[i], &sig[i]);
-    if (st) return st;
+    if (st)
+      return st;
   }
   return DECO_OK;
 }
@@ -40,7 +44,8 @@ static int copy_sigs(deco_ctx *ctx, deco_model *m, deco_mblock *b, int nin,
 /* Interns the definition's loc and records the block as defined. */
 static int commit(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc, int kind) {
   int st = deco_model_intern(ctx, m, &loc);
-  if (st) return st;
+  if (st)
+    return st;
   b->def = loc;
   b->kind = kind;
   return DECO_OK;
@@ -49,7 +54,8 @@ static int commit(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc, in
 /* ---- tf ---- */
 
 static int trimmed(const double *c, int deg) {
-  while (deg > 0 && c[deg] == 0.0) deg--;
+  while (deg > 0 && c[deg] == 0.0)
+    deg--;
   return deg;
 }
 
@@ -69,7 +75,8 @@ static int normalise(deco_ctx *ctx, deco_loc loc, const double *num, int nd, con
   tf->n = n;
   tf->a = deco_alloc(ctx, (size_t)n, sizeof(double));
   tf->b = tf->a ? deco_alloc(ctx, (size_t)n, sizeof(double)) : NULL;
-  if (!tf->b) return DECO_ENOMEM;
+  if (!tf->b)
+    return DECO_ENOMEM;
   tf->d = nd == n ? num[n] / lead : 0.0;
   int finite = isfinite(tf->d);
   for (int i = 0; i < n; i++) {
@@ -84,12 +91,13 @@ static int normalise(deco_ctx *ctx, deco_loc loc, const double *num, int nd, con
 }
 
 /* The common path of tf and zpk. */
-static int define_tf(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc,
-                     const double *num, int nd, const double *den, int dd, deco_sigref in,
-                     int kind) {
+static int define_tf(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc, const double *num,
+                     int nd, const double *den, int dd, deco_sigref in, int kind) {
   int st;
-  if ((st = check_coefs(ctx, loc, num, nd, "numerator"))) return st;
-  if ((st = check_coefs(ctx, loc, den, dd, "denominator"))) return st;
+  if ((st = check_coefs(ctx, loc, num, nd, "numerator")))
+    return st;
+  if ((st = check_coefs(ctx, loc, den, dd, "denominator")))
+    return st;
   nd = trimmed(num, nd);
   dd = trimmed(den, dd);
   if (dd == 0 && den[0] == 0.0)
@@ -100,11 +108,14 @@ static int define_tf(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc,
                          "degree %d",
                          nd, dd);
   if (dd > DECO_POLY_MAX_DEGREE)
-    return DECO_RAISE_AT(ctx, DECO_ELIMIT, loc, "denominator degree %d exceeds the limit of %d",
-                         dd, DECO_POLY_MAX_DEGREE);
-  if ((st = normalise(ctx, loc, num, nd, den, dd, &b->tf))) return st;
-  if ((st = deco_realize_tf(ctx, &b->tf, &b->lti))) return st;
-  if ((st = copy_sigs(ctx, m, b, 1, &in))) return st;
+    return DECO_RAISE_AT(ctx, DECO_ELIMIT, loc, "denominator degree %d exceeds the limit of %d", dd,
+                         DECO_POLY_MAX_DEGREE);
+  if ((st = normalise(ctx, loc, num, nd, den, dd, &b->tf)))
+    return st;
+  if ((st = deco_realize_tf(ctx, &b->tf, &b->lti)))
+    return st;
+  if ((st = copy_sigs(ctx, m, b, 1, &in)))
+    return st;
   return commit(ctx, m, b, loc, kind);
 }
 
@@ -112,11 +123,13 @@ int deco_model_set_tf(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, con
                       int num_deg, const double *den, int den_deg, deco_sigref in) {
   deco_mblock *b;
   int st = deco_model_begin_set(ctx, m, block, loc, &b);
-  if (st) return st;
+  if (st)
+    return st;
   if (!num || !den || num_deg < 0 || den_deg < 0)
     return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "tf needs a numerator and a denominator");
   st = define_tf(ctx, m, b, loc, num, num_deg, den, den_deg, in, DECO_BLOCK_TF);
-  if (st) undo(b);
+  if (st)
+    undo(b);
   return st;
 }
 
@@ -126,15 +139,18 @@ int deco_model_set_tf(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, con
  * the conjugate for the first of a pair, -1 for a real value and -2 for the
  * second of a pair.  Each value takes the nearest unpaired conjugate within
  * CONJ_RTOL |z|. */
-static int pair_conjugates(deco_ctx *ctx, deco_loc loc, const double *re, const double *im,
-                           int n, const char *what, int *partner) {
-  for (int i = 0; i < n; i++) partner[i] = im[i] == 0.0 ? -1 : -3;
+static int pair_conjugates(deco_ctx *ctx, deco_loc loc, const double *re, const double *im, int n,
+                           const char *what, int *partner) {
+  for (int i = 0; i < n; i++)
+    partner[i] = im[i] == 0.0 ? -1 : -3;
   for (int i = 0; i < n; i++) {
-    if (partner[i] != -3) continue;
+    if (partner[i] != -3)
+      continue;
     double tol = CONJ_RTOL * hypot(re[i], im[i]), best = INFINITY;
     int bj = -1;
     for (int j = i + 1; j < n; j++) {
-      if (partner[j] != -3) continue;
+      if (partner[j] != -3)
+        continue;
       double dist = hypot(re[j] - re[i], im[j] + im[i]);
       if (dist <= tol && dist < best) {
         best = dist;
@@ -155,7 +171,8 @@ static int pair_conjugates(deco_ctx *ctx, deco_loc loc, const double *re, const 
 /* c (degree deg) times (s - r), in place; c has room for deg + 2. */
 static void mul_linear(double *c, int deg, double r) {
   c[deg + 1] = c[deg];
-  for (int i = deg; i >= 1; i--) c[i] = c[i - 1] - r * c[i];
+  for (int i = deg; i >= 1; i--)
+    c[i] = c[i - 1] - r * c[i];
   c[0] = -r * c[0];
 }
 
@@ -163,8 +180,10 @@ static void mul_linear(double *c, int deg, double r) {
 static void mul_quadratic(double *c, int deg, double p, double q) {
   for (int i = deg + 2; i >= 0; i--) {
     double v = i >= 2 ? c[i - 2] : 0.0;
-    if (i >= 1 && i - 1 <= deg) v += p * c[i - 1];
-    if (i <= deg) v += q * c[i];
+    if (i >= 1 && i - 1 <= deg)
+      v += p * c[i - 1];
+    if (i <= deg)
+      v += q * c[i];
     c[i] = v;
   }
 }
@@ -195,30 +214,38 @@ static int check_values(deco_ctx *ctx, deco_loc loc, const double *re, const dou
   return DECO_OK;
 }
 
-static int define_zpk(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc,
-                      const double *zre, const double *zim, int nz, const double *pre,
-                      const double *pim, int np, double k, deco_sigref in) {
+static int define_zpk(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc, const double *zre,
+                      const double *zim, int nz, const double *pre, const double *pim, int np,
+                      double k, deco_sigref in) {
   int st;
-  if (!isfinite(k)) return DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "zpk gain is not finite");
-  if ((st = check_values(ctx, loc, zre, zim, nz, "zero"))) return st;
-  if ((st = check_values(ctx, loc, pre, pim, np, "pole"))) return st;
+  if (!isfinite(k))
+    return DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "zpk gain is not finite");
+  if ((st = check_values(ctx, loc, zre, zim, nz, "zero")))
+    return st;
+  if ((st = check_values(ctx, loc, pre, pim, np, "pole")))
+    return st;
   if (nz > np)
     return DECO_RAISE_AT(ctx, DECO_EMODEL, loc,
                          "transfer function is improper: numerator degree %d > denominator "
                          "degree %d",
                          nz, np);
   if (np > DECO_POLY_MAX_DEGREE)
-    return DECO_RAISE_AT(ctx, DECO_ELIMIT, loc, "denominator degree %d exceeds the limit of %d",
-                         np, DECO_POLY_MAX_DEGREE);
+    return DECO_RAISE_AT(ctx, DECO_ELIMIT, loc, "denominator degree %d exceeds the limit of %d", np,
+                         DECO_POLY_MAX_DEGREE);
   int *partner = deco_alloc(ctx, (size_t)np + 1, sizeof(int));
   double *num = partner ? deco_alloc(ctx, (size_t)np + 1, sizeof(double)) : NULL;
   double *den = num ? deco_alloc(ctx, (size_t)np + 1, sizeof(double)) : NULL;
   st = den ? DECO_OK : DECO_ENOMEM;
-  if (!st) st = pair_conjugates(ctx, loc, zre, zim, nz, "zero", partner);
-  if (!st) expand(zre, zim, nz, partner, k, num);
-  if (!st) st = pair_conjugates(ctx, loc, pre, pim, np, "pole", partner);
-  if (!st) expand(pre, pim, np, partner, 1.0, den);
-  if (!st) st = define_tf(ctx, m, b, loc, num, nz, den, np, in, DECO_BLOCK_ZPK);
+  if (!st)
+    st = pair_conjugates(ctx, loc, zre, zim, nz, "zero", partner);
+  if (!st)
+    expand(zre, zim, nz, partner, k, num);
+  if (!st)
+    st = pair_conjugates(ctx, loc, pre, pim, np, "pole", partner);
+  if (!st)
+    expand(pre, pim, np, partner, 1.0, den);
+  if (!st)
+    st = define_tf(ctx, m, b, loc, num, nz, den, np, in, DECO_BLOCK_ZPK);
   deco_free(partner);
   deco_free(num);
   deco_free(den);
@@ -230,11 +257,13 @@ int deco_model_set_zpk(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, co
                        double k, deco_sigref in) {
   deco_mblock *b;
   int st = deco_model_begin_set(ctx, m, block, loc, &b);
-  if (st) return st;
+  if (st)
+    return st;
   if (nz < 0 || np < 0 || (nz > 0 && (!zre || !zim)) || (np > 0 && (!pre || !pim)))
     return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "zpk needs its zeros and poles");
   st = define_zpk(ctx, m, b, loc, zre, zim, nz, pre, pim, np, k, in);
-  if (st) undo(b);
+  if (st)
+    undo(b);
   return st;
 }
 
@@ -248,8 +277,8 @@ static int check_ss_dims(deco_ctx *ctx, const deco_ss_def *d) {
     return DECO_RAISE_AT(ctx, DECO_EMODEL, d->aloc, "A is %d-by-%d; it must be square", n,
                          d->A->cols);
   if (d->B->rows != n)
-    return DECO_RAISE_AT(ctx, DECO_EMODEL, d->bloc, "B has %d row%s but A is %d-by-%d",
-                         d->B->rows, plural(d->B->rows), n, n);
+    return DECO_RAISE_AT(ctx, DECO_EMODEL, d->bloc, "B has %d row%s but A is %d-by-%d", d->B->rows,
+                         plural(d->B->rows), n, n);
   if (d->B->cols != nin)
     return DECO_RAISE_AT(ctx, DECO_EMODEL, d->bloc,
                          "B has %d column%s but the block has %d input signal%s", d->B->cols,
@@ -258,8 +287,8 @@ static int check_ss_dims(deco_ctx *ctx, const deco_ss_def *d) {
     return DECO_RAISE_AT(ctx, DECO_EMODEL, d->cloc, "C has %d column%s but A is %d-by-%d",
                          d->C->cols, plural(d->C->cols), n, n);
   if (d->D && d->D->rows != nout)
-    return DECO_RAISE_AT(ctx, DECO_EMODEL, d->dloc, "D has %d row%s but C has %d",
-                         d->D->rows, plural(d->D->rows), nout);
+    return DECO_RAISE_AT(ctx, DECO_EMODEL, d->dloc, "D has %d row%s but C has %d", d->D->rows,
+                         plural(d->D->rows), nout);
   if (d->D && d->D->cols != nin)
     return DECO_RAISE_AT(ctx, DECO_EMODEL, d->dloc,
                          "D has %d column%s but the block has %d input signal%s", d->D->cols,
@@ -274,12 +303,18 @@ static int define_ss(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc,
                      const deco_ss_def *d) {
   deco_lti *s = &b->lti;
   int st = check_ss_dims(ctx, d);
-  if (!st) st = deco_spm_from_coo(ctx, &s->A, d->A, "A", d->aloc, DECO_MAX_STATES);
-  if (!st) st = deco_spm_from_coo(ctx, &s->B, d->B, "B", d->bloc, DECO_MAX_STATES);
-  if (!st) st = deco_spm_from_coo(ctx, &s->C, d->C, "C", d->cloc, DECO_MAX_STATES);
-  if (!st && d->D) st = deco_spm_from_coo(ctx, &s->D, d->D, "D", d->dloc, DECO_MAX_STATES);
-  if (!st && !d->D) st = deco_spm_alloc(ctx, &s->D, d->C->rows, d->nin, 0);
-  if (st) return st;
+  if (!st)
+    st = deco_spm_from_coo(ctx, &s->A, d->A, "A", d->aloc, DECO_MAX_STATES);
+  if (!st)
+    st = deco_spm_from_coo(ctx, &s->B, d->B, "B", d->bloc, DECO_MAX_STATES);
+  if (!st)
+    st = deco_spm_from_coo(ctx, &s->C, d->C, "C", d->cloc, DECO_MAX_STATES);
+  if (!st && d->D)
+    st = deco_spm_from_coo(ctx, &s->D, d->D, "D", d->dloc, DECO_MAX_STATES);
+  if (!st && !d->D)
+    st = deco_spm_alloc(ctx, &s->D, d->C->rows, d->nin, 0);
+  if (st)
+    return st;
   s->n = d->A->rows;
   s->nin = d->nin;
   s->nout = d->C->rows;
@@ -287,10 +322,12 @@ static int define_ss(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc,
     for (int i = 0; i < s->n; i++)
       if (!isfinite(d->x0[i]))
         return DECO_RAISE_AT(ctx, DECO_EVALUE, d->x0loc, "x0 entry %d is not finite", i + 1);
-    if (!(b->x0 = deco_alloc(ctx, (size_t)s->n, sizeof(double)))) return DECO_ENOMEM;
+    if (!(b->x0 = deco_alloc(ctx, (size_t)s->n, sizeof(double))))
+      return DECO_ENOMEM;
     memcpy(b->x0, d->x0, (size_t)s->n * sizeof(double));
   }
-  if ((st = copy_sigs(ctx, m, b, d->nin, d->in))) return st;
+  if ((st = copy_sigs(ctx, m, b, d->nin, d->in)))
+    return st;
   return commit(ctx, m, b, loc, DECO_BLOCK_SS);
 }
 
@@ -298,11 +335,13 @@ int deco_model_set_ss(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
                       const deco_ss_def *def) {
   deco_mblock *b;
   int st = deco_model_begin_set(ctx, m, block, loc, &b);
-  if (st) return st;
+  if (st)
+    return st;
   if (!def || !def->A || !def->B || !def->C || def->nin < 0 || (def->nin > 0 && !def->in))
     return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "ss needs A, B, C and its input signals");
   st = define_ss(ctx, m, b, loc, def);
-  if (st) undo(b);
+  if (st)
+    undo(b);
   return st;
 }
 
@@ -320,10 +359,14 @@ static int define_static(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc 
     nnz += k[j] != 0.0;
   }
   int st = deco_spm_alloc(ctx, &s->A, 0, 0, 0);
-  if (!st) st = deco_spm_alloc(ctx, &s->B, 0, n, 0);
-  if (!st) st = deco_spm_alloc(ctx, &s->C, 1, 0, 0);
-  if (!st) st = deco_spm_alloc(ctx, &s->D, 1, n, nnz);
-  if (st) return st;
+  if (!st)
+    st = deco_spm_alloc(ctx, &s->B, 0, n, 0);
+  if (!st)
+    st = deco_spm_alloc(ctx, &s->C, 1, 0, 0);
+  if (!st)
+    st = deco_spm_alloc(ctx, &s->D, 1, n, nnz);
+  if (st)
+    return st;
   for (int j = 0; j < n; j++)
     if (k[j] != 0.0) {
       s->D.col[s->D.rowptr[1]] = j;
@@ -331,7 +374,8 @@ static int define_static(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc 
     }
   s->nin = n;
   s->nout = 1;
-  if ((st = copy_sigs(ctx, m, b, n, sig))) return st;
+  if ((st = copy_sigs(ctx, m, b, n, sig)))
+    return st;
   return commit(ctx, m, b, loc, kind);
 }
 
@@ -339,9 +383,11 @@ int deco_model_set_gain(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, d
                         deco_sigref in) {
   deco_mblock *b;
   int st = deco_model_begin_set(ctx, m, block, loc, &b);
-  if (st) return st;
+  if (st)
+    return st;
   st = define_static(ctx, m, b, loc, 1, &k, &in, DECO_BLOCK_GAIN);
-  if (st) undo(b);
+  if (st)
+    undo(b);
   return st;
 }
 
@@ -349,10 +395,12 @@ int deco_model_set_sum(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, in
                        const double *coef, const deco_sigref *sig) {
   deco_mblock *b;
   int st = deco_model_begin_set(ctx, m, block, loc, &b);
-  if (st) return st;
+  if (st)
+    return st;
   if (n < 1 || !coef || !sig)
     return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "a sum needs at least one signal");
   st = define_static(ctx, m, b, loc, n, coef, sig, DECO_BLOCK_SUM);
-  if (st) undo(b);
+  if (st)
+    undo(b);
   return st;
 }

@@ -45,8 +45,8 @@ int deco_spm_finish_rows(deco_ctx *ctx, deco_spm *m);
  * finite) and builds m from it.  Errors are raised at loc naming the matrix
  * (what, e.g. "A"): DECO_ELIMIT, DECO_EMODEL for an index out of range,
  * DECO_EVALUE for a non-finite value. */
-int deco_spm_from_coo(deco_ctx *ctx, deco_spm *m, const deco_coo *c, const char *what,
-                      deco_loc loc, int max_dim);
+int deco_spm_from_coo(deco_ctx *ctx, deco_spm *m, const deco_coo *c, const char *what, deco_loc loc,
+                      int max_dim);
 /* The borrowed view of m. */
 deco_csr deco_spm_view(const deco_spm *m);
 
@@ -83,8 +83,8 @@ typedef struct deco_mblock {
   int kind;        /* enum deco_block_kind */
   deco_sigref *in; /* lti.nin signals feeding the input ports */
   deco_lti lti;
-  double *x0;      /* lti.n entries (ss only; NULL means zero) */
-  deco_tfcoef tf;  /* tf and zpk */
+  double *x0;     /* lti.n entries (ss only; NULL means zero) */
+  deco_tfcoef tf; /* tf and zpk */
 } deco_mblock;
 
 typedef struct deco_minput {
@@ -128,8 +128,7 @@ struct deco_model {
 int deco_model_intern(deco_ctx *ctx, deco_model *m, deco_loc *loc);
 /* The block about to be defined, in *out: checks the index and that it is
  * not yet defined. */
-int deco_model_begin_set(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
-                         deco_mblock **out);
+int deco_model_begin_set(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, deco_mblock **out);
 /* Checks a signal reference's form (kind, non-negative index, port 0 for an
  * input) and copies it with its loc interned.  Ranges are checked at
  * assembly, when every declaration is known. */

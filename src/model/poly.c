@@ -31,7 +31,8 @@ static int poly_new(deco_ctx *ctx, deco_poly *p, int deg) {
 /* Trims zero leading coefficients and checks that every coefficient is
  * finite (an overflow in a product shows up here).  Frees t on failure. */
 static int finish(deco_ctx *ctx, deco_loc loc, deco_poly *t) {
-  while (t->deg > 0 && t->c[t->deg] == 0.0) t->deg--;
+  while (t->deg > 0 && t->c[t->deg] == 0.0)
+    t->deg--;
   for (int i = 0; i <= t->deg; i++) {
     if (!isfinite(t->c[i])) {
       deco_poly_clear(t);
@@ -45,7 +46,8 @@ static int finish(deco_ctx *ctx, deco_loc loc, deco_poly *t) {
 /* Stores the finished temporary t in r.  When r is one of the operands its old
  * storage is released; otherwise r is taken as uninitialised. */
 static void store(deco_poly *r, deco_poly *t, const deco_poly *a, const deco_poly *b) {
-  if (r == a || r == b) deco_poly_clear(r);
+  if (r == a || r == b)
+    deco_poly_clear(r);
   *r = *t;
 }
 
@@ -61,30 +63,37 @@ static int fail(deco_poly *r, const deco_poly *a, const deco_poly *b, int status
 int deco_poly_const(deco_ctx *ctx, deco_poly *p, double v) {
   p->deg = 0;
   p->c = NULL;
-  if (!isfinite(v)) return DECO_RAISE(ctx, DECO_EVALUE, "constant %g is not finite", v);
-  if (poly_new(ctx, p, 0)) return fail(p, NULL, NULL, DECO_ENOMEM);
+  if (!isfinite(v))
+    return DECO_RAISE(ctx, DECO_EVALUE, "constant %g is not finite", v);
+  if (poly_new(ctx, p, 0))
+    return fail(p, NULL, NULL, DECO_ENOMEM);
   p->c[0] = v;
   return DECO_OK;
 }
 
 int deco_poly_s(deco_ctx *ctx, deco_poly *p) {
-  if (poly_new(ctx, p, 1)) return fail(p, NULL, NULL, DECO_ENOMEM);
+  if (poly_new(ctx, p, 1))
+    return fail(p, NULL, NULL, DECO_ENOMEM);
   p->c[1] = 1.0;
   return DECO_OK;
 }
 
 int deco_poly_copy(deco_ctx *ctx, deco_poly *dst, const deco_poly *src) {
   deco_poly t;
-  if (dst == src) return DECO_OK;
-  if (!src->c) return deco_poly_const(ctx, dst, 0.0); /* an emptied value reads as zero */
-  if (poly_new(ctx, &t, src->deg)) return fail(dst, NULL, NULL, DECO_ENOMEM);
+  if (dst == src)
+    return DECO_OK;
+  if (!src->c)
+    return deco_poly_const(ctx, dst, 0.0); /* an emptied value reads as zero */
+  if (poly_new(ctx, &t, src->deg))
+    return fail(dst, NULL, NULL, DECO_ENOMEM);
   memcpy(t.c, src->c, ((size_t)src->deg + 1) * sizeof(double));
   *dst = t;
   return DECO_OK;
 }
 
 void deco_poly_clear(deco_poly *p) {
-  if (!p) return;
+  if (!p)
+    return;
   deco_free(p->c);
   p->c = NULL;
   p->deg = 0;
@@ -96,11 +105,16 @@ static int add_signed(deco_ctx *ctx, deco_loc loc, deco_poly *r, const deco_poly
   int deg = a->deg > b->deg ? a->deg : b->deg;
   deco_poly t;
   int st = check_degree(ctx, loc, deg);
-  if (!st) st = poly_new(ctx, &t, deg);
-  if (st) return fail(r, a, b, st);
-  for (int i = 0; i <= a->deg; i++) t.c[i] = a->c[i];
-  for (int i = 0; i <= b->deg; i++) t.c[i] += sign * b->c[i];
-  if ((st = finish(ctx, loc, &t))) return fail(r, a, b, st);
+  if (!st)
+    st = poly_new(ctx, &t, deg);
+  if (st)
+    return fail(r, a, b, st);
+  for (int i = 0; i <= a->deg; i++)
+    t.c[i] = a->c[i];
+  for (int i = 0; i <= b->deg; i++)
+    t.c[i] += sign * b->c[i];
+  if ((st = finish(ctx, loc, &t)))
+    return fail(r, a, b, st);
   store(r, &t, a, b);
   return DECO_OK;
 }
@@ -120,13 +134,18 @@ int deco_poly_mul(deco_ctx *ctx, deco_loc loc, deco_poly *r, const deco_poly *a,
                   const deco_poly *b) {
   deco_poly t;
   int st = check_degree(ctx, loc, (long)a->deg + b->deg);
-  if (!st) st = poly_new(ctx, &t, a->deg + b->deg);
-  if (st) return fail(r, a, b, st);
+  if (!st)
+    st = poly_new(ctx, &t, a->deg + b->deg);
+  if (st)
+    return fail(r, a, b, st);
   for (int i = 0; i <= a->deg; i++) {
-    if (a->c[i] == 0.0) continue;
-    for (int j = 0; j <= b->deg; j++) t.c[i + j] += a->c[i] * b->c[j];
+    if (a->c[i] == 0.0)
+      continue;
+    for (int j = 0; j <= b->deg; j++)
+      t.c[i + j] += a->c[i] * b->c[j];
   }
-  if ((st = finish(ctx, loc, &t))) return fail(r, a, b, st);
+  if ((st = finish(ctx, loc, &t)))
+    return fail(r, a, b, st);
   store(r, &t, a, b);
   return DECO_OK;
 }
@@ -134,11 +153,16 @@ int deco_poly_mul(deco_ctx *ctx, deco_loc loc, deco_poly *r, const deco_poly *a,
 int deco_poly_scale(deco_ctx *ctx, deco_loc loc, deco_poly *r, const deco_poly *a, double k) {
   deco_poly t;
   int st = DECO_OK;
-  if (!isfinite(k)) st = DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "constant %g is not finite", k);
-  if (!st) st = poly_new(ctx, &t, a->deg);
-  if (st) return fail(r, a, NULL, st);
-  for (int i = 0; i <= a->deg; i++) t.c[i] = k * a->c[i];
-  if ((st = finish(ctx, loc, &t))) return fail(r, a, NULL, st);
+  if (!isfinite(k))
+    st = DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "constant %g is not finite", k);
+  if (!st)
+    st = poly_new(ctx, &t, a->deg);
+  if (st)
+    return fail(r, a, NULL, st);
+  for (int i = 0; i <= a->deg; i++)
+    t.c[i] = k * a->c[i];
+  if ((st = finish(ctx, loc, &t)))
+    return fail(r, a, NULL, st);
   store(r, &t, a, NULL);
   return DECO_OK;
 }
@@ -149,14 +173,18 @@ int deco_poly_is_zero(const deco_poly *p) {
 
 double deco_poly_eval(const deco_poly *p, double x) {
   double v = 0.0;
-  if (!p->c) return 0.0;
-  for (int i = p->deg; i >= 0; i--) v = v * x + p->c[i];
+  if (!p->c)
+    return 0.0;
+  for (int i = p->deg; i >= 0; i--)
+    v = v * x + p->c[i];
   return v;
 }
 
 /* ---- Rational functions ---- */
 
-static int is_const_poly(const deco_poly *p) { return p->deg == 0; }
+static int is_const_poly(const deco_poly *p) {
+  return p->deg == 0;
+}
 
 static void rat_empty(deco_ratfn *r) {
   r->num.deg = r->den.deg = 0;
@@ -166,7 +194,8 @@ static void rat_empty(deco_ratfn *r) {
 /* Products that underflow to zero can make a denominator vanish even when
  * neither factor does; that is a division by zero too. */
 static int check_den(deco_ctx *ctx, deco_loc loc, deco_ratfn *t) {
-  if (!deco_poly_is_zero(&t->den)) return DECO_OK;
+  if (!deco_poly_is_zero(&t->den))
+    return DECO_OK;
   deco_ratfn_clear(t);
   return DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "division by zero (the denominator is zero)");
 }
@@ -174,8 +203,10 @@ static int check_den(deco_ctx *ctx, deco_loc loc, deco_ratfn *t) {
 /* r = p * q, where a constant factor scales instead of convolving. */
 static int mul_or_scale(deco_ctx *ctx, deco_loc loc, deco_poly *r, const deco_poly *p,
                         const deco_poly *q) {
-  if (is_const_poly(q)) return deco_poly_scale(ctx, loc, r, p, q->c[0]);
-  if (is_const_poly(p)) return deco_poly_scale(ctx, loc, r, q, p->c[0]);
+  if (is_const_poly(q))
+    return deco_poly_scale(ctx, loc, r, p, q->c[0]);
+  if (is_const_poly(p))
+    return deco_poly_scale(ctx, loc, r, q, p->c[0]);
   return deco_poly_mul(ctx, loc, r, p, q);
 }
 
@@ -183,8 +214,10 @@ int deco_ratfn_const(deco_ctx *ctx, deco_ratfn *r, double v) {
   int st;
   rat_empty(r);
   st = deco_poly_const(ctx, &r->num, v);
-  if (!st) st = deco_poly_const(ctx, &r->den, 1.0);
-  if (st) deco_ratfn_clear(r);
+  if (!st)
+    st = deco_poly_const(ctx, &r->den, 1.0);
+  if (st)
+    deco_ratfn_clear(r);
   return st;
 }
 
@@ -192,18 +225,22 @@ int deco_ratfn_s(deco_ctx *ctx, deco_ratfn *r) {
   int st;
   rat_empty(r);
   st = deco_poly_s(ctx, &r->num);
-  if (!st) st = deco_poly_const(ctx, &r->den, 1.0);
-  if (st) deco_ratfn_clear(r);
+  if (!st)
+    st = deco_poly_const(ctx, &r->den, 1.0);
+  if (st)
+    deco_ratfn_clear(r);
   return st;
 }
 
 int deco_ratfn_copy(deco_ctx *ctx, deco_ratfn *dst, const deco_ratfn *src) {
   deco_ratfn t;
   int st;
-  if (dst == src) return DECO_OK;
+  if (dst == src)
+    return DECO_OK;
   rat_empty(&t);
   st = deco_poly_copy(ctx, &t.num, &src->num);
-  if (!st) st = deco_poly_copy(ctx, &t.den, &src->den);
+  if (!st)
+    st = deco_poly_copy(ctx, &t.den, &src->den);
   if (st) {
     deco_ratfn_clear(&t);
     rat_empty(dst);
@@ -214,7 +251,8 @@ int deco_ratfn_copy(deco_ctx *ctx, deco_ratfn *dst, const deco_ratfn *src) {
 }
 
 void deco_ratfn_clear(deco_ratfn *r) {
-  if (!r) return;
+  if (!r)
+    return;
   deco_poly_clear(&r->num);
   deco_poly_clear(&r->den);
 }
@@ -230,16 +268,21 @@ static int rat_add_signed(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco
   rat_empty(&t);
   if (is_const_poly(&a->den) && is_const_poly(&b->den) && a->den.c[0] == b->den.c[0]) {
     st = add_signed(ctx, loc, &t.num, &a->num, &b->num, sign);
-    if (!st) st = deco_poly_copy(ctx, &t.den, &a->den);
+    if (!st)
+      st = deco_poly_copy(ctx, &t.den, &a->den);
   } else {
     st = mul_or_scale(ctx, loc, &u, &a->num, &b->den);
-    if (!st) st = mul_or_scale(ctx, loc, &v, &b->num, &a->den);
-    if (!st) st = add_signed(ctx, loc, &t.num, &u, &v, sign);
-    if (!st) st = mul_or_scale(ctx, loc, &t.den, &a->den, &b->den);
+    if (!st)
+      st = mul_or_scale(ctx, loc, &v, &b->num, &a->den);
+    if (!st)
+      st = add_signed(ctx, loc, &t.num, &u, &v, sign);
+    if (!st)
+      st = mul_or_scale(ctx, loc, &t.den, &a->den, &b->den);
     deco_poly_clear(&u);
     deco_poly_clear(&v);
   }
-  if (!st) st = check_den(ctx, loc, &t);
+  if (!st)
+    st = check_den(ctx, loc, &t);
   if (st) {
     deco_ratfn_clear(&t);
     rat_empty(r);
@@ -266,8 +309,10 @@ static int rat_cross(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_poly
   int st;
   rat_empty(&t);
   st = mul_or_scale(ctx, loc, &t.num, pn, qn);
-  if (!st) st = mul_or_scale(ctx, loc, &t.den, pd, qd);
-  if (!st) st = check_den(ctx, loc, &t);
+  if (!st)
+    st = mul_or_scale(ctx, loc, &t.den, pd, qd);
+  if (!st)
+    st = check_den(ctx, loc, &t);
   if (st) {
     deco_ratfn_clear(&t);
     rat_empty(r);
@@ -296,7 +341,8 @@ int deco_ratfn_neg(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_ratfn 
   int st;
   rat_empty(&t);
   st = deco_poly_scale(ctx, loc, &t.num, &a->num, -1.0);
-  if (!st) st = deco_poly_copy(ctx, &t.den, &a->den);
+  if (!st)
+    st = deco_poly_copy(ctx, &t.den, &a->den);
   if (st) {
     deco_ratfn_clear(&t);
     rat_empty(r);
@@ -315,12 +361,15 @@ int deco_ratfn_pow(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_ratfn 
   int top = a->num.deg > a->den.deg ? a->num.deg : a->den.deg;
   int st;
   rat_empty(r);
-  if (k < 0) return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "negative exponent %d", k);
+  if (k < 0)
+    return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "negative exponent %d", k);
   if (k > DECO_POLY_MAX_DEGREE)
     return DECO_RAISE_AT(ctx, DECO_ELIMIT, loc, "exponent %d exceeds the limit of %d", k,
                          DECO_POLY_MAX_DEGREE);
-  if ((st = check_degree(ctx, loc, (long)top * k))) return st;
-  if ((st = deco_ratfn_const(ctx, &acc, 1.0))) return st;
+  if ((st = check_degree(ctx, loc, (long)top * k)))
+    return st;
+  if ((st = deco_ratfn_const(ctx, &acc, 1.0)))
+    return st;
   if ((st = deco_ratfn_copy(ctx, &base, a))) {
     deco_ratfn_clear(&acc);
     return st;
@@ -348,7 +397,9 @@ int deco_ratfn_pow(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_ratfn 
 }
 
 int deco_ratfn_is_const(const deco_ratfn *r, double *v) {
-  if (r->num.deg != 0 || r->den.deg != 0) return 0;
-  if (v) *v = r->num.c[0] / r->den.c[0];
+  if (r->num.deg != 0 || r->den.deg != 0)
+    return 0;
+  if (v)
+    *v = r->num.c[0] / r->den.c[0];
   return 1;
 }

@@ -13,7 +13,8 @@
 #include "model/model_impl.h"
 
 void deco_lti_clear(deco_lti *s) {
-  if (!s) return;
+  if (!s)
+    return;
   deco_spm_clear(&s->A);
   deco_spm_clear(&s->B);
   deco_spm_clear(&s->C);
@@ -23,7 +24,8 @@ void deco_lti_clear(deco_lti *s) {
 
 static size_t count_nonzero(const double *v, int n) {
   size_t k = 0;
-  for (int i = 0; i < n; i++) k += v[i] != 0.0;
+  for (int i = 0; i < n; i++)
+    k += v[i] != 0.0;
   return k;
 }
 
@@ -62,9 +64,12 @@ int deco_realize_tf(deco_ctx *ctx, const deco_tfcoef *tf, deco_lti *out) {
   out->n = n;
   out->nin = out->nout = 1;
   st = deco_spm_alloc(ctx, &out->A, n, n, n > 0 ? (size_t)(n - 1) + count_nonzero(tf->a, n) : 0);
-  if (!st) st = deco_spm_alloc(ctx, &out->B, n, 1, n > 0 ? 1 : 0);
-  if (!st) st = deco_spm_alloc(ctx, &out->C, 1, n, count_nonzero(tf->b, n));
-  if (!st) st = deco_spm_alloc(ctx, &out->D, 1, 1, tf->d != 0.0);
+  if (!st)
+    st = deco_spm_alloc(ctx, &out->B, n, 1, n > 0 ? 1 : 0);
+  if (!st)
+    st = deco_spm_alloc(ctx, &out->C, 1, n, count_nonzero(tf->b, n));
+  if (!st)
+    st = deco_spm_alloc(ctx, &out->D, 1, 1, tf->d != 0.0);
   if (st) {
     deco_lti_clear(out);
     return st;

@@ -26,7 +26,8 @@ int deco_spm_alloc(deco_ctx *ctx, deco_spm *m, int rows, int cols, size_t nnz) {
 }
 
 void deco_spm_clear(deco_spm *m) {
-  if (!m) return;
+  if (!m)
+    return;
   deco_free(m->rowptr);
   deco_free(m->col);
   deco_free(m->val);
@@ -85,8 +86,7 @@ static void insertion_sort(int *idx, double *val, size_t len) {
 
 /* One pass of a bottom-up merge sort: runs of width w from (si, sv) into
  * (di, dv), the left run winning ties (Knuth, TAOCP vol. 3, 5.2.4). */
-static void merge_pass(const int *si, const double *sv, int *di, double *dv, size_t len,
-                       size_t w) {
+static void merge_pass(const int *si, const double *sv, int *di, double *dv, size_t len, size_t w) {
   for (size_t lo = 0; lo < len; lo += 2 * w) {
     size_t mid = lo + w < len ? lo + w : len, hi = lo + 2 * w < len ? lo + 2 * w : len;
     size_t i = lo, j = mid, o = lo;
@@ -108,8 +108,10 @@ static void merge_pass(const int *si, const double *sv, int *di, double *dv, siz
 
 int deco_sort_pairs(deco_ctx *ctx, int *idx, double *val, size_t len) {
   size_t k = 1;
-  while (k < len && idx[k - 1] <= idx[k]) k++;
-  if (k >= len) return DECO_OK;
+  while (k < len && idx[k - 1] <= idx[k])
+    k++;
+  if (k >= len)
+    return DECO_OK;
   if (len <= SHORT_ROW) {
     insertion_sort(idx, val, len);
     return DECO_OK;
@@ -143,7 +145,8 @@ int deco_sort_pairs(deco_ctx *ctx, int *idx, double *val, size_t len) {
 int deco_spm_finish_rows(deco_ctx *ctx, deco_spm *m) {
   for (int r = 0; r < m->rows; r++) {
     size_t lo = m->rowptr[r];
-    if (deco_sort_pairs(ctx, m->col + lo, m->val + lo, m->rowptr[r + 1] - lo)) return DECO_ENOMEM;
+    if (deco_sort_pairs(ctx, m->col + lo, m->val + lo, m->rowptr[r + 1] - lo))
+      return DECO_ENOMEM;
   }
   merge_duplicates(m);
   return DECO_OK;
@@ -151,15 +154,19 @@ int deco_spm_finish_rows(deco_ctx *ctx, deco_spm *m) {
 
 int deco_spm_from_triplets(deco_ctx *ctx, deco_spm *m, int rows, int cols, size_t nnz,
                            const int *row, const int *col, const double *val) {
-  if (deco_spm_alloc(ctx, m, rows, cols, nnz)) return DECO_ENOMEM;
-  for (size_t k = 0; k < nnz; k++) m->rowptr[row[k] + 1]++;
-  for (int r = 0; r < rows; r++) m->rowptr[r + 1] += m->rowptr[r];
+  if (deco_spm_alloc(ctx, m, rows, cols, nnz))
+    return DECO_ENOMEM;
+  for (size_t k = 0; k < nnz; k++)
+    m->rowptr[row[k] + 1]++;
+  for (int r = 0; r < rows; r++)
+    m->rowptr[r + 1] += m->rowptr[r];
   for (size_t k = 0; k < nnz; k++) {
     size_t q = m->rowptr[row[k]]++;
     m->col[q] = col[k];
     m->val[q] = val[k];
   }
-  for (int r = rows; r > 0; r--) m->rowptr[r] = m->rowptr[r - 1];
+  for (int r = rows; r > 0; r--)
+    m->rowptr[r] = m->rowptr[r - 1];
   m->rowptr[0] = 0;
   if (deco_spm_finish_rows(ctx, m)) {
     deco_spm_clear(m);
@@ -172,17 +179,17 @@ int deco_spm_from_triplets(deco_ctx *ctx, deco_spm *m, int rows, int cols, size_
 static int check_coo(deco_ctx *ctx, const deco_coo *c, const char *what, deco_loc loc,
                      int max_dim) {
   if (c->rows < 0 || c->cols < 0)
-    return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "%s has a negative size (%d-by-%d)", what,
-                         c->rows, c->cols);
+    return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "%s has a negative size (%d-by-%d)", what, c->rows,
+                         c->cols);
   if (c->rows > max_dim || c->cols > max_dim)
     return DECO_RAISE_AT(ctx, DECO_ELIMIT, loc,
-                         "%s is %d-by-%d, beyond the limit of %d rows or columns", what,
-                         c->rows, c->cols, max_dim);
+                         "%s is %d-by-%d, beyond the limit of %d rows or columns", what, c->rows,
+                         c->cols, max_dim);
   for (size_t k = 0; k < c->nnz; k++) {
     if (c->row[k] < 0 || c->row[k] >= c->rows || c->col[k] < 0 || c->col[k] >= c->cols)
       return DECO_RAISE_AT(ctx, DECO_EMODEL, loc,
-                           "%s entry (%d, %d) is outside the %d-by-%d matrix", what,
-                           c->row[k] + 1, c->col[k] + 1, c->rows, c->cols);
+                           "%s entry (%d, %d) is outside the %d-by-%d matrix", what, c->row[k] + 1,
+                           c->col[k] + 1, c->rows, c->cols);
     if (!isfinite(c->val[k]))
       return DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "%s entry (%d, %d) is not finite", what,
                            c->row[k] + 1, c->col[k] + 1);
@@ -190,10 +197,11 @@ static int check_coo(deco_ctx *ctx, const deco_coo *c, const char *what, deco_lo
   return DECO_OK;
 }
 
-int deco_spm_from_coo(deco_ctx *ctx, deco_spm *m, const deco_coo *c, const char *what,
-                      deco_loc loc, int max_dim) {
+int deco_spm_from_coo(deco_ctx *ctx, deco_spm *m, const deco_coo *c, const char *what, deco_loc loc,
+                      int max_dim) {
   int st;
   memset(m, 0, sizeof *m);
-  if ((st = check_coo(ctx, c, what, loc, max_dim))) return st;
+  if ((st = check_coo(ctx, c, what, loc, max_dim)))
+    return st;
   return deco_spm_from_triplets(ctx, m, c->rows, c->cols, c->nnz, c->row, c->col, c->val);
 }

@@ -15,7 +15,8 @@ deco_env *deco_env_alloc(deco_ctx *ctx, int ninputs) {
     return NULL;
   }
   deco_env *env = deco_alloc(ctx, 1, sizeof *env);
-  if (!env) return NULL;
+  if (!env)
+    return NULL;
   env->n = ninputs;
   env->sig = deco_alloc(ctx, ninputs > 0 ? (size_t)ninputs : 1, sizeof *env->sig);
   if (!env->sig) {
@@ -26,14 +27,20 @@ deco_env *deco_env_alloc(deco_ctx *ctx, int ninputs) {
 }
 
 void deco_env_free(deco_env *env) {
-  if (!env) return;
-  for (int i = 0; i < env->n; i++) deco_signal_free(env->sig[i]);
+  if (!env)
+    return;
+  for (int i = 0; i < env->n; i++)
+    deco_signal_free(env->sig[i]);
   deco_free(env->sig);
   deco_free(env);
 }
 
 int deco_env_set(deco_ctx *ctx, deco_env *env, int i, deco_signal *sig) {
-  if (!sig) return DECO_RAISE(ctx, DECO_EINVAL, "environment: input %d has no signal", i);
+  /* A NULL signal is usually a constructor that failed: keep its error. */
+  if (!sig && deco_ctx_status(ctx) != DECO_OK)
+    return deco_ctx_status(ctx);
+  if (!sig)
+    return DECO_RAISE(ctx, DECO_EINVAL, "environment: input %d has no signal", i);
   if (i < 0 || i >= env->n) {
     deco_signal_free(sig);
     return DECO_RAISE(ctx, DECO_EINVAL, "environment: input %d is out of range 0..%d", i,
@@ -44,7 +51,9 @@ int deco_env_set(deco_ctx *ctx, deco_env *env, int i, deco_signal *sig) {
   return DECO_OK;
 }
 
-int deco_env_ninputs(const deco_env *env) { return env->n; }
+int deco_env_ninputs(const deco_env *env) {
+  return env->n;
+}
 
 const deco_signal *deco_env_signal(const deco_env *env, int i) {
   return i >= 0 && i < env->n ? env->sig[i] : NULL;
@@ -52,7 +61,8 @@ const deco_signal *deco_env_signal(const deco_env *env, int i) {
 
 int deco_env_complete(const deco_env *env) {
   for (int i = 0; i < env->n; i++)
-    if (!env->sig[i]) return 0;
+    if (!env->sig[i])
+      return 0;
   return 1;
 }
 
@@ -66,28 +76,34 @@ static int cmp_double(const void *a, const void *b) {
   return (x > y) - (x < y);
 }
 
-int deco_env_breakpoints(deco_ctx *ctx, const deco_env *env, double t0, double t1,
-                         double **bp, size_t *n) {
+int deco_env_breakpoints(deco_ctx *ctx, const deco_env *env, double t0, double t1, double **bp,
+                         size_t *n) {
   *bp = NULL;
   *n = 0;
   size_t total = 0;
   for (int i = 0; i < env->n; i++)
-    if (env->sig[i]) total += deco_signal_breakpoints(env->sig[i], NULL);
-  if (total == 0) return DECO_OK;
+    if (env->sig[i])
+      total += deco_signal_breakpoints(env->sig[i], NULL);
+  if (total == 0)
+    return DECO_OK;
   double *all = deco_alloc(ctx, total, sizeof *all);
-  if (!all) return DECO_ENOMEM;
+  if (!all)
+    return DECO_ENOMEM;
   size_t m = 0;
   for (int i = 0; i < env->n; i++) {
-    if (!env->sig[i]) continue;
+    if (!env->sig[i])
+      continue;
     const double *b;
     size_t nb = deco_signal_breakpoints(env->sig[i], &b);
     for (size_t j = 0; j < nb; j++)
-      if (b[j] > t0 && b[j] < t1) all[m++] = b[j];
+      if (b[j] > t0 && b[j] < t1)
+        all[m++] = b[j];
   }
   qsort(all, m, sizeof *all, cmp_double);
   size_t u = 0;
   for (size_t j = 0; j < m; j++)
-    if (u == 0 || all[j] != all[u - 1]) all[u++] = all[j];
+    if (u == 0 || all[j] != all[u - 1])
+      all[u++] = all[j];
   if (u == 0) {
     deco_free(all);
     return DECO_OK;
@@ -100,6 +116,7 @@ int deco_env_breakpoints(deco_ctx *ctx, const deco_env *env, double t0, double t
 int deco_env_exo_dim(const deco_env *env) {
   int k = 0;
   for (int i = 0; i < env->n; i++)
-    if (env->sig[i]) k += deco_signal_exo_dim(env->sig[i]);
+    if (env->sig[i])
+      k += deco_signal_exo_dim(env->sig[i]);
   return k;
 }

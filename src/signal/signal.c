@@ -14,7 +14,8 @@ static const double two_pi = 6.283185307179586476925286766559;
 
 static deco_signal *signal_new(deco_ctx *ctx, int kind) {
   deco_signal *sig = deco_alloc(ctx, 1, sizeof *sig);
-  if (!sig) return NULL;
+  if (!sig)
+    return NULL;
   sig->kind = kind;
   sig->bp = sig->edge;
   return sig;
@@ -22,7 +23,8 @@ static deco_signal *signal_new(deco_ctx *ctx, int kind) {
 
 /* Keeps the edges in (0, inf): signals start at t = 0. */
 static void add_edge(deco_signal *sig, double t) {
-  if (t > 0.0) sig->edge[sig->nbp++] = t;
+  if (t > 0.0)
+    sig->edge[sig->nbp++] = t;
 }
 
 deco_signal *deco_signal_step(deco_ctx *ctx, double amp, double t0) {
@@ -31,7 +33,8 @@ deco_signal *deco_signal_step(deco_ctx *ctx, double amp, double t0) {
     return NULL;
   }
   deco_signal *sig = signal_new(ctx, SIG_STEP);
-  if (!sig) return NULL;
+  if (!sig)
+    return NULL;
   sig->amp = amp;
   sig->t0 = t0;
   add_edge(sig, t0);
@@ -44,7 +47,8 @@ deco_signal *deco_signal_ramp(deco_ctx *ctx, double slope, double t0) {
     return NULL;
   }
   deco_signal *sig = signal_new(ctx, SIG_RAMP);
-  if (!sig) return NULL;
+  if (!sig)
+    return NULL;
   sig->amp = slope;
   sig->t0 = t0;
   add_edge(sig, t0);
@@ -59,7 +63,8 @@ deco_signal *deco_signal_sine(deco_ctx *ctx, double amp, double freq_hz, double 
     return NULL;
   }
   deco_signal *sig = signal_new(ctx, SIG_SINE);
-  if (!sig) return NULL;
+  if (!sig)
+    return NULL;
   sig->amp = amp;
   sig->omega = omega;
   sig->phase = phase_rad;
@@ -68,8 +73,8 @@ deco_signal *deco_signal_sine(deco_ctx *ctx, double amp, double freq_hz, double 
 
 deco_signal *deco_signal_pulse(deco_ctx *ctx, double amp, double t0, double width) {
   if (!isfinite(amp) || !isfinite(t0) || !isfinite(width)) {
-    DECO_RAISE(ctx, DECO_EVALUE, "pulse: amplitude %g, start %g and width %g must be finite",
-               amp, t0, width);
+    DECO_RAISE(ctx, DECO_EVALUE, "pulse: amplitude %g, start %g and width %g must be finite", amp,
+               t0, width);
     return NULL;
   }
   /* t0 + width must be a different double, or the pulse would be empty. */
@@ -79,7 +84,8 @@ deco_signal *deco_signal_pulse(deco_ctx *ctx, double amp, double t0, double widt
     return NULL;
   }
   deco_signal *sig = signal_new(ctx, SIG_PULSE);
-  if (!sig) return NULL;
+  if (!sig)
+    return NULL;
   sig->amp = amp;
   sig->t0 = t0;
   sig->t1 = t0 + width;
@@ -91,11 +97,12 @@ deco_signal *deco_signal_pulse(deco_ctx *ctx, double amp, double t0, double widt
 /* Validates the points and precomputes the slopes, so that the value and the
  * exosystem of a piece use the very same numbers. */
 static int table_check(deco_ctx *ctx, const double *t, const double *v, size_t n) {
-  if (n == 0) return DECO_RAISE(ctx, DECO_EVALUE, "table: no points");
+  if (n == 0)
+    return DECO_RAISE(ctx, DECO_EVALUE, "table: no points");
   for (size_t i = 0; i < n; i++) {
     if (!isfinite(t[i]) || !isfinite(v[i]))
-      return DECO_RAISE(ctx, DECO_EVALUE, "table: point %zu (%g, %g) is not finite", i + 1,
-                        t[i], v[i]);
+      return DECO_RAISE(ctx, DECO_EVALUE, "table: point %zu (%g, %g) is not finite", i + 1, t[i],
+                        v[i]);
     if (i > 0 && !(t[i] > t[i - 1]))
       return DECO_RAISE(ctx, DECO_EVALUE,
                         "table: time %.17g of point %zu is not after %.17g: times must be "
@@ -107,7 +114,8 @@ static int table_check(deco_ctx *ctx, const double *t, const double *v, size_t n
 
 deco_signal *deco_signal_table_take(deco_ctx *ctx, double *t, double *v, size_t n) {
   deco_signal *sig = NULL;
-  if (table_check(ctx, t, v, n) != DECO_OK || !(sig = signal_new(ctx, SIG_TABLE))) goto fail;
+  if (table_check(ctx, t, v, n) != DECO_OK || !(sig = signal_new(ctx, SIG_TABLE)))
+    goto fail;
   sig->t = t;
   sig->v = v;
   sig->n = n;
@@ -126,7 +134,8 @@ deco_signal *deco_signal_table_take(deco_ctx *ctx, double *t, double *v, size_t 
     }
   }
   size_t first = 0;
-  while (first < n && !(t[first] > 0.0)) first++;
+  while (first < n && !(t[first] > 0.0))
+    first++;
   sig->bp = t + first;
   sig->nbp = n - first;
   return sig;
@@ -137,7 +146,8 @@ fail:
 }
 
 deco_signal *deco_signal_table(deco_ctx *ctx, const double *t, const double *v, size_t n) {
-  if (table_check(ctx, t, v, n) != DECO_OK) return NULL;
+  if (table_check(ctx, t, v, n) != DECO_OK)
+    return NULL;
   double *tc = deco_alloc(ctx, n, sizeof *tc);
   double *vc = tc ? deco_alloc(ctx, n, sizeof *vc) : NULL;
   if (!vc) {
@@ -150,7 +160,8 @@ deco_signal *deco_signal_table(deco_ctx *ctx, const double *t, const double *v, 
 }
 
 void deco_signal_free(deco_signal *sig) {
-  if (!sig) return;
+  if (!sig)
+    return;
   deco_free(sig->t);
   deco_free(sig->v);
   deco_free(sig->slope);
@@ -177,8 +188,10 @@ static long table_piece(const deco_signal *sig, double t, int side) {
 
 static double table_value(const deco_signal *sig, double t, int side) {
   long i = table_piece(sig, t, side);
-  if (i < 0) return sig->v[0];
-  if ((size_t)i + 1 >= sig->n) return sig->v[sig->n - 1];
+  if (i < 0)
+    return sig->v[0];
+  if ((size_t)i + 1 >= sig->n)
+    return sig->v[sig->n - 1];
   return sig->v[i] + sig->slope[i] * (t - sig->t[i]);
 }
 
@@ -203,7 +216,8 @@ double deco_signal_value(const deco_signal *sig, double t, int side) {
 }
 
 size_t deco_signal_breakpoints(const deco_signal *sig, const double **bp) {
-  if (bp) *bp = sig->bp;
+  if (bp)
+    *bp = sig->bp;
   return sig->nbp;
 }
 

@@ -9,17 +9,17 @@
 enum sig_kind { SIG_STEP, SIG_RAMP, SIG_SINE, SIG_PULSE, SIG_TABLE };
 
 struct deco_signal {
-  int kind;      /* enum sig_kind */
-  double amp;    /* step, sine and pulse amplitude; ramp slope */
-  double t0;     /* step, ramp and pulse start */
-  double t1;     /* pulse end, t0 + width */
-  double omega;  /* sine: 2 pi f */
-  double phase;  /* sine phase in radians */
-  size_t n;      /* table points */
-  double *t;     /* table times (owned), strictly increasing */
-  double *v;     /* table values (owned) */
-  double *slope; /* table: slope of piece i on [t[i], t[i+1]), n - 1 entries (owned) */
-  size_t nbp;    /* breakpoints in (0, inf) */
+  int kind;         /* enum sig_kind */
+  double amp;       /* step, sine and pulse amplitude; ramp slope */
+  double t0;        /* step, ramp and pulse start */
+  double t1;        /* pulse end, t0 + width */
+  double omega;     /* sine: 2 pi f */
+  double phase;     /* sine phase in radians */
+  size_t n;         /* table points */
+  double *t;        /* table times (owned), strictly increasing */
+  double *v;        /* table values (owned) */
+  double *slope;    /* table: slope of piece i on [t[i], t[i+1]), n - 1 entries (owned) */
+  size_t nbp;       /* breakpoints in (0, inf) */
   const double *bp; /* points into edge[] or into t[] (tables) */
   double edge[2];   /* step, ramp and pulse breakpoints */
 };

@@ -46,11 +46,14 @@ static int csv_raise(const reader *r, int code, int lineno, int col, const char 
   va_end(ap);
   deco_loc loc = {r->path, lineno, col};
   DECO_RAISE_AT(r->ctx, code, loc, "%s", msg);
-  if (r->from.file) deco_ctx_note(r->ctx, r->from, "table file named here");
+  if (r->from.file)
+    deco_ctx_note(r->ctx, r->from, "table file named here");
   return code;
 }
 
-static int col_of(const line *ln, const char *p) { return (int)(p - ln->s) + 1; }
+static int col_of(const line *ln, const char *p) {
+  return (int)(p - ln->s) + 1;
+}
 
 /* Reads the whole file into a NUL-terminated buffer (owned by the caller).
  * A file that cannot be opened or read is an error at `from`, since there is
@@ -71,8 +74,7 @@ static int read_whole(const reader *r, char **out, size_t *len) {
       char *nb = cap >= FILE_MAX_BYTES ? NULL : deco_realloc(r->ctx, buf, cap * 2, 1);
       if (!nb) {
         rc = cap >= FILE_MAX_BYTES ? DECO_RAISE_AT(r->ctx, DECO_ELIMIT, r->from,
-                                                   "table file '%s' is larger than 1 GiB",
-                                                   r->path)
+                                                   "table file '%s' is larger than 1 GiB", r->path)
                                    : DECO_ENOMEM;
         break;
       }
@@ -83,8 +85,8 @@ static int read_whole(const reader *r, char **out, size_t *len) {
     n += got;
     if (got == 0) {
       if (ferror(fp))
-        rc = DECO_RAISE_AT(r->ctx, DECO_EIO, r->from, "cannot read table file '%s': %s",
-                           r->path, strerror(errno));
+        rc = DECO_RAISE_AT(r->ctx, DECO_EIO, r->from, "cannot read table file '%s': %s", r->path,
+                           strerror(errno));
       break;
     }
   }
@@ -99,11 +101,14 @@ static int read_whole(const reader *r, char **out, size_t *len) {
   return DECO_OK;
 }
 
-static int is_blank(char ch) { return ch == ' ' || ch == '\t'; }
+static int is_blank(char ch) {
+  return ch == ' ' || ch == '\t';
+}
 
 static int line_blank(const line *ln) {
   for (const char *p = ln->s; p < ln->e; p++)
-    if (!is_blank(*p)) return 0;
+    if (!is_blank(*p))
+      return 0;
   return 1;
 }
 
@@ -119,7 +124,8 @@ static const char *next_line(const char *p, const char *end, line *ln) {
 /* One cell starting at p: trims blanks, unwraps a quoted cell ("" is a quote
  * inside it).  *next is the ',' that ends it or the line end. */
 static int scan_cell(const reader *r, const line *ln, const char *p, cell *c, const char **next) {
-  while (p < ln->e && is_blank(*p)) p++;
+  while (p < ln->e && is_blank(*p))
+    p++;
   c->quoted = p < ln->e && *p == '"';
   if (c->quoted) {
     const char *open = p++;
@@ -136,15 +142,18 @@ static int scan_cell(const reader *r, const line *ln, const char *p, cell *c, co
       }
     }
     c->e = p++;
-    while (p < ln->e && is_blank(*p)) p++;
+    while (p < ln->e && is_blank(*p))
+      p++;
     if (p < ln->e && *p != ',')
       return csv_raise(r, DECO_EMODEL, ln->no, col_of(ln, p),
                        "unexpected text after the closing quote of a cell");
   } else {
     c->s = p;
-    while (p < ln->e && *p != ',') p++;
+    while (p < ln->e && *p != ',')
+      p++;
     c->e = p;
-    while (c->e > c->s && is_blank(c->e[-1])) c->e--;
+    while (c->e > c->s && is_blank(c->e[-1]))
+      c->e--;
   }
   *next = p;
   return DECO_OK;
@@ -155,10 +164,12 @@ enum { NUM_OK, NUM_BAD, NUM_NONFINITE };
 /* A cell that is one whole number (strtod over the buffer: the cell is ended
  * by a ',', a blank or a newline, none of which can continue a number). */
 static int parse_num(const cell *c, double *out) {
-  if (c->s == c->e) return NUM_BAD;
+  if (c->s == c->e)
+    return NUM_BAD;
   char *end = NULL;
   *out = strtod(c->s, &end);
-  if (end != c->e) return NUM_BAD;
+  if (end != c->e)
+    return NUM_BAD;
   return isfinite(*out) ? NUM_OK : NUM_NONFINITE;
 }
 
@@ -168,21 +179,24 @@ static int cell_names(const cell *c, const char *name) {
   char text[1024];
   size_t n = 0;
   for (const char *p = c->s; p < c->e; p++) {
-    if (n + 1 >= sizeof text) return 0;
+    if (n + 1 >= sizeof text)
+      return 0;
     text[n++] = *p;
-    if (c->quoted && *p == '"') p++; /* "" inside quotes is one quote */
+    if (c->quoted && *p == '"')
+      p++; /* "" inside quotes is one quote */
   }
   text[n] = '\0';
   size_t k = strlen(name);
-  if (strcmp(text, name) == 0) return 1;
+  if (strcmp(text, name) == 0)
+    return 1;
   return n > k + 2 && strncmp(text, name, k) == 0 && text[k] == ' ' && text[k + 1] == '[' &&
          text[n - 1] == ']';
 }
 
 typedef struct table_layout {
-  int ncols;    /* cells per row */
-  int vc;       /* value column */
-  int header;   /* whether line 1 is a header */
+  int ncols;  /* cells per row */
+  int vc;     /* value column */
+  int header; /* whether line 1 is a header */
 } table_layout;
 
 /* The first line decides: a header when its first cell is not a number. */
@@ -196,11 +210,15 @@ static int read_layout(const reader *r, const line *ln, const char *column, tabl
   for (;;) {
     const char *next;
     int rc = scan_cell(r, ln, p, &c, &next);
-    if (rc != DECO_OK) return rc;
-    if (lay->ncols == 0) lay->header = parse_num(&c, &x) == NUM_BAD;
-    if (lay->header && column && lay->vc < 0 && cell_names(&c, column)) lay->vc = lay->ncols;
+    if (rc != DECO_OK)
+      return rc;
+    if (lay->ncols == 0)
+      lay->header = parse_num(&c, &x) == NUM_BAD;
+    if (lay->header && column && lay->vc < 0 && cell_names(&c, column))
+      lay->vc = lay->ncols;
     lay->ncols++;
-    if (next >= ln->e) break;
+    if (next >= ln->e)
+      break;
     p = next + 1;
   }
   if (lay->ncols < 2)
@@ -240,14 +258,18 @@ static int read_row(const reader *r, const line *ln, const table_layout *lay, do
   for (;;) {
     cell c;
     const char *next;
-    if ((rc = scan_cell(r, ln, p, &c, &next)) != DECO_OK) return rc;
+    if ((rc = scan_cell(r, ln, p, &c, &next)) != DECO_OK)
+      return rc;
     if (j == lay->ncols)
       return csv_raise(r, DECO_EMODEL, ln->no, col_of(ln, p),
                        "this row has more than the %d cells of the first row", lay->ncols);
-    if (j == 0 && (rc = row_num(r, ln, &c, "time", t)) != DECO_OK) return rc;
-    if (j == lay->vc && (rc = row_num(r, ln, &c, "value", v)) != DECO_OK) return rc;
+    if (j == 0 && (rc = row_num(r, ln, &c, "time", t)) != DECO_OK)
+      return rc;
+    if (j == lay->vc && (rc = row_num(r, ln, &c, "value", v)) != DECO_OK)
+      return rc;
     j++;
-    if (next >= ln->e) break;
+    if (next >= ln->e)
+      break;
     p = next + 1;
   }
   if (j < lay->ncols)
@@ -259,19 +281,21 @@ static int read_row(const reader *r, const line *ln, const table_layout *lay, do
 /* The end of the content: blank lines at the end of a file are fine. */
 static const char *content_end(const char *s, const char *end) {
   const char *e = end;
-  while (e > s && (is_blank(e[-1]) || e[-1] == '\n' || e[-1] == '\r')) e--;
+  while (e > s && (is_blank(e[-1]) || e[-1] == '\n' || e[-1] == '\r'))
+    e--;
   return e;
 }
 
 static size_t count_lines(const char *s, const char *end) {
   size_t n = 1;
-  for (const char *p = s; (p = memchr(p, '\n', (size_t)(end - p))) != NULL; p++) n++;
+  for (const char *p = s; (p = memchr(p, '\n', (size_t)(end - p))) != NULL; p++)
+    n++;
   return n;
 }
 
 /* Parses the data rows into t and v (each with room for cap rows). */
-static int read_rows(const reader *r, const char *p, const char *end, const char *column,
-                     double *t, double *v, size_t *nrows) {
+static int read_rows(const reader *r, const char *p, const char *end, const char *column, double *t,
+                     double *v, size_t *nrows) {
   table_layout lay = {0, 1, 0};
   line ln;
   size_t n = 0;
@@ -283,13 +307,15 @@ static int read_rows(const reader *r, const char *p, const char *end, const char
     if (line_blank(&ln))
       return csv_raise(r, DECO_EMODEL, no, 1, "empty line inside the table");
     if (ln.s == first_p) {
-      if ((rc = read_layout(r, &ln, column, &lay)) != DECO_OK) return rc;
-      if (lay.header) continue;
+      if ((rc = read_layout(r, &ln, column, &lay)) != DECO_OK)
+        return rc;
+      if (lay.header)
+        continue;
     }
     if (n == TABLE_MAX_ROWS)
-      return csv_raise(r, DECO_ELIMIT, no, 1, "the table has more than %u rows",
-                       TABLE_MAX_ROWS);
-    if ((rc = read_row(r, &ln, &lay, &t[n], &v[n])) != DECO_OK) return rc;
+      return csv_raise(r, DECO_ELIMIT, no, 1, "the table has more than %u rows", TABLE_MAX_ROWS);
+    if ((rc = read_row(r, &ln, &lay, &t[n], &v[n])) != DECO_OK)
+      return rc;
     if (n > 0 && !(t[n] > t[n - 1])) {
       cell c;
       const char *next;
@@ -301,7 +327,8 @@ static int read_rows(const reader *r, const char *p, const char *end, const char
     }
     n++;
   }
-  if (n == 0) return csv_raise(r, DECO_EMODEL, 1, 1, "the table has no data rows");
+  if (n == 0)
+    return csv_raise(r, DECO_EMODEL, 1, 1, "the table has no data rows");
   *nrows = n;
   return DECO_OK;
 }
@@ -311,11 +338,14 @@ deco_signal *deco_signal_table_read(deco_ctx *ctx, const char *path, const char 
   reader r = {ctx, path, from};
   char *buf = NULL;
   size_t len = 0;
-  if (read_whole(&r, &buf, &len) != DECO_OK) return NULL;
+  if (read_whole(&r, &buf, &len) != DECO_OK)
+    return NULL;
   const char *s = buf, *end = content_end(buf, buf + len);
-  if (end - s >= 3 && memcmp(s, "\xEF\xBB\xBF", 3) == 0) s += 3; /* a UTF-8 byte-order mark */
+  if (end - s >= 3 && memcmp(s, "\xEF\xBB\xBF", 3) == 0)
+    s += 3; /* a UTF-8 byte-order mark */
   size_t cap = count_lines(s, end);
-  if (cap > TABLE_MAX_ROWS + 1) cap = TABLE_MAX_ROWS + 1;
+  if (cap > TABLE_MAX_ROWS + 1)
+    cap = TABLE_MAX_ROWS + 1;
   double *t = deco_alloc(ctx, cap, sizeof *t);
   double *v = t ? deco_alloc(ctx, cap, sizeof *v) : NULL;
   size_t n = 0;
@@ -327,6 +357,7 @@ deco_signal *deco_signal_table_read(deco_ctx *ctx, const char *path, const char 
   }
   deco_free(buf);
   deco_signal *sig = deco_signal_table_take(ctx, t, v, n);
-  if (!sig && from.file) deco_ctx_note(ctx, from, "table file named here");
+  if (!sig && from.file)
+    deco_ctx_note(ctx, from, "table file named here");
   return sig;
 }

@@ -4,19 +4,21 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
 #include <string.h>
 
-#include "testutil.h"
 #include "decosim/model.h"
 #include "decosim/poly.h"
+#include "testutil.h"
 
-#define TRY(expr)                 \
-  do {                            \
-    if (!st) {                    \
-      int r_ = (expr);            \
-      if (r_ < 0) st = r_;        \
-    }                             \
+#define TRY(expr)                                                                                  \
+  do {                                                                                             \
+    if (!st) {                                                                                     \
+      int r_ = (expr);                                                                             \
+      if (r_ < 0)                                                                                  \
+        st = r_;                                                                                   \
+    }                                                                                              \
   } while (0)
 
 static const deco_loc here = {"alloc.deco", 1, 1};
@@ -42,7 +44,8 @@ static int model_scenario(deco_ctx *ctx, const fixture *f) {
   int st = DECO_OK;
   deco_model *m = deco_model_alloc(ctx);
   deco_system *s = NULL;
-  if (!m) return deco_ctx_status(ctx);
+  if (!m)
+    return deco_ctx_status(ctx);
   TRY(deco_model_declare_input(ctx, m, "u", here));
   TRY(deco_model_declare_input(ctx, m, "w", here));
   TRY(deco_model_declare_block(ctx, m, "tf", here));
@@ -56,12 +59,12 @@ static int model_scenario(deco_ctx *ctx, const fixture *f) {
   }
   TRY(deco_model_set_tf(ctx, m, 0, here, (double[]){1, 2, 3}, 2, (double[]){2, 3, 1}, 2,
                         blk(3, 0)));
-  TRY(deco_model_set_zpk(ctx, m, 1, here, (double[]){-1}, (double[]){0}, 1,
-                         (double[]){-1, -1, -2}, (double[]){1, -1, 0}, 3, 2.0, input(1)));
+  TRY(deco_model_set_zpk(ctx, m, 1, here, (double[]){-1}, (double[]){0}, 1, (double[]){-1, -1, -2},
+                         (double[]){1, -1, 0}, 3, 2.0, input(1)));
   deco_sigref ssin[2] = {input(0), blk(1, 0)};
   double x0[2] = {1, 2};
-  deco_ss_def def = {.A = &f->A, .B = &f->B, .C = &f->C, .D = &f->D, .x0 = x0, .x0_len = 2,
-                     .nin = 2, .in = ssin};
+  deco_ss_def def = {
+      .A = &f->A, .B = &f->B, .C = &f->C, .D = &f->D, .x0 = x0, .x0_len = 2, .nin = 2, .in = ssin};
   TRY(deco_model_set_ss(ctx, m, 2, here, &def));
   deco_sigref sumin[2] = {input(0), blk(2, 1)};
   TRY(deco_model_set_sum(ctx, m, 3, here, 2, (double[]){1, -1}, sumin));
@@ -70,7 +73,8 @@ static int model_scenario(deco_ctx *ctx, const fixture *f) {
   TRY(deco_model_add_output(ctx, m, "y", "m/s", blk(43, 0), here));
   TRY(deco_model_add_output(ctx, m, "ss2", "", blk(2, 1), here));
   TRY(deco_model_add_decompose(ctx, m, 2, 2, here));
-  if (!st && !(s = deco_system_assemble(ctx, m))) st = deco_ctx_status(ctx);
+  if (!st && !(s = deco_system_assemble(ctx, m)))
+    st = deco_ctx_status(ctx);
   if (!st) {
     assert_int_equal((int)deco_system_nstates(s), 2 + 3 + 2);
     assert_int_equal(deco_system_ngroups(s), 3);
@@ -104,15 +108,18 @@ static int poly_scenario(deco_ctx *ctx) {
   TRY(deco_ratfn_neg(ctx, here, &p, &t));
   deco_ratfn_clear(&q);
   TRY(deco_ratfn_copy(ctx, &q, &p));
-  if (!st) assert_int_equal(q.den.deg, 5);
+  if (!st)
+    assert_int_equal(q.den.deg, 5);
   deco_ratfn *all[] = {&s1, &a, &b, &p, &q, &r, &t};
-  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) deco_ratfn_clear(all[i]);
+  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
+    deco_ratfn_clear(all[i]);
   return st;
 }
 
 static int coo_scenario(deco_ctx *ctx, const fixture *f) {
   deco_system *s = deco_system_from_coo(ctx, &f->A, &f->B, &f->C, &f->D, NULL);
-  if (!s) return deco_ctx_status(ctx);
+  if (!s)
+    return deco_ctx_status(ctx);
   deco_system_free(s);
   return DECO_OK;
 }
@@ -121,9 +128,12 @@ enum { MODEL, POLY, COO };
 
 static int run(int which, deco_ctx *ctx, const fixture *f) {
   switch (which) {
-  case MODEL: return model_scenario(ctx, f);
-  case POLY: return poly_scenario(ctx);
-  default: return coo_scenario(ctx, f);
+  case MODEL:
+    return model_scenario(ctx, f);
+  case POLY:
+    return poly_scenario(ctx);
+  default:
+    return coo_scenario(ctx, f);
   }
 }
 

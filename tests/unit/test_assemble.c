@@ -5,14 +5,15 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
 #include <unistd.h>
 
-#include "testutil.h"
 #include "decosim/model.h"
+#include "testutil.h"
 
 static deco_loc at(int line, int col) {
   deco_loc l = {"fb.deco", line, col};
@@ -29,13 +30,17 @@ static deco_sigref port(int b, int p, int line, int col) {
   return s;
 }
 
-static deco_sigref blk(int b) { return port(b, 0, 50, 5); }
+static deco_sigref blk(int b) {
+  return port(b, 0, 50, 5);
+}
 
 static double csr_at(deco_csr m, int i, int j) {
   double v = 0.0;
   for (size_t q = m.rowptr[i]; q < m.rowptr[i + 1]; q++) {
-    if (q > m.rowptr[i]) assert_true(m.col[q - 1] < m.col[q]);
-    if (m.col[q] == j) v = m.val[q];
+    if (q > m.rowptr[i])
+      assert_true(m.col[q - 1] < m.col[q]);
+    if (m.col[q] == j)
+      v = m.val[q];
   }
   return v;
 }
@@ -367,11 +372,15 @@ static void chain(deco_ctx *ctx, int N, deco_coo *A, deco_coo *B, deco_coo *C) {
   assert_int_equal(deco_coo_init(ctx, C, 3, n, 3), DECO_OK);
   for (int b = 0; b < N; b++) {
     int o = 4 * b;
-    for (int i = 0; i < 3; i++) add(A, o + i, o + i + 1, 1.0);
-    for (int j = 0; j < 4; j++) add(A, o + 3, o + j, -AC[j]);
+    for (int i = 0; i < 3; i++)
+      add(A, o + i, o + i + 1, 1.0);
+    for (int j = 0; j < 4; j++)
+      add(A, o + 3, o + j, -AC[j]);
     for (int i = 0; i < 4; i++) {
-      if (b > 0) add(A, o + i, o + i - 4, EPS);
-      if (b < N - 1) add(A, o + i, o + i + 4, EPS);
+      if (b > 0)
+        add(A, o + i, o + i - 4, EPS);
+      if (b < N - 1)
+        add(A, o + i, o + i + 4, EPS);
     }
     add(B, o + 3, 0, 1.0);
   }
@@ -414,7 +423,8 @@ static void test_chain_400k(void **state) {
   assert_close(csr_at(a, 31, 27), EPS, 0, 0);
   assert_close(csr_at(a, 31, 35), EPS, 0, 0);
   assert_close(csr_at(a, 30, 31), 1.0, 0, 0);
-  for (int r = 0; r < n; r += 997) (void)csr_at(a, r, 0); /* sortedness of sampled rows */
+  for (int r = 0; r < n; r += 997)
+    (void)csr_at(a, r, 0); /* sortedness of sampled rows */
   assert_close(csr_at(deco_system_B(s), n - 1, 0), 1.0, 0, 0);
   assert_close(csr_at(deco_system_C(s), 1, 4 * (N / 2)), 1.0, 0, 0);
   assert_int_equal(deco_system_ngroups(s), 1);

@@ -8,6 +8,7 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
 
 #include <stdio.h>
@@ -16,8 +17,8 @@
 #include <time.h>
 #include <unistd.h>
 
-#include "testutil.h"
 #include "decosim/lang.h"
+#include "testutil.h"
 
 typedef struct loaded {
   deco_ctx *ctx;
@@ -64,7 +65,9 @@ static loaded load_n(const char *text, size_t len) {
   return l;
 }
 
-static loaded load(const char *text) { return load_n(text, strlen(text)); }
+static loaded load(const char *text) {
+  return load_n(text, strlen(text));
+}
 
 static void done(loaded *l) {
   deco_model_free(l->m);
@@ -128,7 +131,8 @@ static void test_aircraft(void **state) {
   char path[1024];
   snprintf(path, sizeof path, "%s/examples/aircraft.deco", DECO_SOURCE_DIR);
   FILE *f = fopen(path, "rb");
-  if (!f) skip();
+  if (!f)
+    skip();
   static char text[8192];
   size_t n = fread(text, 1, sizeof text, f);
   fclose(f);
@@ -245,8 +249,9 @@ static void test_signals(void **state) {
 
 static void test_sum(void **state) {
   (void)state;
-  static const char *const good[] = {"ref - 0.5 plant", "0.5*plant", "plant/2", "2 (ref - plant)",
-                                     "-(ref + plant)", "ref + ref - plant.y[1]", "(ref)^1"};
+  static const char *const good[] = {"ref - 0.5 plant", "0.5*plant",      "plant/2",
+                                     "2 (ref - plant)", "-(ref + plant)", "ref + ref - plant.y[1]",
+                                     "(ref)^1"};
   for (size_t i = 0; i < sizeof good / sizeof good[0]; i++) {
     char text[256];
     snprintf(text, sizeof text,
@@ -258,6 +263,35 @@ static void test_sum(void **state) {
     deco_system_free(sys);
     done(&l);
   }
+}
+
+/* The feed-through row of output 0 of an assembled model, over its inputs. */
+static void d_row_is(const loaded *l, const double *want, int nin) {
+  deco_system *sys = deco_system_assemble(l->ctx, l->m);
+  assert_non_null(sys);
+  deco_csr d = deco_system_D(sys);
+  double got[8] = {0};
+  for (size_t q = d.rowptr[0]; q < d.rowptr[1]; q++)
+    got[d.col[q]] += d.val[q];
+  for (int i = 0; i < nin; i++)
+    assert_close(got[i], want[i], 1e-15, 0);
+  deco_system_free(sys);
+}
+
+static void test_sum_coefficients(void **state) {
+  (void)state;
+  /* Terms of one signal are merged: 2 a - b + 0.5 a = 2.5 a - b; and
+   * 2 (a - b) / 4 = 0.5 a - 0.5 b; contextual words work as names. */
+  loaded l = ok("input a = step(1)\ninput b = step(1)\nblock e = sum(2 a - b + 0.5 a)\n"
+                "output y = e\n");
+  const double w1[2] = {2.5, -1};
+  d_row_is(&l, w1, 2);
+  done(&l);
+  l = ok("input in = step(1)\ninput step = step(1)\nlet sum = 4\n"
+         "block e = sum(2 (in - step) / sum)\noutput y = e\n");
+  const double w2[2] = {0.5, -0.5};
+  d_row_is(&l, w2, 2);
+  done(&l);
 }
 
 static void test_zpk_ss(void **state) {
@@ -303,7 +337,8 @@ static void test_outputs_decompose(void **state) {
 
 static void test_settings(void **state) {
   (void)state;
-  loaded l = ok("simulate t_end = 5\nsimulate method = \"backward-euler\", rtol = 1e-8\n"
+  loaded l = ok("block g = gain(1, in = g)\nsimulate t_end = 5\nsimulate method = "
+                "\"backward-euler\", rtol = 1e-8\n"
                 "simulate precision = single, coupling = jacobi, reference = none, h = -1\n");
   assert_string_equal(l.set.method, "backward-euler");
   assert_string_equal(l.set.precision, "single");
@@ -312,24 +347,32 @@ static void test_settings(void **state) {
   assert_close(l.set.rtol, 1e-8, 0, 0);
   /* Ranges and names are not checked here (deco_settings_resolve does). */
   assert_close(l.set.h, -1, 0, 0);
-  assert_int_equal(l.set.loc[DECO_KEY_METHOD].line, 2);
+  assert_int_equal(l.set.loc[DECO_KEY_METHOD].line, 3);
   assert_int_equal(l.set.loc[DECO_KEY_METHOD].col, 19);
   assert_int_equal(l.set.loc[DECO_KEY_T_END].col, 18);
   assert_false(l.set.given & (1u << DECO_KEY_DT_OUT));
   done(&l);
-  l = ok("simulate method = rk7\n");
+  l = ok("block g = gain(1, in = g)\nsimulate method = rk7\n");
   assert_string_equal(l.set.method, "rk7");
   done(&l);
 }
 
 static void test_empty_model(void **state) {
   (void)state;
-  /* An empty file loads; the model stage says there are no blocks. */
-  loaded l = ok("");
-  assert_int_equal(deco_model_nblocks(l.m), 0);
-  assert_null(deco_system_assemble(l.ctx, l.m));
-  assert_int_equal(deco_ctx_status(l.ctx), DECO_EMODEL);
-  done(&l);
+  /* An empty file parses, then fails as a whole: "no blocks" at line 0. */
+  static const char *const texts[] = {"", "\xEF\xBB\xBF", "# nothing\n\n", "let x = 1\n"};
+  for (size_t i = 0; i < sizeof texts / sizeof texts[0]; i++) {
+    loaded l = load(texts[i]);
+    assert_int_equal(l.rc, DECO_EMODEL);
+    assert_null(l.m);
+    assert_string_equal(deco_ctx_message(l.ctx), "no blocks");
+    assert_string_equal(deco_ctx_loc(l.ctx).file, "t.deco");
+    assert_int_equal(deco_ctx_loc(l.ctx).line, 0);
+    done(&l);
+  }
+  /* Other errors come first. */
+  fails("let x = 1e300*1e300\n", DECO_EVALUE, 1, 9,
+        "constant is not finite (the arithmetic overflows)", NULL, 0, 0);
 }
 
 /* ---- Errors ---- */
@@ -379,10 +422,10 @@ static void test_value_errors(void **state) {
         NULL, 0, 0);
   fails("input u = step(1)\nblock g = tf(1e400/(s+1), in = u)\n", DECO_EVALUE, 2, 14,
         "number '1e400' is too large for a double", NULL, 0, 0);
-  fails("let x = 1/(2 - 2)\n", DECO_EVALUE, 1, 12, "division by zero", NULL, 0, 0);
-  fails("input u = step(1)\nblock g = tf(1/(s - s), in = u)\n", DECO_EVALUE, 2, 17,
+  fails("let x = 1/(2 - 2)\n", DECO_EVALUE, 1, 11, "division by zero", NULL, 0, 0);
+  fails("input u = step(1)\nblock g = tf(1/(s - s), in = u)\n", DECO_EVALUE, 2, 16,
         "division by zero", NULL, 0, 0);
-  fails("input u = step(1)\nblock g = tf(1/(s^600 s^600), in = u)\n", DECO_ELIMIT, 2, 17,
+  fails("input u = step(1)\nblock g = tf(1/(s^600 s^600), in = u)\n", DECO_ELIMIT, 2, 16,
         "polynomial degree 1200 exceeds the limit of 1000", NULL, 0, 0);
   fails("let x = 2j\n", DECO_EMODEL, 1, 9,
         "imaginary numbers are allowed only in zpk zeros and poles", NULL, 0, 0);
@@ -404,7 +447,8 @@ static void test_sum_errors(void **state) {
   } bad[] = {
       {"1/2 a", 19, "sum() cannot divide by a signal"},
       {"a a", 17, "sum() cannot multiply two signals: it must be linear"},
-      {"a + 1", 19, "sum() cannot have a constant term: it adds signals with constant coefficients"},
+      {"a + 1", 19,
+       "sum() cannot have a constant term: it adds signals with constant coefficients"},
       {"s a", 15, "'s' is not allowed in sum(): it adds signals; use tf for dynamics"},
       {"2", 15, "sum() needs at least one signal"},
       {"a^2", 15, "sum() cannot raise a signal to a power: it must be linear"},
@@ -465,9 +509,10 @@ static void test_long_let(void **state) {
    * under a second; and 20000 lets each using the next (declared later), a
    * chain no recursion could follow. */
   size_t terms = 100000, n = 0;
-  char *b = malloc(8 * terms + 64);
-  n = (size_t)sprintf(b, "let x = 1");
-  for (size_t i = 1; i < terms; i++) n += (size_t)sprintf(b + n, " + 1");
+  char *b = malloc(8 * terms + 1000000);
+  n = (size_t)sprintf(b, "block g = gain(1, in = g)\nlet x = 1");
+  for (size_t i = 1; i < terms; i++)
+    n += (size_t)sprintf(b + n, " + 1");
   n += (size_t)sprintf(b + n, "\nsimulate t_end = x\n");
   clock_t t0 = clock();
   loaded l = load_n(b, n);
@@ -477,12 +522,27 @@ static void test_long_let(void **state) {
   assert_true(secs < 1.0);
   done(&l);
   size_t lets = 20000;
-  n = (size_t)sprintf(b, "simulate t_end = a0\n");
-  for (size_t i = 0; i + 1 < lets; i++) n += (size_t)sprintf(b + n, "let a%zu = a%zu + 1\n", i, i + 1);
+  n = (size_t)sprintf(b, "block g = gain(1, in = g)\nsimulate t_end = a0\n");
+  for (size_t i = 0; i + 1 < lets; i++)
+    n += (size_t)sprintf(b + n, "let a%zu = a%zu + 1\n", i, i + 1);
   n += (size_t)sprintf(b + n, "let a%zu = 1\n", lets - 1);
   l = load_n(b, n);
   assert_int_equal(l.rc, DECO_OK);
   assert_close(l.set.t_end, (double)lets, 0, 0);
+  done(&l);
+  /* A sum of 20000 distinct inputs: merging terms stays fast. */
+  n = 0;
+  for (size_t i = 0; i < lets; i++)
+    n += (size_t)sprintf(b + n, "input u%zu = step(1)\n", i);
+  n += (size_t)sprintf(b + n, "block e = sum(u0");
+  for (size_t i = 1; i < lets; i++)
+    n += (size_t)sprintf(b + n, " + u%zu", i);
+  n += (size_t)sprintf(b + n, " - u0)\n");
+  t0 = clock();
+  l = load_n(b, n);
+  secs = (double)(clock() - t0) / CLOCKS_PER_SEC;
+  assert_int_equal(l.rc, DECO_OK);
+  assert_true(secs < 1.0);
   done(&l);
   free(b);
 }
@@ -522,15 +582,25 @@ static void test_alloc_failures(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_aircraft),         cmocka_unit_test(test_any_order_and_lets),
-      cmocka_unit_test(test_implicit_and_precedence), cmocka_unit_test(test_no_cancellation),
-      cmocka_unit_test(test_signals),          cmocka_unit_test(test_sum),
-      cmocka_unit_test(test_zpk_ss),           cmocka_unit_test(test_outputs_decompose),
-      cmocka_unit_test(test_settings),         cmocka_unit_test(test_empty_model),
-      cmocka_unit_test(test_name_errors),      cmocka_unit_test(test_let_cycles),
-      cmocka_unit_test(test_value_errors),     cmocka_unit_test(test_sum_errors),
-      cmocka_unit_test(test_matrix_errors),    cmocka_unit_test(test_file_errors),
-      cmocka_unit_test(test_relocated_errors), cmocka_unit_test(test_long_let),
+      cmocka_unit_test(test_aircraft),
+      cmocka_unit_test(test_any_order_and_lets),
+      cmocka_unit_test(test_implicit_and_precedence),
+      cmocka_unit_test(test_no_cancellation),
+      cmocka_unit_test(test_signals),
+      cmocka_unit_test(test_sum_coefficients),
+      cmocka_unit_test(test_sum),
+      cmocka_unit_test(test_zpk_ss),
+      cmocka_unit_test(test_outputs_decompose),
+      cmocka_unit_test(test_settings),
+      cmocka_unit_test(test_empty_model),
+      cmocka_unit_test(test_name_errors),
+      cmocka_unit_test(test_let_cycles),
+      cmocka_unit_test(test_value_errors),
+      cmocka_unit_test(test_sum_errors),
+      cmocka_unit_test(test_matrix_errors),
+      cmocka_unit_test(test_file_errors),
+      cmocka_unit_test(test_relocated_errors),
+      cmocka_unit_test(test_long_let),
       cmocka_unit_test(test_alloc_failures),
   };
   return cmocka_run_group_tests(tests, group_setup, group_teardown);

@@ -2,7 +2,9 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
+
 #include <string.h>
 
 #include "testutil.h"
@@ -17,7 +19,8 @@ static void test_lu_solves(void **state) {
   deco_ctx *ctx = deco_ctx_alloc();
   double lu[9];
   int ipiv[3];
-  for (int i = 0; i < 9; i++) lu[i] = A3[i];
+  for (int i = 0; i < 9; i++)
+    lu[i] = A3[i];
   assert_int_equal(deco_lu_factor(ctx, 3, lu, ipiv), DECO_OK);
   /* two right-hand sides: x1 = [1 2 3], x2 = [-1 0 0.5] */
   double x[6] = {1, 2, 3, -1, 0, 0.5}, b[6];
@@ -26,7 +29,8 @@ static void test_lu_solves(void **state) {
   assert_close(b[1], 0.0, 0, 1e-15);
   assert_close(b[2], 9.0, 0, 1e-15);
   deco_lu_solve(3, lu, ipiv, b, 2);
-  for (int i = 0; i < 6; i++) assert_close(b[i], x[i], 1e-14, 1e-15);
+  for (int i = 0; i < 6; i++)
+    assert_close(b[i], x[i], 1e-14, 1e-15);
   deco_ctx_free(ctx);
 }
 
@@ -94,9 +98,9 @@ static void test_gemm_order_is_fixed(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_lu_solves),         cmocka_unit_test(test_lu_pivots),
-      cmocka_unit_test(test_lu_singular),       cmocka_unit_test(test_lu_empty),
-      cmocka_unit_test(test_gemm_rectangular),  cmocka_unit_test(test_gemm_order_is_fixed),
+      cmocka_unit_test(test_lu_solves),        cmocka_unit_test(test_lu_pivots),
+      cmocka_unit_test(test_lu_singular),      cmocka_unit_test(test_lu_empty),
+      cmocka_unit_test(test_gemm_rectangular), cmocka_unit_test(test_gemm_order_is_fixed),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

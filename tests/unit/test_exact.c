@@ -1,11 +1,13 @@
 /* The exact reference against closed forms (a first-order lag driven by each
  * kind of signal) and the aircraft against a 50-digit mpmath solution
  * (tests/data/num_aircraft_ref.py and its output). */
+#include <float.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
-#include <float.h>
+
 #include <stdlib.h>
 #include <string.h>
 
@@ -57,7 +59,8 @@ static void check(lag *l, double t_end, double dt_out, closed_form y, double tol
   size_t count = deco_grid_count(t_end, dt_out);
   double *Y = calloc(count, sizeof *Y), x_end;
   int rc = deco_exact_reference(l->ctx, l->sys, l->env, t_end, dt_out, Y, &x_end);
-  if (rc != DECO_OK) print_error("%s\n", deco_ctx_message(l->ctx));
+  if (rc != DECO_OK)
+    print_error("%s\n", deco_ctx_message(l->ctx));
   assert_int_equal(rc, DECO_OK);
   for (size_t k = 0; k < count; k++) {
     double t = deco_grid_time(k, count, t_end, dt_out);
@@ -69,7 +72,9 @@ static void check(lag *l, double t_end, double dt_out, closed_form y, double tol
   free(Y);
 }
 
-static double lag_step(double t) { return -expm1(-t); }
+static double lag_step(double t) {
+  return -expm1(-t);
+}
 
 static void test_step(void **state) {
   (void)state;
@@ -82,9 +87,13 @@ static void test_step(void **state) {
 }
 
 /* Step at 0.35, between grid points: y = 1 - e^{-(t - 0.35)} after. */
-static double lag_delayed(double t) { return t < 0.35 ? 0.0 : -expm1(-(t - 0.35)); }
+static double lag_delayed(double t) {
+  return t < 0.35 ? 0.0 : -expm1(-(t - 0.35));
+}
 /* Step at 0.3, which the grid time 3 * 0.1 = 0.30000000000000004 passes. */
-static double lag_delayed3(double t) { return t < 0.3 ? 0.0 : -expm1(-(t - 0.3)); }
+static double lag_delayed3(double t) {
+  return t < 0.3 ? 0.0 : -expm1(-(t - 0.3));
+}
 
 static void test_delayed_step(void **state) {
   (void)state;
@@ -100,7 +109,9 @@ static void test_delayed_step(void **state) {
 
 /* Feed-through: y = x + u with a step at 0.5, which is a grid time; the
  * sample at 0.5 takes u from the right. */
-static double feed(double t) { return t < 0.5 ? 0.0 : 1.0 - expm1(-(t - 0.5)); }
+static double feed(double t) {
+  return t < 0.5 ? 0.0 : 1.0 - expm1(-(t - 0.5));
+}
 
 static void test_feedthrough_right(void **state) {
   (void)state;
@@ -150,8 +161,10 @@ static void test_sine(void **state) {
 
 /* 3 on [1, 2) into 1/(s+1). */
 static double lag_pulse(double t) {
-  if (t < 1.0) return 0.0;
-  if (t < 2.0) return -3.0 * expm1(-(t - 1.0));
+  if (t < 1.0)
+    return 0.0;
+  if (t < 2.0)
+    return -3.0 * expm1(-(t - 1.0));
   return -3.0 * expm1(-1.0) * exp(-(t - 2.0));
 }
 
@@ -159,7 +172,7 @@ static void test_pulse(void **state) {
   (void)state;
   deco_ctx *tmp = deco_ctx_alloc();
   lag l = lag_new(1, 1, 1, 0, deco_signal_pulse(tmp, 3.0, 1.0, 1.0));
-  check(&l, 6.0, 0.3, lag_pulse, 1e-15); /* edges 1 and 2 fall between grid points */
+  check(&l, 6.0, 0.3, lag_pulse, 1e-15);  /* edges 1 and 2 fall between grid points */
   check(&l, 6.0, 0.25, lag_pulse, 1e-15); /* and on them */
   lag_free(&l);
   deco_ctx_free(tmp);
@@ -167,11 +180,13 @@ static void test_pulse(void **state) {
 
 /* Table (0, 0), (1, 1), (2.5, -2) into 1/(s+1): first-order hold. */
 static double lag_table(double t) {
-  double y1 = exp(-1.0);                      /* u = t on [0, 1]: y = t - 1 + e^{-t} */
-  if (t <= 1.0) return t + expm1(-t);
-  double s = -2.0, tau = t - 1.0;             /* u = 1 + s (t - 1) on [1, 2.5] */
+  double y1 = exp(-1.0); /* u = t on [0, 1]: y = t - 1 + e^{-t} */
+  if (t <= 1.0)
+    return t + expm1(-t);
+  double s = -2.0, tau = t - 1.0; /* u = 1 + s (t - 1) on [1, 2.5] */
   double y25 = 1.0 + s * 1.5 - s + (y1 - 1.0 + s) * exp(-1.5);
-  if (t <= 2.5) return 1.0 + s * tau - s + (y1 - 1.0 + s) * exp(-tau);
+  if (t <= 2.5)
+    return 1.0 + s * tau - s + (y1 - 1.0 + s) * exp(-tau);
   return -2.0 + (y25 + 2.0) * exp(-(t - 2.5)); /* u = -2 after */
 }
 
@@ -278,7 +293,8 @@ static void test_autonomous(void **state) {
   assert_non_null(sys);
   double Y[11], x_end;
   assert_int_equal(deco_exact_reference(ctx, sys, NULL, 1.0, 0.1, Y, &x_end), DECO_OK);
-  for (int k = 0; k <= 10; k++) assert_close(Y[k], 2.0 * exp(-0.05 * k), 1e-15, 0);
+  for (int k = 0; k <= 10; k++)
+    assert_close(Y[k], 2.0 * exp(-0.05 * k), 1e-15, 0);
   assert_close(x_end, 2.0 * exp(-0.5), 1e-15, 0);
   deco_system_free(sys);
   deco_coo_clear(&cA);
@@ -299,7 +315,8 @@ static void test_alloc_failures(void **state) {
     deco_ctx_clear(l.ctx);
     deco_ctx_fail_after(l.ctx, k);
     deco_exact *ex = deco_exact_alloc(l.ctx, l.sys, l.env);
-    if (!ex) assert_int_equal(deco_ctx_status(l.ctx), DECO_ENOMEM);
+    if (!ex)
+      assert_int_equal(deco_ctx_status(l.ctx), DECO_ENOMEM);
     deco_exact_free(ex);
     deco_ctx_fail_after(l.ctx, k);
     int rc = deco_exact_reference(l.ctx, l.sys, l.env, 2.0, 0.1, Y, NULL);
@@ -382,7 +399,8 @@ static deco_system *aircraft(deco_ctx *ctx) {
   double A[16 * 16] = {0}, B[16 * 2] = {0}, C[4 * 16] = {0};
   for (int b = 0; b < 4; b++) {
     int o = 4 * b;
-    for (int i = 0; i < 3; i++) A[(o + i) + 16 * (o + i + 1)] = 1.0;
+    for (int i = 0; i < 3; i++)
+      A[(o + i) + 16 * (o + i + 1)] = 1.0;
     for (int j = 0; j < 4; j++) {
       A[(o + 3) + 16 * (o + j)] = -DEN[j];
       C[b + 4 * (o + j)] = CAIR[b][j];
@@ -422,7 +440,8 @@ static void test_aircraft(void **state) {
     assert_int_equal(fscanf(fp, "%lf,%lf,%lf,%lf,%lf", &ref[k][0], &ref[k][1], &ref[k][2],
                             &ref[k][3], &ref[k][4]),
                      5);
-    for (int j = 0; j < 4; j++) peak[j] = fmax(peak[j], fabs(ref[k][j + 1]));
+    for (int j = 0; j < 4; j++)
+      peak[j] = fmax(peak[j], fabs(ref[k][j + 1]));
   }
   fclose(fp);
   double worst[4] = {0};
@@ -434,7 +453,8 @@ static void test_aircraft(void **state) {
   /* 1e-12 always; with a long double wider than double the output step is
    * computed and applied in extended precision and the error is round-off. */
   double tol = LDBL_MANT_DIG > DBL_MANT_DIG ? 1e-15 : 1e-12;
-  for (int j = 0; j < 4; j++) assert_true(worst[j] < tol);
+  for (int j = 0; j < 4; j++)
+    assert_true(worst[j] < tol);
   free(Y);
   deco_env_free(env);
   deco_system_free(sys);
@@ -443,12 +463,18 @@ static void test_aircraft(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_step),           cmocka_unit_test(test_delayed_step),
-      cmocka_unit_test(test_feedthrough_right), cmocka_unit_test(test_ramp),
-      cmocka_unit_test(test_sine),           cmocka_unit_test(test_pulse),
-      cmocka_unit_test(test_table),          cmocka_unit_test(test_exo_at_and_expm),
-      cmocka_unit_test(test_errors),         cmocka_unit_test(test_autonomous),
-      cmocka_unit_test(test_alloc_failures), cmocka_unit_test(test_large_system),
+      cmocka_unit_test(test_step),
+      cmocka_unit_test(test_delayed_step),
+      cmocka_unit_test(test_feedthrough_right),
+      cmocka_unit_test(test_ramp),
+      cmocka_unit_test(test_sine),
+      cmocka_unit_test(test_pulse),
+      cmocka_unit_test(test_table),
+      cmocka_unit_test(test_exo_at_and_expm),
+      cmocka_unit_test(test_errors),
+      cmocka_unit_test(test_autonomous),
+      cmocka_unit_test(test_alloc_failures),
+      cmocka_unit_test(test_large_system),
       cmocka_unit_test(test_aircraft),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -4,7 +4,9 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
+
 #include <stdlib.h>
 #include <string.h>
 
@@ -71,7 +73,8 @@ static void test_diagonal(void **state) {
     assert_close(e[4], exp(d[k] / 2), rtol, 0);
     assert_close(e[8], exp(-d[k] / 3), rtol, 0);
     for (int i = 0; i < 9; i++)
-      if (i % 4) assert_close(e[i], 0.0, 0, 0);
+      if (i % 4)
+        assert_close(e[i], 0.0, 0, 0);
   }
 }
 
@@ -84,8 +87,10 @@ static void test_jordan(void **state) {
   for (int l = 0; l < 3; l++)
     for (int k = 0; k < 3; k++) {
       double a[16] = {0}, e[16], t = times[k], lam = lambdas[l];
-      for (int i = 0; i < 4; i++) a[i + 4 * i] = lam;
-      for (int i = 0; i < 3; i++) a[i + 4 * (i + 1)] = 1.0; /* superdiagonal */
+      for (int i = 0; i < 4; i++)
+        a[i + 4 * i] = lam;
+      for (int i = 0; i < 3; i++)
+        a[i + 4 * (i + 1)] = 1.0; /* superdiagonal */
       expm_ok(f, 4, a, t, e);
       double c[4] = {1, t, t * t / 2, t * t * t / 6}, g = exp(lam * t);
       for (int j = 0; j < 4; j++)
@@ -157,15 +162,20 @@ static void test_scipy_reference(void **state) {
   int cases = 0;
   while (fscanf(fp, " case %63s", name) == 1) {
     double a[36], ref[36], at[36], e[36];
-    for (int i = 0; i < 36; i++) assert_int_equal(fscanf(fp, "%lf", &a[i]), 1);
-    for (int i = 0; i < 36; i++) assert_int_equal(fscanf(fp, "%lf", &ref[i]), 1);
+    for (int i = 0; i < 36; i++)
+      assert_int_equal(fscanf(fp, "%lf", &a[i]), 1);
+    for (int i = 0; i < 36; i++)
+      assert_int_equal(fscanf(fp, "%lf", &ref[i]), 1);
     for (int i = 0; i < 6; i++) /* the file is row-major */
-      for (int j = 0; j < 6; j++) at[i + 6 * j] = a[6 * i + j];
+      for (int j = 0; j < 6; j++)
+        at[i + 6 * j] = a[6 * i + j];
     expm_ok(f, 6, at, 1.0, e);
     double peak = 0;
-    for (int i = 0; i < 36; i++) peak = fmax(peak, fabs(ref[i]));
+    for (int i = 0; i < 36; i++)
+      peak = fmax(peak, fabs(ref[i]));
     for (int i = 0; i < 6; i++)
-      for (int j = 0; j < 6; j++) assert_close(e[i + 6 * j], ref[6 * i + j], 0, 1e-14 * peak);
+      for (int j = 0; j < 6; j++)
+        assert_close(e[i + 6 * j], ref[6 * i + j], 0, 1e-14 * peak);
     cases++;
   }
   fclose(fp);
@@ -188,8 +198,10 @@ static void test_semigroup(void **state) {
     expm_ok(f, 6, a, 2 * scales[k], e2);
     deco_gemm(6, 6, 6, e1, e1, p);
     double peak = 0;
-    for (int i = 0; i < 36; i++) peak = fmax(peak, fabs(e2[i]));
-    for (int i = 0; i < 36; i++) assert_close(p[i], e2[i], 0, 1e-13 * peak);
+    for (int i = 0; i < 36; i++)
+      peak = fmax(peak, fabs(e2[i]));
+    for (int i = 0; i < 36; i++)
+      assert_close(p[i], e2[i], 0, 1e-13 * peak);
   }
 }
 

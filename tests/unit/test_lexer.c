@@ -4,13 +4,14 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
 
 #include <stdlib.h>
 #include <string.h>
 
-#include "testutil.h"
 #include "lang/lang_impl.h"
+#include "testutil.h"
 
 typedef struct fixture {
   deco_ctx *ctx;
@@ -38,9 +39,13 @@ static void start_n(fixture *f, const char *text, size_t len) {
   lex_init(&f->lx, f->ctx, "t.deco", text, len);
 }
 
-static void start(fixture *f, const char *text) { start_n(f, text, strlen(text)); }
+static void start(fixture *f, const char *text) {
+  start_n(f, text, strlen(text));
+}
 
-static token next(fixture *f) { return lex_next(&f->lx, LEX_NORMAL); }
+static token next(fixture *f) {
+  return lex_next(&f->lx, LEX_NORMAL);
+}
 
 /* Lexes the whole text and compares the kinds with the expected list
  * (terminated by T_EOF, which is compared too). */
@@ -48,10 +53,11 @@ static void kinds(fixture *f, const char *text, const int *want) {
   start(f, text);
   for (int i = 0;; i++) {
     token t = next(f);
-    if (t.kind != want[i]) print_error("token %d of \"%s\": kind %d, expected %d\n", i, text,
-                                       t.kind, want[i]);
+    if (t.kind != want[i])
+      print_error("token %d of \"%s\": kind %d, expected %d\n", i, text, t.kind, want[i]);
     assert_int_equal(t.kind, want[i]);
-    if (want[i] == T_EOF) break;
+    if (want[i] == T_EOF)
+      break;
   }
 }
 
@@ -59,7 +65,8 @@ static void expect_error(fixture *f, const char *text, size_t len, int status, i
                          const char *msg) {
   start_n(f, text, len);
   token t;
-  do t = next(f);
+  do
+    t = next(f);
   while (t.kind != T_ERROR && t.kind != T_EOF);
   assert_int_equal(t.kind, T_ERROR);
   assert_int_equal(deco_ctx_status(f->ctx), status);
@@ -70,9 +77,9 @@ static void expect_error(fixture *f, const char *text, size_t len, int status, i
 
 static void test_basic_tokens(void **state) {
   fixture *f = *state;
-  static const int want[] = {T_NAME, T_NAME, T_EQ, T_NUMBER, T_NAME, T_CARET, T_NUMBER,
-                             T_PLUS, T_NUMBER, T_STAR, T_LPAREN, T_NAME, T_MINUS, T_NUMBER,
-                             T_RPAREN, T_SLASH, T_NAME, T_NL, T_EOF};
+  static const int want[] = {T_NAME,   T_NAME,   T_EQ,   T_NUMBER, T_NAME, T_CARET, T_NUMBER,
+                             T_PLUS,   T_NUMBER, T_STAR, T_LPAREN, T_NAME, T_MINUS, T_NUMBER,
+                             T_RPAREN, T_SLASH,  T_NAME, T_NL,     T_EOF};
   kinds(f, "let D = 1.1338s^3 + 2e-3*(s - .5) / D # comment\n", want);
 }
 
@@ -135,9 +142,9 @@ static void test_brackets_decide_newlines(void **state) {
   fixture *f = *state;
   /* Inside '(' a line end is a space; inside '[' a row end; '(' inside '['
    * gives back the expression rule, and a comment changes nothing. */
-  static const int want[] = {T_LPAREN, T_NUMBER, T_NUMBER, T_RPAREN, T_NL, T_LBRACK, T_NUMBER,
-                             T_ROW,    T_NUMBER, T_LPAREN, T_NUMBER, T_NUMBER, T_RPAREN,
-                             T_ROW,    T_RBRACK, T_NL,     T_EOF};
+  static const int want[] = {T_LPAREN, T_NUMBER, T_NUMBER, T_RPAREN, T_NL,     T_LBRACK,
+                             T_NUMBER, T_ROW,    T_NUMBER, T_LPAREN, T_NUMBER, T_NUMBER,
+                             T_RPAREN, T_ROW,    T_RBRACK, T_NL,     T_EOF};
   kinds(f, "(1\n2)\n[1 # c\n2 (3\n4)\n]\n", want);
 }
 
@@ -219,7 +226,8 @@ static void test_depth_limit(void **state) {
   char buf[600];
   memset(buf, '(', 257);
   start_n(f, buf, 256);
-  for (int i = 0; i < 256; i++) assert_int_equal(next(f).kind, T_LPAREN);
+  for (int i = 0; i < 256; i++)
+    assert_int_equal(next(f).kind, T_LPAREN);
   assert_int_equal(next(f).kind, T_EOF);
   memset(buf, '[', 257);
   buf[100] = '(';

@@ -4,11 +4,12 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
 #include <string.h>
 
-#include "testutil.h"
 #include "decosim/model.h"
+#include "testutil.h"
 
 static deco_loc at(int line, int col) {
   deco_loc l = {"m.deco", line, col};
@@ -29,8 +30,10 @@ static deco_sigref port(int b, int p, int line) {
 static double csr_at(deco_csr m, int i, int j) {
   double v = 0.0;
   for (size_t q = m.rowptr[i]; q < m.rowptr[i + 1]; q++) {
-    if (q > m.rowptr[i]) assert_true(m.col[q - 1] < m.col[q]);
-    if (m.col[q] == j) v = m.val[q];
+    if (q > m.rowptr[i])
+      assert_true(m.col[q - 1] < m.col[q]);
+    if (m.col[q] == j)
+      v = m.val[q];
   }
   return v;
 }
@@ -79,14 +82,15 @@ static void test_tf_companion(void **state) {
   assert_string_equal(deco_system_group_name(s, 0), "G");
   deco_system_free(s);
   /* The aircraft denominator D(s) = s^4 + 1.1338 s^3 + 62.7975 s^2 + 28.6585 s + 4.09291
-   * with A11's numerator 5 (s^3 + 1.12 s^2 + 62.782 s + 25.32) = 5 s^3 + 5.6 s^2 + 313.91 s + 126.6:
-   * the last row of A is -a, C is b (peers/problems.h lists the same numbers). */
+   * with A11's numerator 5 (s^3 + 1.12 s^2 + 62.782 s + 25.32) = 5 s^3 + 5.6 s^2 + 313.91 s +
+   * 126.6: the last row of A is -a, C is b (peers/problems.h lists the same numbers). */
   double den[] = {4.09291, 28.6585, 62.7975, 1.1338, 1}, num[] = {126.6, 313.91, 5.6, 5};
   s = one_tf(ctx, num, 3, den, 4);
   A = deco_system_A(s);
   C = deco_system_C(s);
   for (int i = 0; i < 3; i++)
-    for (int j = 0; j < 4; j++) assert_close(csr_at(A, i, j), j == i + 1 ? 1.0 : 0.0, 0, 0);
+    for (int j = 0; j < 4; j++)
+      assert_close(csr_at(A, i, j), j == i + 1 ? 1.0 : 0.0, 0, 0);
   for (int j = 0; j < 4; j++) {
     assert_close(csr_at(A, 3, j), -den[j], 0, 0);
     assert_close(csr_at(C, 0, j), num[j], 0, 0);
@@ -122,14 +126,13 @@ static void test_tf_errors(void **state) {
   deco_model *m = deco_model_alloc(ctx);
   deco_model_declare_input(ctx, m, "u", at(1, 1));
   assert_int_equal(deco_model_declare_block(ctx, m, "G", at(4, 7)), 0);
-  int st = deco_model_set_tf(ctx, m, 0, at(4, 11), (double[]){0, 0, 0, 1}, 3,
-                             (double[]){1, 0, 1}, 2, input(0));
+  int st = deco_model_set_tf(ctx, m, 0, at(4, 11), (double[]){0, 0, 0, 1}, 3, (double[]){1, 0, 1},
+                             2, input(0));
   assert_error(ctx, st, DECO_EMODEL,
                "transfer function is improper: numerator degree 3 > denominator degree 2", 4, 11);
   st = deco_model_set_tf(ctx, m, 0, at(4, 11), (double[]){1}, 0, (double[]){0, 0}, 1, input(0));
   assert_error(ctx, st, DECO_EMODEL, "transfer function denominator is zero", 4, 11);
-  st = deco_model_set_tf(ctx, m, 0, at(4, 11), (double[]){NAN}, 0, (double[]){1, 1}, 1,
-                         input(0));
+  st = deco_model_set_tf(ctx, m, 0, at(4, 11), (double[]){NAN}, 0, (double[]){1, 1}, 1, input(0));
   assert_int_equal(st, DECO_EVALUE);
   /* Normalising by a tiny leading coefficient overflows */
   st = deco_model_set_tf(ctx, m, 0, at(4, 11), (double[]){1}, 0, (double[]){1e300, 1e-300}, 1,
@@ -185,9 +188,9 @@ static void test_zpk(void **state) {
 
   /* A biproper zpk: (s - 1)/(s + 1) = 1 + (-2)/(s + 1) */
   m = zpk_model(ctx);
-  assert_int_equal(zpk_tf(ctx, m, (double[]){1}, (double[]){0}, 1, (double[]){-1}, (double[]){0},
-                          1, 1.0),
-                   DECO_OK);
+  assert_int_equal(
+      zpk_tf(ctx, m, (double[]){1}, (double[]){0}, 1, (double[]){-1}, (double[]){0}, 1, 1.0),
+      DECO_OK);
   assert_int_equal(deco_model_block_tf(m, 0, &a, &b, &d), 1);
   assert_close(d, 1.0, 0, 0);
   assert_close(b[0], -2.0, 0, 0);
@@ -227,7 +230,8 @@ typedef struct ss_case {
 static void ss_init(deco_ctx *ctx, ss_case *c, int n, int an, int bn, int bm, int cp, int cn,
                     int dp, int dm, int nin) {
   double z[64] = {0};
-  for (int i = 0; i < 64; i++) z[i] = (double)(i % 5) - 2.0;
+  for (int i = 0; i < 64; i++)
+    z[i] = (double)(i % 5) - 2.0;
   memset(c, 0, sizeof *c);
   assert_int_equal(deco_coo_from_dense(ctx, &c->A, n, an, z), DECO_OK);
   assert_int_equal(deco_coo_from_dense(ctx, &c->B, bn, bm, z), DECO_OK);
@@ -305,8 +309,8 @@ static void test_ss_dims(void **state) {
   c.def.x0 = NULL;
   /* Entries out of range and not finite, at the matrix's loc */
   c.A.row[0] = 5;
-  assert_error(ctx, ss_try(ctx, &c), DECO_EMODEL, "A entry (6, 1) is outside the 2-by-2 matrix",
-               6, 10);
+  assert_error(ctx, ss_try(ctx, &c), DECO_EMODEL, "A entry (6, 1) is outside the 2-by-2 matrix", 6,
+               10);
   c.A.row[0] = 0;
   c.C.val[0] = INFINITY;
   assert_int_equal(ss_try(ctx, &c), DECO_EVALUE);
@@ -361,8 +365,8 @@ static void test_names(void **state) {
    * not another output's */
   assert_int_equal(deco_model_add_output(ctx, m, "G", "m/s", port(0, 0, 20), at(20, 8)), DECO_OK);
   assert_int_equal(deco_model_add_output(ctx, m, "u", NULL, input(0), at(21, 8)), DECO_OK);
-  assert_error(ctx, deco_model_add_output(ctx, m, "G", "", port(0, 0, 22), at(22, 8)),
-               DECO_EMODEL, "output G is already defined", 22, 8);
+  assert_error(ctx, deco_model_add_output(ctx, m, "G", "", port(0, 0, 22), at(22, 8)), DECO_EMODEL,
+               "output G is already defined", 22, 8);
   assert_int_equal(deco_ctx_note_loc(ctx, 0).line, 20);
   assert_int_equal(deco_model_noutputs(m), 2);
   /* Name limits */

@@ -4,7 +4,9 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
+
 #include <stdlib.h>
 #include <string.h>
 #include <time.h>
@@ -16,7 +18,8 @@
 
 /* Sums the triplets into a dense column-major array (rows*cols <= 64). */
 static void to_dense(const deco_coo *m, double *a) {
-  for (int e = 0; e < m->rows * m->cols; e++) a[e] = 0.0;
+  for (int e = 0; e < m->rows * m->cols; e++)
+    a[e] = 0.0;
   for (size_t k = 0; k < m->nnz; k++) {
     assert_true(m->row[k] >= 0 && m->row[k] < m->rows);
     assert_true(m->col[k] >= 0 && m->col[k] < m->cols);
@@ -37,7 +40,8 @@ static void expect_dense(const char *file, int rows, int cols, const double *wan
   assert_int_equal(m.cols, cols);
   double a[64];
   to_dense(&m, a);
-  for (int e = 0; e < rows * cols; e++) assert_close(a[e], want[e], 0, 0);
+  for (int e = 0; e < rows * cols; e++)
+    assert_close(a[e], want[e], 0, 0);
   deco_coo_clear(&m);
   deco_coo_clear(&m); /* safe on a zeroed struct */
   deco_ctx_free(ctx);
@@ -67,7 +71,8 @@ static void test_coo_dense(void **state) {
   assert_close(m.val[1], -2.0, 0, 0);
   double b[6];
   to_dense(&m, b);
-  for (int e = 0; e < 6; e++) assert_close(b[e], a[e], 0, 0);
+  for (int e = 0; e < 6; e++)
+    assert_close(b[e], a[e], 0, 0);
   deco_coo_clear(&m);
   deco_ctx_fail_after(ctx, 2);
   assert_int_equal(deco_coo_init(ctx, &m, 4, 4, 10), DECO_ENOMEM);
@@ -131,8 +136,10 @@ static const mtx_case cases[] = {
     {BANNER "3 3 2\n1 1 1\n1 1 nan\n" PAD, DECO_EVALUE, 4, 5, "value 'nan' is not finite"},
     {BANNER "3 3 2\n1 1 1\n1 1 1.5x\n" PAD, DECO_EMODEL, 4, 5,
      "expected a real value, found '1.5x'"},
-    {BANNER "3 3 2\n1 1 1\n1 1\n" PAD, DECO_EMODEL, 4, 4, "expected a value at the end of the line"},
-    {BANNER "3 3 2\n1 1 1\n1 1 2 3\n" PAD, DECO_EMODEL, 4, 7, "unexpected '3' at the end of the line"},
+    {BANNER "3 3 2\n1 1 1\n1 1\n" PAD, DECO_EMODEL, 4, 4,
+     "expected a value at the end of the line"},
+    {BANNER "3 3 2\n1 1 1\n1 1 2 3\n" PAD, DECO_EMODEL, 4, 7,
+     "unexpected '3' at the end of the line"},
     {"%%MatrixMarket matrix coordinate integer general\n2 2 1\n1 1 2.5\n", DECO_EMODEL, 3, 5,
      "expected an integer value, found '2.5'"},
     {"%%MatrixMarket matrix coordinate real symmetric\n2 2 1\n1 2 1\n", DECO_EMODEL, 3, 1,
@@ -238,7 +245,8 @@ static void test_speed(void **state) {
   deco_coo m;
   double t0 = now();
   int rc = deco_mtx_read(ctx, path, DECO_NOLOC, 20000000, &m);
-  if (rc != DECO_OK) print_error("%s\n", deco_ctx_message(ctx));
+  if (rc != DECO_OK)
+    print_error("%s\n", deco_ctx_message(ctx));
   assert_int_equal(rc, DECO_OK);
   double dt = now() - t0;
   print_message("read 1.5M entries in %.3f s\n", dt);
@@ -246,7 +254,7 @@ static void test_speed(void **state) {
   assert_true(dt < 1.0); /* only an optimised build is timed */
 #endif
   assert_int_equal(m.nnz, 5 * (size_t)n);
-  assert_int_equal(m.row[7], 1);           /* entry 8: row 2, d = 0 */
+  assert_int_equal(m.row[7], 1); /* entry 8: row 2, d = 0 */
   assert_close(m.val[7], -4.0, 0, 0);
   assert_close(m.val[5 * n - 1], 0.2, 1e-16, 0);
   deco_coo_clear(&m);
@@ -257,8 +265,8 @@ static void test_speed(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_formats),        cmocka_unit_test(test_coo_dense),
-      cmocka_unit_test(test_errors),         cmocka_unit_test(test_alloc_failures),
+      cmocka_unit_test(test_formats), cmocka_unit_test(test_coo_dense),
+      cmocka_unit_test(test_errors),  cmocka_unit_test(test_alloc_failures),
       cmocka_unit_test(test_speed),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);

@@ -6,6 +6,7 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
 
 #include <stdio.h>
@@ -13,8 +14,8 @@
 #include <string.h>
 #include <time.h>
 
-#include "testutil.h"
 #include "lang/lang_impl.h"
+#include "testutil.h"
 
 /* ---- Printing a tree ---- */
 
@@ -28,26 +29,36 @@ static void put(out *o, const char *fmt, ...) {
   va_start(ap, fmt);
   int w = vsnprintf(o->buf + o->n, sizeof o->buf - o->n, fmt, ap);
   va_end(ap);
-  if (w > 0) o->n += (size_t)w;
-  if (o->n >= sizeof o->buf) o->n = sizeof o->buf - 1;
+  if (w > 0)
+    o->n += (size_t)w;
+  if (o->n >= sizeof o->buf)
+    o->n = sizeof o->buf - 1;
 }
 
 static void print_node(out *o, const node *n) {
   const node *k;
   switch (n->kind) {
-  case N_NUM: put(o, "%g", n->num); break;
-  case N_IMAG: put(o, "%gj", n->num); break;
-  case N_S: put(o, "s"); break;
+  case N_NUM:
+    put(o, "%g", n->num);
+    break;
+  case N_IMAG:
+    put(o, "%gj", n->num);
+    break;
+  case N_S:
+    put(o, "s");
+    break;
   case N_NAME:
     put(o, "%.*s", (int)n->name.n, n->name.p);
-    if (n->ival) put(o, ".y[%ld]", n->ival);
+    if (n->ival)
+      put(o, ".y[%ld]", n->ival);
     break;
   case N_SUM:
   case N_PROD:
   case N_IMPL:
     put(o, "(");
     for (k = n->kids; k; k = k->next) {
-      if (k != n->kids) put(o, n->kind == N_IMPL ? " . " : " %c ", k->op);
+      if (k != n->kids)
+        put(o, n->kind == N_IMPL ? " . " : " %c ", k->op);
       print_node(o, k);
     }
     put(o, ")");
@@ -65,18 +76,21 @@ static void print_node(out *o, const node *n) {
   case N_MATRIX:
     put(o, "[");
     for (k = n->kids; k; k = k->next) {
-      if (k != n->kids) put(o, "; ");
+      if (k != n->kids)
+        put(o, "; ");
       print_node(o, k);
     }
     put(o, "]");
     break;
   case N_ROW:
     for (k = n->kids; k; k = k->next) {
-      if (k != n->kids) put(o, ", ");
+      if (k != n->kids)
+        put(o, ", ");
       print_node(o, k);
     }
     break;
-  default: put(o, "?");
+  default:
+    put(o, "?");
   }
 }
 
@@ -85,14 +99,16 @@ static void tree_is(const char *text, const char *want) {
   deco_ctx *ctx = deco_ctx_alloc();
   ast t;
   int rc = parse_model(ctx, "t.deco", text, strlen(text), &t);
-  if (rc) print_error("%s: %s\n", text, deco_ctx_message(ctx));
+  if (rc)
+    print_error("%s: %s\n", text, deco_ctx_message(ctx));
   assert_int_equal(rc, DECO_OK);
   assert_non_null(t.first);
   const stmt *s = t.first;
   const node *n = s->kind == S_BLOCK && s->sub == BLK_SS ? s->kw[KW_A].val : s->arg[0];
   out o = {{0}, 0};
   print_node(&o, n);
-  if (strcmp(o.buf, want) != 0) print_error("%s\n  gives %s\n  expected %s\n", text, o.buf, want);
+  if (strcmp(o.buf, want) != 0)
+    print_error("%s\n  gives %s\n  expected %s\n", text, o.buf, want);
   assert_string_equal(o.buf, want);
   ast_free(&t);
   deco_ctx_free(ctx);
@@ -108,8 +124,9 @@ static void mat_is(const char *m, const char *want) {
 static void ok(const char *text) {
   deco_ctx *ctx = deco_ctx_alloc();
   int rc = deco_lang_check_syntax(ctx, "t.deco", text, strlen(text));
-  if (rc) print_error("%s\n  fails: %d:%d: %s\n", text, deco_ctx_loc(ctx).line,
-                      deco_ctx_loc(ctx).col, deco_ctx_message(ctx));
+  if (rc)
+    print_error("%s\n  fails: %d:%d: %s\n", text, deco_ctx_loc(ctx).line, deco_ctx_loc(ctx).col,
+                deco_ctx_message(ctx));
   assert_int_equal(rc, DECO_OK);
   deco_ctx_free(ctx);
 }
@@ -129,7 +146,8 @@ static void err_n(const char *text, size_t len, int status, int line, int col, c
   assert_int_equal(deco_ctx_loc(ctx).line, line);
   assert_int_equal(deco_ctx_loc(ctx).col, col);
   assert_string_equal(deco_ctx_message(ctx), msg);
-  if (note && deco_ctx_nnotes(ctx) != 1) print_error("%s: %d notes\n", text, deco_ctx_nnotes(ctx));
+  if (note && deco_ctx_nnotes(ctx) != 1)
+    print_error("%s: %d notes\n", text, deco_ctx_nnotes(ctx));
   if (!note && deco_ctx_nnotes(ctx) != 0)
     print_error("%s: unexpected note %s\n", text, deco_ctx_note_message(ctx, 0));
   if (note) {
@@ -151,7 +169,8 @@ static void err(const char *text, int status, int line, int col, const char *msg
 
 static char *slurp(const char *path, size_t *len) {
   FILE *f = fopen(path, "rb");
-  if (!f) return NULL;
+  if (!f)
+    return NULL;
   fseek(f, 0, SEEK_END);
   long n = ftell(f);
   fseek(f, 0, SEEK_SET);
@@ -169,10 +188,12 @@ static void test_examples_parse(void **state) {
     size_t len = 0;
     snprintf(path, sizeof path, "%s/examples/%s.deco", DECO_SOURCE_DIR, names[i]);
     char *b = slurp(path, &len);
-    if (!b) continue; /* examples come from another module; missing ones are skipped */
+    if (!b)
+      continue; /* examples come from another module; missing ones are skipped */
     deco_ctx *ctx = deco_ctx_alloc();
     int rc = deco_lang_check_syntax(ctx, path, b, len);
-    if (rc) print_error("%s: %s\n", path, deco_ctx_message(ctx));
+    if (rc)
+      print_error("%s: %s\n", path, deco_ctx_message(ctx));
     assert_int_equal(rc, DECO_OK);
     deco_ctx_free(ctx);
     free(b);
@@ -217,8 +238,7 @@ static void test_matrix_spacing(void **state) {
   mat_is("[]", "[]");
   mat_is("[1,; 2]", "[1; 2]");
   mat_is("[2*3 -4/2]", "[(2 * 3), ((- 4) / 2)]");
-  mat_is("[-0.3377+7.8936j -0.3377-7.8936j]",
-          "[((- 0.3377) + 7.8936j), ((- 0.3377) - 7.8936j)]");
+  mat_is("[-0.3377+7.8936j -0.3377-7.8936j]", "[((- 0.3377) + 7.8936j), ((- 0.3377) - 7.8936j)]");
   mat_is("[2^2 -1]", "[(2 ^ 2), (- 1)]");
   /* '[' inside '(' inside '[' uses the matrix rules again. */
   mat_is("[(1 -\n 2) 3]", "[(1 - 2), 3]");
@@ -269,14 +289,14 @@ static void test_syntax_errors(void **state) {
   err("let x = 1 +", DECO_ESYNTAX, 1, 12, "expected a number, a name or '(', found end of file");
   err("let x = 1 + \n", DECO_ESYNTAX, 1, 13, "expected a number, a name or '(', found end of line");
   err("let x = 1)", DECO_ESYNTAX, 1, 10, "unmatched ')'");
-  err("let x = 1 = 2", DECO_ESYNTAX, 1, 11,
-      "expected end of line after the statement, found '='");
+  err("let x = 1 = 2", DECO_ESYNTAX, 1, 11, "expected end of line after the statement, found '='");
   err("let x = 1; let y = 2", DECO_ESYNTAX, 1, 10,
       "expected end of line after the statement, found ';'");
   err("let x = 1 ...", DECO_ESYNTAX, 1, 11, "expected end of line after the statement, found '.'");
   err("input u = foo(1)", DECO_ESYNTAX, 1, 11,
       "expected a signal (step, ramp, sine, pulse or table), found 'foo'");
-  err("input u = step", DECO_ESYNTAX, 1, 15, "expected '(' after the signal name, found end of file");
+  err("input u = step", DECO_ESYNTAX, 1, 15,
+      "expected '(' after the signal name, found end of file");
   err("input u = step()", DECO_ESYNTAX, 1, 16, "expected a number, a name or '(', found ')'");
   err("input u = step(1, 2, 3)", DECO_ESYNTAX, 1, 22, "step takes 1 or 2 arguments (amp[, t0])");
   err("input u = pulse(1, 2)", DECO_ESYNTAX, 1, 21, "pulse takes 3 arguments (amp, t0, width)");
@@ -288,7 +308,8 @@ static void test_syntax_errors(void **state) {
   err("block b = tf(1/s)", DECO_ESYNTAX, 1, 17,
       "expected ',' and 'in = SIGNAL' after the transfer function, found ')'");
   err("block b = tf(1/s, u)", DECO_ESYNTAX, 1, 19, "expected 'in = SIGNAL', found 'u'");
-  err("block b = tf(1/s, in = s)", DECO_ESYNTAX, 1, 24, "'s' is the Laplace variable, not a signal");
+  err("block b = tf(1/s, in = s)", DECO_ESYNTAX, 1, 24,
+      "'s' is the Laplace variable, not a signal");
   err("block b = tf(1/s, in = [u, v])", DECO_ESYNTAX, 1, 24,
       "this block takes one input signal; a list of signals is for ss");
   err_n("block b = gain(2, in = u, 3)", 28, DECO_ESYNTAX, 1, 25,
@@ -314,7 +335,8 @@ static void test_syntax_errors(void **state) {
       "unexpected space: a block output is written NAME.y[k], without spaces");
   err("output y = p.z[2]", DECO_ESYNTAX, 1, 14,
       "expected 'y[k]' after '.' (a block output is written NAME.y[k]), found 'z'");
-  err("output y = p.y[0]", DECO_ESYNTAX, 1, 16, "output numbers start at 1: the first output is y[1]");
+  err("output y = p.y[0]", DECO_ESYNTAX, 1, 16,
+      "output numbers start at 1: the first output is y[1]");
   err("output y = p.y[1.5]", DECO_ESYNTAX, 1, 16,
       "expected an output number in 'y[k]', found '1.5'");
   err("output y = p [m/s", DECO_ESYNTAX, 1, 14,
@@ -339,8 +361,9 @@ static void test_syntax_errors(void **state) {
 
 static void test_exponent_errors(void **state) {
   (void)state;
-  static const char *const bad[] = {"s^-1", "s^2.0", "s^1e2", "s^(2)", "s^+2", "s^1001",
-                                     "s^100000000", "s^99999999999999999999999", "s^x", "s^2j"};
+  static const char *const bad[] = {"s^-1", "s^2.0",  "s^1e2",       "s^(2)",
+                                    "s^+2", "s^1001", "s^100000000", "s^99999999999999999999999",
+                                    "s^x",  "s^2j"};
   for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
     char text[64];
     snprintf(text, sizeof text, "let x = %s", bad[i]);
@@ -393,8 +416,8 @@ static void test_bytes(void **state) {
   err_n("let x = \"\xFF\"", 11, DECO_ESYNTAX, 1, 10, "invalid UTF-8 byte 0xff", 0, 0, NULL);
   err_n("output y = p [\xC2\xB0\xFF]", 18, DECO_ESYNTAX, 1, 17, "invalid UTF-8 byte 0xff", 0, 0,
         NULL);
-  err_n("let x = 1\r\n\r", 12, DECO_ESYNTAX, 2, 1, "carriage return not followed by a line feed",
-        0, 0, NULL);
+  err_n("let x = 1\r\n\r", 12, DECO_ESYNTAX, 2, 1, "carriage return not followed by a line feed", 0,
+        0, NULL);
   err_n("let x = 1 #\0", 12, DECO_ESYNTAX, 1, 12, "NUL byte in the model text", 0, 0, NULL);
   err("let x = 1e999", DECO_EVALUE, 1, 9, "number '1e999' is too large for a double");
   /* There are no nan or inf literals: they are names (unknown later). */
@@ -436,7 +459,9 @@ static void test_depth(void **state) {
   free(b);
 }
 
-static double seconds(void) { return (double)clock() / CLOCKS_PER_SEC; }
+static double seconds(void) {
+  return (double)clock() / CLOCKS_PER_SEC;
+}
 
 static void test_linear_time(void **state) {
   (void)state;
@@ -487,7 +512,8 @@ static void test_alloc_failures(void **state) {
     deco_ctx_fail_after(ctx, k);
     int rc = deco_lang_check_syntax(ctx, "t.deco", text, strlen(text));
     deco_ctx_fail_after(ctx, 0);
-    if (rc == DECO_OK) break;
+    if (rc == DECO_OK)
+      break;
     assert_int_equal(rc, DECO_ENOMEM);
   }
   deco_ctx_free(ctx);
@@ -495,12 +521,12 @@ static void test_alloc_failures(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_examples_parse),  cmocka_unit_test(test_precedence),
-      cmocka_unit_test(test_matrix_spacing),  cmocka_unit_test(test_statements),
-      cmocka_unit_test(test_syntax_errors),   cmocka_unit_test(test_exponent_errors),
-      cmocka_unit_test(test_matrix_errors),   cmocka_unit_test(test_unclosed_brackets),
-      cmocka_unit_test(test_bytes),           cmocka_unit_test(test_depth),
-      cmocka_unit_test(test_linear_time),     cmocka_unit_test(test_alloc_failures),
+      cmocka_unit_test(test_examples_parse), cmocka_unit_test(test_precedence),
+      cmocka_unit_test(test_matrix_spacing), cmocka_unit_test(test_statements),
+      cmocka_unit_test(test_syntax_errors),  cmocka_unit_test(test_exponent_errors),
+      cmocka_unit_test(test_matrix_errors),  cmocka_unit_test(test_unclosed_brackets),
+      cmocka_unit_test(test_bytes),          cmocka_unit_test(test_depth),
+      cmocka_unit_test(test_linear_time),    cmocka_unit_test(test_alloc_failures),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -2,11 +2,12 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
 #include <string.h>
 
-#include "testutil.h"
 #include "decosim/poly.h"
+#include "testutil.h"
 
 static const deco_loc here = {"m.deco", 3, 7};
 
@@ -22,7 +23,8 @@ static deco_poly make(deco_ctx *ctx, int deg, const double *c) {
 
 static void expect(const deco_poly *p, int deg, const double *c) {
   assert_int_equal(p->deg, deg);
-  for (int i = 0; i <= deg; i++) assert_close(p->c[i], c[i], 1e-15, 0.0);
+  for (int i = 0; i <= deg; i++)
+    assert_close(p->c[i], c[i], 1e-15, 0.0);
 }
 
 static deco_ratfn rat(deco_ctx *ctx, int nd, const double *n, int dd, const double *d) {
@@ -57,7 +59,8 @@ static void test_mul_add_sub(void **state) {
   expect(&r, 2, (double[]){-6, -8, -2});
   /* The aircraft's A12 numerator, expanded by hand:
    * -0.11 (9.81 s + 620.973) - 0.42 (-9.81 s - 10.0062) = 3.0411 s - 64.104426 */
-  deco_poly p1 = make(ctx, 1, (double[]){620.973, 9.81}), p2 = make(ctx, 1, (double[]){-10.0062, -9.81});
+  deco_poly p1 = make(ctx, 1, (double[]){620.973, 9.81}),
+            p2 = make(ctx, 1, (double[]){-10.0062, -9.81});
   deco_poly t1, t2, t3;
   assert_int_equal(deco_poly_scale(ctx, here, &t1, &p1, -0.11), DECO_OK);
   assert_int_equal(deco_poly_scale(ctx, here, &t2, &p2, 0.42), DECO_OK);
@@ -66,7 +69,8 @@ static void test_mul_add_sub(void **state) {
   assert_close(t3.c[0], -64.104426, 1e-14, 0);
   assert_close(t3.c[1], 3.0411, 1e-14, 0);
   deco_poly *all[] = {&a, &b, &r, &c, &p1, &p2, &t1, &t2, &t3};
-  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) deco_poly_clear(all[i]);
+  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
+    deco_poly_clear(all[i]);
   deco_ctx_free(ctx);
 }
 
@@ -211,7 +215,8 @@ static void test_ratfn_constant_den(void **state) {
   expect(&r.den, 1, (double[]){1, 1});
   deco_ratfn_clear(&r);
   deco_ratfn *all[] = {&s, &two, &h, &g, &k, &a};
-  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) deco_ratfn_clear(all[i]);
+  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
+    deco_ratfn_clear(all[i]);
   deco_ctx_free(ctx);
 }
 
@@ -238,7 +243,8 @@ static void test_ratfn_errors(void **state) {
   assert_null(r.num.c);
   assert_int_equal(deco_ratfn_const(ctx, &r, INFINITY), DECO_EVALUE);
   deco_ratfn *all[] = {&zero, &one, &a, &b, &big};
-  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++) deco_ratfn_clear(all[i]);
+  for (size_t i = 0; i < sizeof all / sizeof all[0]; i++)
+    deco_ratfn_clear(all[i]);
   deco_ctx_free(ctx);
 }
 
@@ -273,8 +279,8 @@ static void test_pow_squaring(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_mul_add_sub),     cmocka_unit_test(test_degree_limit),
-      cmocka_unit_test(test_not_finite),      cmocka_unit_test(test_ratfn_uncancelled),
+      cmocka_unit_test(test_mul_add_sub),        cmocka_unit_test(test_degree_limit),
+      cmocka_unit_test(test_not_finite),         cmocka_unit_test(test_ratfn_uncancelled),
       cmocka_unit_test(test_ratfn_constant_den), cmocka_unit_test(test_ratfn_errors),
       cmocka_unit_test(test_pow_squaring),
   };

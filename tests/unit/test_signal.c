@@ -4,7 +4,9 @@
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
+
 #include <cmocka.h>
+
 #include <stdlib.h>
 #include <string.h>
 #include <unistd.h>
@@ -61,10 +63,9 @@ static void test_ramp_sine(void **state) {
   deco_signal_free(r);
   deco_signal *s = deco_signal_sine(ctx, 2.0, 0.25, 0.5);
   for (double t = 0; t < 10; t += 0.37) {
-    assert_close(deco_signal_value(s, t, DECO_SIDE_RIGHT), 2.0 * sin(0.5 * PI * t + 0.5), 0,
-                 1e-15);
-    assert_close(deco_signal_value(s, t, DECO_SIDE_LEFT),
-                 deco_signal_value(s, t, DECO_SIDE_RIGHT), 0, 0);
+    assert_close(deco_signal_value(s, t, DECO_SIDE_RIGHT), 2.0 * sin(0.5 * PI * t + 0.5), 0, 1e-15);
+    assert_close(deco_signal_value(s, t, DECO_SIDE_LEFT), deco_signal_value(s, t, DECO_SIDE_RIGHT),
+                 0, 0);
   }
   assert_int_equal(deco_signal_breakpoints(s, NULL), 0);
   deco_signal_free(s);
@@ -145,7 +146,8 @@ static void check_exo(deco_signal *sig, double t_max, double tol) {
   for (size_t p = 0; p <= nbp; p++) {
     double tb = p == 0 ? 0.0 : bp[p - 1];
     double te = p < nbp ? bp[p] : t_max;
-    if (tb >= t_max) break;
+    if (tb >= t_max)
+      break;
     deco_signal_exo(sig, tb, S, c, z0);
     for (int j = 0; j <= 8; j++) {
       double t = j == 8 ? te : tb + (te - tb) * j / 8.0;
@@ -153,7 +155,8 @@ static void check_exo(deco_signal *sig, double t_max, double tol) {
       assert_int_equal(deco_expm(ctx, k, S, t - tb, E, work, iwork), DECO_OK);
       deco_gemv(k, k, E, z0, w);
       double u = 0;
-      for (int i = 0; i < k; i++) u += c[i] * w[i];
+      for (int i = 0; i < k; i++)
+        u += c[i] * w[i];
       assert_close(u, deco_signal_value(sig, t, side), 0, tol);
     }
   }
@@ -213,6 +216,12 @@ static void test_env(void **state) {
   assert_true(deco_env_complete(env));
   /* out of range: the signal is freed (ASan checks) and an error raised */
   assert_int_equal(deco_env_set(ctx, env, 3, deco_signal_step(ctx, 1.0, 0.0)), DECO_EINVAL);
+  /* a failed constructor keeps its own error */
+  deco_ctx_clear(ctx);
+  assert_int_equal(deco_env_set(ctx, env, 0, deco_signal_step(ctx, NAN, 0.0)), DECO_EVALUE);
+  assert_non_null(deco_env_signal(env, 0)); /* the old signal stays */
+  deco_ctx_clear(ctx);
+  assert_int_equal(deco_env_set(ctx, env, 0, NULL), DECO_EINVAL);
   assert_int_equal(deco_env_exo_dim(env), 1 + 1 + 2);
   double u[3];
   long before = deco_ctx_alloc_count(ctx);
@@ -229,7 +238,8 @@ static void test_env(void **state) {
   assert_int_equal(deco_env_breakpoints(ctx, env, 0.0, 100.0, &bp, &n), DECO_OK);
   const double want[] = {0.5, 1.0, 2.0, 6.0}; /* 2.0 from three signals, once */
   assert_int_equal(n, 4);
-  for (size_t i = 0; i < n; i++) assert_close(bp[i], want[i], 0, 0);
+  for (size_t i = 0; i < n; i++)
+    assert_close(bp[i], want[i], 0, 0);
   deco_free(bp);
   /* the interval is open at both ends */
   assert_int_equal(deco_env_breakpoints(ctx, env, 0.5, 6.0, &bp, &n), DECO_OK);
@@ -254,14 +264,15 @@ static void test_alloc_failures(void **state) {
     deco_ctx_fail_after(ctx, k);
     deco_env *env = deco_env_alloc(ctx, 2);
     deco_signal *a = deco_signal_table(ctx, t, v, 2);
-    deco_signal *b = deco_signal_table_read(ctx, DECO_TEST_DATA "/num_table_header.csv", "w",
-                                            DECO_NOLOC);
+    deco_signal *b =
+        deco_signal_table_read(ctx, DECO_TEST_DATA "/num_table_header.csv", "w", DECO_NOLOC);
     double *bp = NULL;
     size_t n;
     if (env) {
       deco_env_set(ctx, env, 0, a);
       a = NULL;
-      if (b) deco_env_set(ctx, env, 1, b);
+      if (b)
+        deco_env_set(ctx, env, 1, b);
       b = NULL;
       deco_env_breakpoints(ctx, env, 0.0, 10.0, &bp, &n);
     }
@@ -279,8 +290,8 @@ static void test_alloc_failures(void **state) {
 static void test_csv_header_and_column(void **state) {
   (void)state;
   deco_ctx *ctx = deco_ctx_alloc();
-  deco_signal *s = deco_signal_table_read(ctx, DECO_TEST_DATA "/num_table_header.csv", NULL,
-                                          DECO_NOLOC);
+  deco_signal *s =
+      deco_signal_table_read(ctx, DECO_TEST_DATA "/num_table_header.csv", NULL, DECO_NOLOC);
   assert_non_null(s);
   assert_close(deco_signal_value(s, 0.5, DECO_SIDE_RIGHT), 1.0, 0, 0);
   assert_close(deco_signal_value(s, 2.0, DECO_SIDE_RIGHT), 0.0, 0, 0);
@@ -349,7 +360,8 @@ static const csv_case csv_cases[] = {
      "the table has no header row, so column 'v' cannot be found"},
     {"t,u,w\n0,1,2\n1,2\n", NULL, DECO_EMODEL, 3, 4,
      "this row has 2 cells, but the first row has 3"},
-    {"0,1\n1,2,3\n", NULL, DECO_EMODEL, 2, 5, "this row has more than the 2 cells of the first row"},
+    {"0,1\n1,2,3\n", NULL, DECO_EMODEL, 2, 5,
+     "this row has more than the 2 cells of the first row"},
     {"0,1\n1,1e400\n", NULL, DECO_EVALUE, 2, 3, "value '1e400' is not finite"},
     {"0,1\nnan,1\n", NULL, DECO_EVALUE, 2, 1, "time 'nan' is not finite"},
     {"0,1\n\n2,3\n", NULL, DECO_EMODEL, 2, 1, "empty line inside the table"},
