@@ -48,20 +48,22 @@ test: build
 	exit $$rc
 
 # libFuzzer writes what it finds into its first corpus directory, so the committed
-# seeds (tests/fuzz/corpus) are read from the second and never modified.
+# seeds (tests/fuzz/corpus, and the examples) are read from the later ones and never
+# modified.  tests/fuzz/CMakeLists.txt instruments its own copy of the library.
 fuzz: deps
 	CC=clang $(CMAKE) -S . -B $(FUZZ) -DCMAKE_C_COMPILER=clang \
-	    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDECO_FUZZ=ON -DDECO_SANITIZE=ON
+	    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDECO_FUZZ=ON
 	$(CMAKE) --build $(FUZZ) -j $(JOBS)
 	@mkdir -p $(FUZZ)/corpus $(FUZZ)/artifacts
 	@bins=$$(find $(FUZZ) -path '*/CMakeFiles' -prune -o -type f -perm -u+x -name '*fuzz*' \
 	    ! -name '*.so' ! -name '*.sh' -print | sort); \
 	if [ -z "$$bins" ]; then echo "make fuzz: no *fuzz* executable was built in $(FUZZ)"; exit 1; fi; \
-	seeds=; if [ -d tests/fuzz/corpus ]; then seeds=tests/fuzz/corpus; fi; \
+	seeds=examples; if [ -d tests/fuzz/corpus ]; then seeds="tests/fuzz/corpus $$seeds"; fi; \
+	dict=; if [ -f tests/fuzz/deco.dict ]; then dict=-dict=tests/fuzz/deco.dict; fi; \
 	for b in $$bins; do \
 	  echo "fuzzing with $$b for $(FUZZ_SECONDS) s"; \
 	  $(SANITIZER_ENV) $$b -max_total_time=$(FUZZ_SECONDS) -rss_limit_mb=2048 \
-	      -artifact_prefix=$(FUZZ)/artifacts/ $(FUZZ)/corpus $$seeds || exit 1; \
+	      -artifact_prefix=$(FUZZ)/artifacts/ $$dict $(FUZZ)/corpus $$seeds || exit 1; \
 	done
 
 bench: build

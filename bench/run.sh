@@ -10,7 +10,8 @@
 # environment: BENCH_SIZES="10 100 1000 10000 100000"  BENCH_REPS=3
 #              BENCH_WORK=/tmp/decosim-bench (scratch: chains, peers, outputs)
 #              DECO_PEERS=<repo>/../shared/peers  BENCH_OUT=BUILD_DIR/bench-results.md
-# Takes about 5 minutes at the default sizes; the machine should be otherwise idle.
+# Takes about 12 minutes at the default sizes (mostly N = 10^5); the machine should
+# be otherwise idle.
 set -eu
 ROOT=$(cd "$(dirname "$0")/.." && pwd)
 BUILD=$(cd "${1:-$ROOT/build}" && pwd)

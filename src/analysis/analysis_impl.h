@@ -13,6 +13,7 @@ struct deco_exact {
   double *M;    /* dim * dim, column-major */
   double *work; /* deco_expm_work_size(dim) */
   int *iwork;
+  long double *ework; /* deco_exact_expm_ext workspace + result, dim <= DECO_EXACT_EXT_MAX */
 };
 
 /* Augmented systems up to this dimension get their output-step exponential

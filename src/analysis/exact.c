@@ -83,7 +83,9 @@ deco_exact *deco_exact_alloc(deco_ctx *ctx, const deco_system *sys, const deco_e
   ex->M = ex->off ? deco_alloc(ctx, dd, sizeof *ex->M) : NULL;
   ex->work = ex->M ? deco_alloc(ctx, deco_expm_work_size(ex->dim), sizeof *ex->work) : NULL;
   ex->iwork = ex->work ? deco_alloc(ctx, deco_expm_iwork_size(ex->dim), sizeof *ex->iwork) : NULL;
-  if (!ex->iwork) {
+  if (ex->iwork && ex->dim <= DECO_EXACT_EXT_MAX)
+    ex->ework = deco_alloc(ctx, deco_exact_expm_ext_work_size(ex->dim) + dd, sizeof *ex->ework);
+  if (!ex->iwork || (ex->dim <= DECO_EXACT_EXT_MAX && !ex->ework)) {
     deco_exact_free(ex);
     return NULL;
   }
@@ -100,6 +102,7 @@ void deco_exact_free(deco_exact *ex) {
   deco_free(ex->M);
   deco_free(ex->work);
   deco_free(ex->iwork);
+  deco_free(ex->ework);
   deco_free(ex);
 }
 
@@ -107,8 +110,19 @@ int deco_exact_dim(const deco_exact *ex) {
   return ex->dim;
 }
 
+/* Small systems get e^{M h} computed in long double and then rounded, so each
+ * entry is within about half an ulp: the exact stepper multiplies by it tens of
+ * thousands of times, and a Pade result a few ulps off would add up to ~1e-12
+ * over the aircraft's 25 000 steps (measured: 6e-13 relative; 1.3e-13 rounded
+ * from long double). */
 int deco_exact_expm(deco_ctx *ctx, deco_exact *ex, double h, double *E) {
-  return deco_expm(ctx, ex->dim, ex->M, h, E, ex->work, ex->iwork);
+  if (!ex->ework) return deco_expm(ctx, ex->dim, ex->M, h, E, ex->work, ex->iwork);
+  if (!isfinite(h)) return DECO_RAISE(ctx, DECO_EVALUE, "matrix exponential: step %g", h);
+  size_t dd = (size_t)ex->dim * (size_t)ex->dim;
+  long double *Eld = ex->ework + deco_exact_expm_ext_work_size(ex->dim);
+  deco_exact_expm_ext(ex->dim, ex->M, h, Eld, ex->ework);
+  for (size_t i = 0; i < dd; i++) E[i] = (double)Eld[i];
+  return DECO_OK;
 }
 
 /* The exosystem state of the piece containing t, evaluated in closed form at

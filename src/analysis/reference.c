@@ -19,6 +19,7 @@
  * and from a breakpoint, a short last interval) get a fresh double
  * exponential: two per breakpoint, each applied once. */
 #include <float.h>
+#include <cblas.h>
 #include <math.h>
 #include <string.h>
 
@@ -34,15 +35,30 @@ typedef struct ref_run {
   double *E;    /* other lengths, dim * dim */
   ldbl *ework;  /* deco_exact_expm_ext workspace (small systems) */
   ldbl *z, *zn; /* state and the next one, dim */
+  double *E_outd;     /* e^{M dt_out} in double (large systems only) */
+  double *zd, *znd;   /* double copies of z, zn (large systems only) */
   double *w;    /* exosystem state, k */
   double *u;    /* inputs */
   const double *bp;
   size_t nbp, ib; /* breakpoints in (0, t_end) and the next one */
 } ref_run;
 
-/* zn = E z with E long double or double (one of them NULL), then z = zn. */
+/* zn = E z with E long double or double (one of them NULL), then z = zn.
+ * Large systems (beyond DECO_EXACT_EXT_MAX) work in double with BLAS dgemv:
+ * long double (x87) products of a 2000-state matrix at every sample would
+ * take most of a run's time, for accuracy the double exponential does not
+ * have anyway. */
 static void apply(ref_run *r, const ldbl *El, const double *Ed) {
   int d = r->ex->dim;
+  if (r->zd) {
+    const double *E = El ? r->E_outd : Ed;
+    for (int i = 0; i < d; i++)
+      r->zd[i] = (double)r->z[i];
+    cblas_dgemv(CblasColMajor, CblasNoTrans, d, d, 1.0, E, d, r->zd, 1, 0.0, r->znd, 1);
+    for (int i = 0; i < d; i++)
+      r->z[i] = r->znd[i];
+    return;
+  }
   for (int i = 0; i < d; i++)
     r->zn[i] = 0.0L;
   for (int j = 0; j < d; j++) {
@@ -128,9 +144,9 @@ static int output_step(deco_ctx *ctx, ref_run *r) {
                           r->dt_out);
     return DECO_OK;
   }
-  int rc = deco_exact_expm(ctx, r->ex, r->dt_out, r->E);
+  int rc = deco_exact_expm(ctx, r->ex, r->dt_out, r->E_outd);
   for (size_t e = 0; rc == DECO_OK && e < dd; e++)
-    r->E_out[e] = r->E[e];
+    r->E_out[e] = r->E_outd[e];
   return rc;
 }
 
@@ -162,6 +178,9 @@ static void run_free(ref_run *r) {
   deco_free(r->ework);
   deco_free(r->z);
   deco_free(r->zn);
+  deco_free(r->E_outd);
+  deco_free(r->zd);
+  deco_free(r->znd);
   deco_free(r->w);
   deco_free(r->u);
   deco_exact_free(r->ex);
@@ -177,6 +196,10 @@ static int run_alloc(deco_ctx *ctx, ref_run *r) {
       !(r->z = deco_alloc(ctx, d, sizeof *r->z)) || !(r->zn = deco_alloc(ctx, d, sizeof *r->zn)) ||
       !(r->w = deco_alloc(ctx, (size_t)r->ex->k + 1, sizeof *r->w)) ||
       !(r->u = deco_alloc(ctx, (size_t)r->ex->nin + 1, sizeof *r->u)))
+    return DECO_ENOMEM;
+  if (!ext && (!(r->E_outd = deco_alloc(ctx, dd, sizeof *r->E_outd)) ||
+               !(r->zd = deco_alloc(ctx, d, sizeof *r->zd)) ||
+               !(r->znd = deco_alloc(ctx, d, sizeof *r->znd))))
     return DECO_ENOMEM;
   return DECO_OK;
 }

@@ -9,8 +9,24 @@
  * is squared s times.  Scaling by a power of two is exact (ldexp). */
 #include "decosim/dense.h"
 
+#include <cblas.h>
 #include <math.h>
 #include <string.h>
+
+/* Products of the exponential: above this order OpenBLAS's dgemm, which is
+ * tens of times faster than a plain loop (the exact reference of a 2000-state
+ * model would take minutes otherwise); below it the plain loop of dense.c.
+ * Both give the same bits on every run on one machine; the exponential is
+ * computed once per step size, by one process, so every backend uses the same
+ * matrix. */
+#define BLAS_FROM 64
+
+static void mm(int n, const double *a, const double *b, double *c) {
+  if (n >= BLAS_FROM)
+    cblas_dgemm(CblasColMajor, CblasNoTrans, CblasNoTrans, n, n, n, 1.0, a, n, b, n, 0.0, c, n);
+  else
+    deco_gemm(n, n, n, a, b, c);
+}
 
 /* Table 2.3 of Higham 2005: the largest ||A||_1 for which r_m has backward
  * error below 2^-53. */
@@ -85,20 +101,20 @@ static void lincomb(int n, double *x, int np, const double *c, double *const *p,
 static void pade_low(int n, int m, const double *b, double **w) {
   double *pw[4] = {w[W_A2], w[W_A4], w[W_A6], w[W_A8]};
   int half = m / 2; /* number of even powers A^2 .. A^{m-1} */
-  deco_gemm(n, n, n, w[W_A], w[W_A], w[W_A2]);
+  mm(n, w[W_A], w[W_A], w[W_A2]);
   if (half >= 2)
-    deco_gemm(n, n, n, w[W_A2], w[W_A2], w[W_A4]);
+    mm(n, w[W_A2], w[W_A2], w[W_A4]);
   if (half >= 3)
-    deco_gemm(n, n, n, w[W_A4], w[W_A2], w[W_A6]);
+    mm(n, w[W_A4], w[W_A2], w[W_A6]);
   if (half >= 4)
-    deco_gemm(n, n, n, w[W_A4], w[W_A4], w[W_A8]);
+    mm(n, w[W_A4], w[W_A4], w[W_A8]);
   double codd[4], ceven[4];
   for (int k = 1; k <= half; k++) {
     codd[k - 1] = b[2 * k + 1];
     ceven[k - 1] = b[2 * k];
   }
   lincomb(n, w[W_T], half, codd, pw, b[1]);
-  deco_gemm(n, n, n, w[W_A], w[W_T], w[W_U]);
+  mm(n, w[W_A], w[W_T], w[W_U]);
   lincomb(n, w[W_V], half, ceven, pw, b[0]);
 }
 
@@ -108,20 +124,20 @@ static void pade_low(int n, int m, const double *b, double **w) {
 static void pade_13(int n, const double *b, double **w) {
   double *pw[3] = {w[W_A2], w[W_A4], w[W_A6]};
   size_t nn = (size_t)n * n;
-  deco_gemm(n, n, n, w[W_A], w[W_A], w[W_A2]);
-  deco_gemm(n, n, n, w[W_A2], w[W_A2], w[W_A4]);
-  deco_gemm(n, n, n, w[W_A4], w[W_A2], w[W_A6]);
+  mm(n, w[W_A], w[W_A], w[W_A2]);
+  mm(n, w[W_A2], w[W_A2], w[W_A4]);
+  mm(n, w[W_A4], w[W_A2], w[W_A6]);
   double c[3] = {b[9], b[11], b[13]};
   lincomb(n, w[W_T], 3, c, pw, 0.0);
-  deco_gemm(n, n, n, w[W_A6], w[W_T], w[W_A8]);
+  mm(n, w[W_A6], w[W_T], w[W_A8]);
   double c2[3] = {b[3], b[5], b[7]};
   lincomb(n, w[W_T], 3, c2, pw, b[1]);
   for (size_t e = 0; e < nn; e++)
     w[W_A8][e] += w[W_T][e];
-  deco_gemm(n, n, n, w[W_A], w[W_A8], w[W_U]);
+  mm(n, w[W_A], w[W_A8], w[W_U]);
   double c3[3] = {b[8], b[10], b[12]};
   lincomb(n, w[W_T], 3, c3, pw, 0.0);
-  deco_gemm(n, n, n, w[W_A6], w[W_T], w[W_V]);
+  mm(n, w[W_A6], w[W_T], w[W_V]);
   double c4[3] = {b[2], b[4], b[6]};
   lincomb(n, w[W_T], 3, c4, pw, b[0]);
   for (size_t e = 0; e < nn; e++)
@@ -201,7 +217,7 @@ int deco_expm(deco_ctx *ctx, int n, const double *a, double t, double *e, double
   /* Squaring ping-pongs between e and the A slot, then copies back once. */
   double *cur = e, *other = w[W_A];
   for (int k = 0; k < s; k++) {
-    deco_gemm(n, n, n, cur, cur, other);
+    mm(n, cur, cur, other);
     double *tmp = cur;
     cur = other;
     other = tmp;

@@ -108,13 +108,14 @@ int deco_settings_resolve(deco_ctx *ctx, deco_settings *s) {
   if ((rc = check_positive(ctx, s, DECO_KEY_RTOL, s->rtol))) return rc;
   if (!given(s, DECO_KEY_ATOL)) s->atol = 1e-9;
   if ((rc = check_positive(ctx, s, DECO_KEY_ATOL, s->atol))) return rc;
-  if (s->t_end / s->dt_out > MAX_SAMPLES)
+  if (!(s->t_end / s->dt_out <= MAX_SAMPLES))
     return DECO_RAISE_AT(ctx, DECO_ELIMIT, s->loc[DECO_KEY_DT_OUT],
-                         "dt_out = %g gives %.3g output samples over t_end = %g; the limit is %.0e",
-                         s->dt_out, s->t_end / s->dt_out, s->t_end, MAX_SAMPLES);
-  if (s->t_end / fmin(s->h, s->dt_out) > MAX_STEPS)
+                         "dt_out = %g is too small: over t_end = %g it gives more than %.0e output "
+                         "samples",
+                         s->dt_out, s->t_end, MAX_SAMPLES);
+  if (!(s->t_end / fmin(s->h, s->dt_out) <= MAX_STEPS))
     return DECO_RAISE_AT(ctx, DECO_ELIMIT, s->loc[DECO_KEY_H],
-                         "h = %g gives %.3g steps over t_end = %g; the limit is %.0e", s->h,
-                         s->t_end / s->h, s->t_end, MAX_STEPS);
+                         "h = %g is too small: over t_end = %g it gives more than %.0e steps", s->h,
+                         s->t_end, MAX_STEPS);
   return DECO_OK;
 }
