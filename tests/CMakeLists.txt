@@ -22,7 +22,9 @@ endforeach()
 
 # Script-driven tests of the decosim command (errors, golden examples, layering).
 set(DECO_BIN $<TARGET_FILE:decosim_cli>)
-foreach(script errors/run_errors.py golden/run_golden.py check_layering.py cli/run_cli.py)
+file(GLOB DECO_CLI_SCRIPTS CONFIGURE_DEPENDS RELATIVE ${CMAKE_CURRENT_SOURCE_DIR}
+     ${CMAKE_CURRENT_SOURCE_DIR}/cli/run_*.py)
+foreach(script errors/run_errors.py golden/run_golden.py check_layering.py ${DECO_CLI_SCRIPTS})
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${script})
     get_filename_component(name ${script} NAME_WE)
     add_test(NAME ${name}

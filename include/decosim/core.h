@@ -120,6 +120,14 @@ char *deco_strdup(deco_ctx *ctx, const char *s);
 void deco_ctx_fail_after(deco_ctx *ctx, long n);
 long deco_ctx_alloc_count(const deco_ctx *ctx);
 
+/* Read the whole file at path into a new NUL-terminated buffer (*out, caller
+ * frees with deco_free; *len bytes before the NUL).  what names the kind of
+ * file in messages ("matrix", "table").  Errors are raised at `from` (there is
+ * no place inside a file that cannot be read): DECO_EIO when it cannot be
+ * opened or read, DECO_ELIMIT beyond max_bytes, DECO_ENOMEM. */
+int deco_file_read(deco_ctx *ctx, const char *path, const char *what, deco_loc from,
+                   size_t max_bytes, char **out, size_t *len);
+
 /* ---- The output grid ----
  * Output times are t_k = k * dt_out, computed as a product (never
  * accumulated), for k = 0 .. count-2, and the last sample is always t_end.

@@ -126,49 +126,6 @@ static int mm_raise_line(const mm *r, int code, int line, int col, const char *f
   return rc;
 }
 
-/* Reads the whole file, NUL-terminated; errors at `from` (no place inside). */
-static int read_whole(deco_ctx *ctx, const char *path, deco_loc from, char **out, size_t *len) {
-  FILE *fp = fopen(path, "rb");
-  if (!fp)
-    return DECO_RAISE_AT(ctx, DECO_EIO, from, "cannot open matrix file '%s': %s", path,
-                         strerror(errno));
-  struct stat st;
-  size_t cap = 1 << 16, n = 0;
-  if (fstat(fileno(fp), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0)
-    cap = (size_t)st.st_size + 2; /* room to see the end without growing */
-  char *buf = deco_alloc(ctx, cap, 1);
-  int rc = buf ? DECO_OK : DECO_ENOMEM;
-  while (rc == DECO_OK) {
-    if (n + 1 >= cap) {
-      char *nb = cap >= FILE_MAX_BYTES ? NULL : deco_realloc(ctx, buf, cap * 2, 1);
-      if (!nb) {
-        rc = cap >= FILE_MAX_BYTES ? DECO_RAISE_AT(ctx, DECO_ELIMIT, from,
-                                                   "matrix file '%s' is larger than 1 GiB", path)
-                                   : DECO_ENOMEM;
-        break;
-      }
-      buf = nb;
-      cap *= 2;
-    }
-    size_t got = fread(buf + n, 1, cap - 1 - n, fp);
-    n += got;
-    if (got == 0) {
-      if (ferror(fp))
-        rc = DECO_RAISE_AT(ctx, DECO_EIO, from, "cannot read matrix file '%s': %s", path,
-                           strerror(errno));
-      break;
-    }
-  }
-  fclose(fp);
-  if (rc != DECO_OK) {
-    deco_free(buf);
-    return rc;
-  }
-  buf[n] = '\0';
-  *out = buf;
-  *len = n;
-  return DECO_OK;
-}
 
 static int is_blank(char ch) {
   return ch == ' ' || ch == '\t';
@@ -497,7 +454,7 @@ int deco_mtx_read(deco_ctx *ctx, const char *path, deco_loc from, int max_dim, d
   memset(m, 0, sizeof *m);
   char *buf = NULL;
   size_t len = 0;
-  int rc = read_whole(ctx, path, from, &buf, &len);
+  int rc = deco_file_read(ctx, path, "matrix", from, FILE_MAX_BYTES, &buf, &len);
   if (rc != DECO_OK)
     return rc;
   mm r = {ctx, path, from, buf, buf + len, buf, buf, 0, 0, 0, SYM_GENERAL};

@@ -271,9 +271,11 @@ static node *unary(parser *p) {
   return n;
 }
 
-/* term = unary { ( "*" | "/" ) unary } ;  (left-associative) */
-static node *term(parser *p) {
-  node *first = unary(p);
+/* A left-associative chain of operands joined by '*' and '/', shared by term
+ * (operands are unary) and mterm (operands are munary): the rules differ
+ * only in their operand. */
+static node *product_chain(parser *p, node *(*operand)(parser *)) {
+  node *first = operand(p);
   if (!first || (p->tok.kind != T_STAR && p->tok.kind != T_SLASH))
     return first;
   node *n = p_node(p, N_PROD, first->line, first->col);
@@ -286,13 +288,18 @@ static node *term(parser *p) {
     int op = p->tok.kind == T_STAR ? '*' : '/';
     if (p_advance(p, LEX_NORMAL))
       return NULL;
-    node *f = unary(p);
+    node *f = operand(p);
     if (!f)
       return NULL;
     f->op = op;
     append(&tail, f);
   }
   return n;
+}
+
+/* term = unary { ( "*" | "/" ) unary } ;  (left-associative) */
+static node *term(parser *p) {
+  return product_chain(p, unary);
 }
 
 /* expr = term { ( "+" | "-" ) term } ;  (+/- after a complete operand: binary) */
@@ -345,26 +352,7 @@ static node *munary(parser *p) {
 
 /* mterm = munary { ( "*" | "/" ) munary } ; */
 static node *mterm(parser *p) {
-  node *first = munary(p);
-  if (!first || (p->tok.kind != T_STAR && p->tok.kind != T_SLASH))
-    return first;
-  node *n = p_node(p, N_PROD, first->line, first->col);
-  if (!n)
-    return NULL;
-  node **tail = &n->kids;
-  first->op = '*';
-  append(&tail, first);
-  while (p->tok.kind == T_STAR || p->tok.kind == T_SLASH) {
-    int op = p->tok.kind == T_STAR ? '*' : '/';
-    if (p_advance(p, LEX_NORMAL))
-      return NULL;
-    node *f = munary(p);
-    if (!f)
-      return NULL;
-    f->op = op;
-    append(&tail, f);
-  }
-  return n;
+  return product_chain(p, munary);
 }
 
 /* A '+' or '-' after a complete operand at the top level of '[' is a GAP (a

@@ -55,51 +55,6 @@ static int col_of(const line *ln, const char *p) {
   return (int)(p - ln->s) + 1;
 }
 
-/* Reads the whole file into a NUL-terminated buffer (owned by the caller).
- * A file that cannot be opened or read is an error at `from`, since there is
- * no place inside it to point at. */
-static int read_whole(const reader *r, char **out, size_t *len) {
-  FILE *fp = fopen(r->path, "rb");
-  if (!fp)
-    return DECO_RAISE_AT(r->ctx, DECO_EIO, r->from, "cannot open table file '%s': %s", r->path,
-                         strerror(errno));
-  struct stat st;
-  size_t cap = 1 << 16, n = 0;
-  if (fstat(fileno(fp), &st) == 0 && S_ISREG(st.st_mode) && st.st_size > 0)
-    cap = (size_t)st.st_size + 2; /* room to see the end without growing */
-  char *buf = deco_alloc(r->ctx, cap, 1);
-  int rc = buf ? DECO_OK : DECO_ENOMEM;
-  while (rc == DECO_OK) {
-    if (n + 1 >= cap) {
-      char *nb = cap >= FILE_MAX_BYTES ? NULL : deco_realloc(r->ctx, buf, cap * 2, 1);
-      if (!nb) {
-        rc = cap >= FILE_MAX_BYTES ? DECO_RAISE_AT(r->ctx, DECO_ELIMIT, r->from,
-                                                   "table file '%s' is larger than 1 GiB", r->path)
-                                   : DECO_ENOMEM;
-        break;
-      }
-      buf = nb;
-      cap *= 2;
-    }
-    size_t got = fread(buf + n, 1, cap - 1 - n, fp);
-    n += got;
-    if (got == 0) {
-      if (ferror(fp))
-        rc = DECO_RAISE_AT(r->ctx, DECO_EIO, r->from, "cannot read table file '%s': %s", r->path,
-                           strerror(errno));
-      break;
-    }
-  }
-  fclose(fp);
-  if (rc != DECO_OK) {
-    deco_free(buf);
-    return rc;
-  }
-  buf[n] = '\0';
-  *out = buf;
-  *len = n;
-  return DECO_OK;
-}
 
 static int is_blank(char ch) {
   return ch == ' ' || ch == '\t';
@@ -338,7 +293,7 @@ deco_signal *deco_signal_table_read(deco_ctx *ctx, const char *path, const char 
   reader r = {ctx, path, from};
   char *buf = NULL;
   size_t len = 0;
-  if (read_whole(&r, &buf, &len) != DECO_OK)
+  if (deco_file_read(r.ctx, r.path, "table", r.from, FILE_MAX_BYTES, &buf, &len) != DECO_OK)
     return NULL;
   const char *s = buf, *end = content_end(buf, buf + len);
   if (end - s >= 3 && memcmp(s, "\xEF\xBB\xBF", 3) == 0)
