@@ -11,7 +11,6 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #define TABLE_MAX_ROWS 10000000u
 #define FILE_MAX_BYTES ((size_t)1 << 30)
