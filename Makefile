@@ -18,8 +18,10 @@ FUZZ ?= build-fuzz
 ASAN_BUILD_TYPE ?= Debug
 FUZZ_SECONDS ?= 60
 # Sanitizer reports: stack traces, stop at the first error (the build already makes
-# every UBSan check fatal with -fno-sanitize-recover=all).
-SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=0:strict_string_checks=1 \
+# every UBSan check fatal with -fno-sanitize-recover=all).  Not strict_string_checks:
+# it makes every strtod scan to the end of its buffer, and the Matrix Market and CSV
+# readers parse whole files with strtod, so a 1.5 M-entry test becomes quadratic.
+SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
                 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 
 .PHONY: all deps build demo test fuzz bench clean
