@@ -248,6 +248,60 @@ int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
   return CLI_CONTINUE;
 }
 
+/* The options check accepts; every other option of the table belongs to run. */
+static int check_accepts(const opt_def *d) {
+  static const char *const names[] = {"--t-end", "--json", "--quiet", "--help", "--version"};
+  for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+    if (strcmp(d->name, names[i]) == 0) return 1;
+  return 0;
+}
+
+/* One option of check: parsed by the table into a scratch cli_run_opts. */
+static int check_option(int argc, char **argv, int *i, cli_check_opts *o) {
+  const char *eq;
+  const opt_def *d = find_option(argv[*i], &eq);
+  if (!d) return cli_usage_error("unknown option '%s'", argv[*i]);
+  if (!check_accepts(d))
+    return cli_usage_error("%s is an option of run, not of check", d->name);
+  if (strcmp(d->name, "--help") == 0) {
+    if (eq) return cli_usage_error("%s takes no value", d->name);
+    cli_print_check_help(stdout);
+    return CLI_OK;
+  }
+  cli_run_opts r;
+  memset(&r, 0, sizeof r);
+  deco_settings_init(&r.over);
+  int rc = one_option(argc, argv, i, &r);
+  if (rc != CLI_CONTINUE) return rc;
+  if (r.over.given & (1u << DECO_KEY_T_END)) {
+    o->t_end = r.over.t_end;
+    o->has_t_end = 1;
+  }
+  if (r.json) o->json = r.json;
+  if (r.quiet) o->quiet = 1;
+  return CLI_CONTINUE;
+}
+
+int cli_parse_check(int argc, char **argv, cli_check_opts *o) {
+  memset(o, 0, sizeof *o);
+  int only_positional = 0;
+  for (int i = 1; i < argc; i++) {
+    const char *arg = argv[i];
+    if (!only_positional && strcmp(arg, "--") == 0) {
+      only_positional = 1;
+    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
+      int rc = check_option(argc, argv, &i, o);
+      if (rc != CLI_CONTINUE) return rc;
+    } else if (o->model) {
+      return cli_usage_error("unexpected argument '%s' (check takes one MODEL)", arg);
+    } else {
+      o->model = arg;
+    }
+  }
+  if (!o->model) return cli_usage_error("check needs a MODEL file (decosim check MODEL [options])");
+  return CLI_CONTINUE;
+}
+
 void cli_print_version(FILE *out) { fprintf(out, "decosim %s\n", deco_version()); }
 
 void cli_print_help(FILE *out) {
@@ -259,9 +313,12 @@ void cli_print_help(FILE *out) {
         "Commands:\n"
         "  run MODEL [options]  simulate MODEL (a .deco file), print a summary and\n"
         "                       write the outputs\n"
+        "  check MODEL          analyse MODEL: poles, stability, the largest stable\n"
+        "                       step of each method, DC gains, step response metrics\n"
         "\n"
         "Options:\n"
-        "  -h, --help           show this help ('decosim run --help': the options of run)\n"
+        "  -h, --help           show this help ('decosim run --help', 'decosim check\n"
+        "                       --help': the options of each command)\n"
         "  --version            show the version\n"
         "\n"
         "Exit status: 0 success, 1 the run failed, 2 bad input or usage, 130 interrupted.\n",
@@ -305,5 +362,25 @@ void cli_print_run_help(FILE *out) {
         "\n"
         "Files are written as FILE.partial and renamed when complete.\n"
         "Exit status: 0 success, 1 the run failed, 2 bad input or usage, 130 interrupted.\n",
+        out);
+}
+
+void cli_print_check_help(FILE *out) {
+  fputs("Usage: decosim check MODEL [options]\n"
+        "\n"
+        "Parse and assemble MODEL, then print its poles (the eigenvalues of A) and\n"
+        "stability, the zeros and poles of each transfer function, the largest\n"
+        "stable step of each method, the DC gain from each input to each output,\n"
+        "and the step response metrics of each output driven by step inputs\n"
+        "(steady state, rise time, settling time, overshoot, peak) over [0, t_end].\n"
+        "\n"
+        "  --t-end T            end time of the step metrics (default: the model's)\n"
+        "  --json FILE          write the analysis as JSON to FILE ('-': standard\n"
+        "                       output; the tables then go to standard error)\n"
+        "  --quiet              print no tables (warnings and errors still appear)\n"
+        "  -h, --help           show this help\n"
+        "  --version            show the version\n"
+        "\n"
+        "Exit status: 0 success, 1 the analysis failed, 2 bad input or usage.\n",
         out);
 }

@@ -1,6 +1,7 @@
 /* The decosim command: what its parts share.  main.c dispatches commands,
- * args.c parses the options of `run`, run.c runs it, summary.c prints the
- * human summary, json_out.c the JSON one, diag.c the diagnostics. */
+ * args.c parses the options of `run` and `check`, run.c runs, check.c
+ * analyses, summary.c prints the human summary of a run, json_out.c its JSON,
+ * diag.c the diagnostics. */
 #ifndef DECO_CLI_H
 #define DECO_CLI_H
 
@@ -29,6 +30,15 @@ typedef struct cli_run_opts {
   int quiet;
 } cli_run_opts;
 
+/* The options of `check`. */
+typedef struct cli_check_opts {
+  const char *model; /* MODEL, borrowed from argv */
+  double t_end;      /* --t-end, when has_t_end */
+  int has_t_end;
+  const char *json;  /* --json FILE or "-", or NULL */
+  int quiet;
+} cli_check_opts;
+
 /* Print "decosim: MESSAGE" and "Try 'decosim --help'." to stderr; returns
  * CLI_USAGE. */
 int cli_usage_error(const char *fmt, ...)
@@ -42,12 +52,20 @@ int cli_usage_error(const char *fmt, ...)
  * printing a usage error. */
 int cli_parse_run(int argc, char **argv, cli_run_opts *o);
 
+/* Parse argv[1..argc-1] (argv[0] is "check"): MODEL, --t-end, --json,
+ * --quiet, --help, --version; the options of run are refused by name.
+ * Returns as cli_parse_run. */
+int cli_parse_check(int argc, char **argv, cli_check_opts *o);
+
 void cli_print_help(FILE *out);
 void cli_print_run_help(FILE *out);
+void cli_print_check_help(FILE *out);
 void cli_print_version(FILE *out);
 
 /* `decosim run`: the whole command; returns the exit status. */
 int cli_run(int argc, char **argv);
+/* `decosim check`: the whole command (cli/check.c); returns the exit status. */
+int cli_check(int argc, char **argv);
 
 /* Name of a reference mode (enum deco_reference) as the JSON writes it. */
 const char *cli_reference_name(int ref);

@@ -12,7 +12,7 @@ typedef struct command {
 } command;
 
 static const command commands[] = {
-    {"run", cli_run},      {"check", NULL}, {"study", NULL},
+    {"run", cli_run},      {"check", cli_check}, {"study", NULL},
     {"compare", NULL},     {"decompose", NULL}, {"plot", NULL},
 };
 
@@ -31,7 +31,8 @@ static int help(int argc, char **argv) {
   const command *c = find_command(argv[2]);
   if (!c) return cli_usage_error("unknown command '%s'", argv[2]);
   if (!c->fn) return cli_usage_error("'%s' is not available in this version", c->name);
-  cli_print_run_help(stdout);
+  if (c->fn == cli_check) cli_print_check_help(stdout);
+  else cli_print_run_help(stdout);
   return CLI_OK;
 }
 

@@ -9,31 +9,20 @@
  * (exit 1), and its FILE.partial is left and named. */
 #include "cli.h"
 #include "diag.h"
+#include "load.h"
 
 #include <errno.h>
 #include <signal.h>
 #include <stdlib.h>
 #include <string.h>
-#include <sys/stat.h>
 
 #include "decosim/lang.h"
 #include "decosim/observe.h"
 
-/* A model file larger than this is refused before reading it. */
-#define MODEL_MAX ((size_t)256 * 1024 * 1024)
-#define READ_CHUNK ((size_t)64 * 1024)
-
 typedef struct run_state {
   const cli_run_opts *o;
   deco_ctx *ctx;
-  char *buf; /* the model file */
-  size_t len;
-  char *base_dir;
-  diag_source src;
-  int nwarned; /* warnings printed so far */
-  deco_model *model;
-  deco_env *env;
-  deco_settings settings;
+  cli_model m; /* the model file and what was built from it */
   deco_system *sys;
   deco_sink *csv;
   FILE *json;         /* the open JSON partial file, or NULL */
@@ -63,85 +52,21 @@ static int exit_for(int status, int running) {
 }
 
 static void print_warnings(run_state *r) {
-  r->nwarned = diag_print_warnings(stderr, &r->src, r->ctx, r->nwarned);
+  cli_model_warnings(&r->m);
 }
 
 /* Reports the context's error (with the model line when it has a place). */
 static int report(run_state *r, int about_model, int running) {
-  print_warnings(r);
-  diag_print_error(stderr, &r->src, r->ctx, about_model);
+  cli_model_report(&r->m, about_model);
   return exit_for(deco_ctx_status(r->ctx), running);
 }
 
-/* Reads the model file whole into r->buf, refusing one over MODEL_MAX. */
 static int read_model(run_state *r) {
-  const char *path = r->o->model;
-  FILE *f = fopen(path, "rb");
-  struct stat st;
-  if (!f) {
-    fprintf(stderr, "decosim: cannot open '%s': %s\n", path, strerror(errno));
-    return CLI_USAGE;
-  }
-  int rc = CLI_OK, have_st = fstat(fileno(f), &st) == 0;
-  if (have_st && S_ISDIR(st.st_mode)) {
-    fprintf(stderr, "decosim: cannot read '%s': %s\n", path, strerror(EISDIR));
-    rc = CLI_USAGE;
-  } else if (have_st && S_ISREG(st.st_mode) && (unsigned long long)st.st_size > MODEL_MAX) {
-    fprintf(stderr, "decosim: '%s' is too large (%lld bytes; the limit is 256 MiB)\n", path,
-            (long long)st.st_size);
-    rc = CLI_USAGE;
-  }
-  /* A regular file is read into one buffer of its size (plus one byte to see
-   * the end); a pipe or device grows its buffer by doubling. */
-  size_t cap = 0, got = 1;
-  size_t want = have_st && S_ISREG(st.st_mode) ? (size_t)st.st_size + 1 : READ_CHUNK;
-  while (rc == CLI_OK && got > 0) {
-    if (r->len == cap) {
-      size_t next = cap ? 2 * cap : (want > READ_CHUNK ? want : READ_CHUNK);
-      char *b = deco_realloc(r->ctx, r->buf, next, 1);
-      if (!b) {
-        rc = report(r, 0, 0);
-        break;
-      }
-      r->buf = b;
-      cap = next;
-    }
-    got = fread(r->buf + r->len, 1, cap - r->len, f);
-    r->len += got;
-    if (r->len > MODEL_MAX) {
-      fprintf(stderr, "decosim: '%s' is too large (the limit is 256 MiB)\n", path);
-      rc = CLI_USAGE;
-    }
-  }
-  if (rc == CLI_OK && ferror(f)) {
-    fprintf(stderr, "decosim: cannot read '%s': %s\n", path, strerror(errno));
-    rc = CLI_USAGE;
-  }
-  fclose(f);
-  r->src.path = path;
-  r->src.buf = r->buf;
-  r->src.len = r->len;
-  return rc;
-}
-
-/* The directory of the model file, for the files it names; NULL for the
- * current directory. */
-static int set_base_dir(run_state *r) {
-  const char *slash = strrchr(r->o->model, '/');
-  if (!slash) return CLI_OK;
-  size_t n = slash == r->o->model ? 1 : (size_t)(slash - r->o->model);
-  r->base_dir = deco_alloc(r->ctx, n + 1, 1);
-  if (!r->base_dir) return report(r, 0, 0);
-  memcpy(r->base_dir, r->o->model, n);
-  return CLI_OK;
+  return cli_model_read(&r->m, r->ctx, r->o->model);
 }
 
 static int load(run_state *r) {
-  int rc = deco_lang_load(r->ctx, r->o->model, r->buf, r->len, r->base_dir, &r->model, &r->env,
-                          &r->settings);
-  if (rc != DECO_OK) return report(r, 1, 0);
-  print_warnings(r);
-  return CLI_OK;
+  return cli_model_load(&r->m);
 }
 
 /* Copies one key given by a flag into the settings, marking it given at no
@@ -170,9 +95,9 @@ static void apply_key(deco_settings *s, const deco_settings *f, int key) {
 static int settings(run_state *r) {
   const deco_settings *f = &r->o->over;
   for (int k = 0; k < DECO_NKEYS; k++)
-    if ((f->given >> k) & 1u) apply_key(&r->settings, f, k);
-  if (f->fixed_step) r->settings.fixed_step = 1;
-  if (deco_settings_resolve(r->ctx, &r->settings) == DECO_OK) {
+    if ((f->given >> k) & 1u) apply_key(&r->m.settings, f, k);
+  if (f->fixed_step) r->m.settings.fixed_step = 1;
+  if (deco_settings_resolve(r->ctx, &r->m.settings) == DECO_OK) {
     print_warnings(r);
     return CLI_OK;
   }
@@ -184,7 +109,7 @@ static int settings(run_state *r) {
 }
 
 static int assemble(run_state *r) {
-  r->sys = deco_system_assemble(r->ctx, r->model);
+  r->sys = deco_system_assemble(r->ctx, r->m.model);
   if (!r->sys) return report(r, 1, 0);
   print_warnings(r);
   return CLI_OK;
@@ -230,8 +155,8 @@ static int simulate(run_state *r) {
   deco_sink *sinks[1];
   int nsinks = 0;
   if (r->csv) sinks[nsinks++] = r->csv;
-  r->settings.interrupt = &interrupted;
-  r->result = deco_experiment_run(r->ctx, r->sys, r->env, &r->settings, sinks, nsinks);
+  r->m.settings.interrupt = &interrupted;
+  r->result = deco_experiment_run(r->ctx, r->sys, r->m.env, &r->m.settings, sinks, nsinks);
   if (r->result) return CLI_OK;
   int status = deco_ctx_status(r->ctx);
   print_warnings(r);
@@ -239,7 +164,7 @@ static int simulate(run_state *r) {
     name_partials(r, "interrupted; ");
     return CLI_INTERRUPT;
   }
-  diag_print_error(stderr, &r->src, r->ctx, 0);
+  diag_print_error(stderr, &r->m.src, r->ctx, 0);
   name_partials(r, "");
   return exit_for(status, 1);
 }
@@ -261,7 +186,7 @@ static int write_json(run_state *r) {
   FILE *f = r->json ? r->json : stdout;
   errno = 0;
   int err = 0;
-  if (cli_write_json(f, r->o->model, &r->settings, r->result, r->sys) != 0)
+  if (cli_write_json(f, r->o->model, &r->m.settings, r->result, r->sys) != 0)
     err = errno ? errno : ENOMEM;
   if (!r->json) {
     if (!err) return CLI_OK;
@@ -280,7 +205,7 @@ static int present(run_state *r) {
   print_warnings(r);
   const char *json = r->o->json;
   FILE *out = json && strcmp(json, "-") == 0 ? stderr : stdout;
-  if (!r->o->quiet) cli_print_summary(out, r->o->model, &r->settings, r->result, r->sys);
+  if (!r->o->quiet) cli_print_summary(out, r->o->model, &r->m.settings, r->result, r->sys);
   return write_json(r);
 }
 
@@ -294,17 +219,14 @@ static void cleanup(run_state *r) {
   deco_result_free(r->result);
   deco_sink_free(r->csv);
   deco_system_free(r->sys);
-  deco_env_free(r->env);
-  deco_model_free(r->model);
+  cli_model_clear(&r->m);
   deco_free(r->json_partial);
-  deco_free(r->base_dir);
-  deco_free(r->buf);
   deco_ctx_free(r->ctx);
 }
 
 static int stages(run_state *r) {
-  int (*const steps[])(run_state *) = {read_model, set_base_dir, load, settings,
-                                       assemble,   create_sinks, simulate, present};
+  int (*const steps[])(run_state *) = {read_model, load, settings, assemble,
+                                       create_sinks, simulate,   present};
   for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
     int rc = steps[i](r);
     if (rc != CLI_OK) return rc;

@@ -57,6 +57,117 @@ int deco_exact_exo_at(deco_ctx *ctx, deco_exact *ex, double t, double *w);
  * 256 states). */
 int deco_exact_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                          double t_end, double dt_out, double *Y, double *x_end);
+/* As deco_exact_reference, and also the largest |x_i| of the exact state over
+ * the output samples in x_peak (n entries, caller's storage; NULL: not
+ * wanted), for the divergence test of a run (DESIGN section 5). */
+int deco_exact_reference_peaks(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                               double t_end, double dt_out, double *Y, double *x_end,
+                               double *x_peak);
+
+/* ---- Poles, zeros and stability (poles.c) ----
+ *
+ * Dense: matrices up to DECO_DENSE_MAX; above that the caller says the dense
+ * analysis is skipped (an iterative eigensolver is a later issue). */
+
+/* A complex number: a pole or a zero. */
+typedef struct deco_root {
+  double re, im;
+} deco_root;
+
+enum deco_stability { DECO_STABLE = 0, DECO_MARGINAL = 1, DECO_UNSTABLE = 2 };
+
+/* A pole counts as on the imaginary axis when |re| <= tol, and as a pole at
+ * 0 when |pole| <= tol, with tol = DECO_AXIS_RTOL * max(1, largest |pole|):
+ * far above the rounding of a simple eigenvalue (a few ulps of ||A|| times
+ * its condition number), far below any damping a model means. */
+#define DECO_AXIS_RTOL 1e-10
+
+/* Eigenvalues of the n-by-n column-major matrix a (not modified) by LAPACK
+ * dgeev with balancing (Anderson et al., LAPACK Users' Guide, 3rd ed.).
+ * ev gets n entries (caller's storage) in a canonical order: real
+ * eigenvalues and conjugate pairs sorted by decreasing real part, then by
+ * increasing |im|; a pair is stored with its positive imaginary part first.
+ * Allocates a copy of a and the workspace (freed before return).
+ * Errors: DECO_EINVAL (n < 0), DECO_ELIMIT (n > DECO_DENSE_MAX, checked before
+ * allocating), DECO_EVALUE (a non-finite entry), DECO_ENOMEM, DECO_ELAPACK
+ * (the QR algorithm did not converge). */
+int deco_analysis_eig(deco_ctx *ctx, int n, const double *a, deco_root *ev);
+/* Poles of the assembled system: the eigenvalues of A, as deco_analysis_eig
+ * (n = deco_system_nstates entries).  DECO_ELIMIT above DECO_DENSE_MAX. */
+int deco_analysis_poles(deco_ctx *ctx, const deco_system *sys, deco_root *poles);
+/* Roots of c[0] + c[1] s + ... + c[deg] s^deg (ascending coefficients):
+ * exact zeros for trailing zero coefficients c[0], c[1], ..., and the
+ * eigenvalues of the companion matrix of the rest (as deco_analysis_eig).
+ * Leading zero coefficients (c[deg] == 0) are dropped first.  roots has deg
+ * entries (caller's storage); returns the number of roots (>= 0), or a
+ * negative status (DECO_ELIMIT above DECO_DENSE_MAX, DECO_EVALUE when every
+ * coefficient is 0 or one is not finite, ...).  Allocates inside the call. */
+int deco_analysis_roots(deco_ctx *ctx, const double *c, int deg, deco_root *roots);
+/* tol for these poles (see DECO_AXIS_RTOL).  Does not allocate. */
+double deco_analysis_axis_tol(const deco_root *poles, size_t n);
+/* DECO_UNSTABLE when a pole has re > tol, else DECO_MARGINAL when one has
+ * |re| <= tol (on the imaginary axis, 0 included), else DECO_STABLE; tol from
+ * deco_analysis_axis_tol.  No poles: stable. */
+int deco_analysis_stability(const deco_root *poles, size_t n);
+/* "stable", "marginal", "unstable". */
+const char *deco_analysis_stability_name(int stability);
+/* Zeros and poles of block b of m when it is a tf or zpk block, from its
+ * transfer function as stored (deco_model_block_tf, no cancellation):
+ * poles are the roots of the denominator, zeros those of the numerator
+ * d a(s) + b(s).  zeros and poles have deco_model_block_nstates(m, b) entries
+ * each (caller's storage); *nz and *np get the counts.  Returns DECO_OK,
+ * DECO_EINVAL when the block is not a tf or zpk block, or an error of
+ * deco_analysis_roots.  A numerator that is identically 0 has no zeros. */
+int deco_analysis_block_roots(deco_ctx *ctx, const deco_model *m, int b, deco_root *zeros,
+                              int *nz, deco_root *poles, int *np);
+
+/* ---- DC gains (dcgain.c) ----
+ *
+ * G_ij(0) = D_ij - C_i A^{-1} B_j over the states that input j reaches and
+ * output i sees (structurally, through the pattern of A), so that a pole
+ * elsewhere in the model does not touch this pair.  Notes, in increasing
+ * precedence (an output's note is the highest over its inputs): */
+enum deco_dc_note {
+  DECO_DC_OK = 0,           /* a finite gain */
+  DECO_DC_UNDAMPED = 1,     /* finite, but poles on the imaginary axis: no steady state */
+  DECO_DC_TOO_LARGE = 2,    /* null: the subsystem is above DECO_DENSE_MAX states */
+  DECO_DC_POLE_AT_ZERO = 3, /* null: an integrator (A singular) */
+  DECO_DC_UNSTABLE = 4      /* null: a pole in the right half plane */
+};
+
+/* G[i * m + j] for output i and input j (p * m entries, caller's storage;
+ * NaN where the gain is null) and note[i * m + j] (enum deco_dc_note).
+ * Allocates inside the call.  Errors: DECO_ENOMEM, DECO_ELAPACK. */
+int deco_analysis_dc_gain(deco_ctx *ctx, const deco_system *sys, double *G, int *note);
+/* The text of a note ("no finite steady state: pole at 0", "unstable",
+ * ...); NULL for DECO_DC_OK. */
+const char *deco_analysis_dc_note_text(int note);
+
+/* ---- Step information (stepinfo.c) ----
+ *
+ * DESIGN section 4's step metrics of each output over [0, t_end], from the
+ * exact response (model plus signal exosystems, as deco_exact_*) of the
+ * subsystem the output sees: bracketed on a fine grid (at least 2000
+ * intervals, and 32 per period of the fastest oscillation, up to 200 000),
+ * then refined by bisection (levels, the band) and golden-section search
+ * (the peak) on e^{M t} applied from the last breakpoint. */
+#define DECO_STEPINFO_MAX 500 /* states of the output's subsystem */
+
+typedef struct deco_step_info {
+  /* 1: the output is driven by step inputs only and the fields below are its
+   * metrics (each NaN where the definition gives null); 0: step_info is null
+   * and why says why ("an input that drives it is not a step", ...). */
+  int available;
+  const char *why; /* static text, or NULL */
+  double steady_state, rise_time, settling_time, overshoot_pct, peak, peak_time;
+} deco_step_info;
+
+/* info has deco_system_noutputs(sys) entries (caller's storage).  env as for
+ * deco_exact_alloc; t_end > 0 and finite (DECO_EINVAL otherwise).
+ * Allocates inside the call.  Errors: DECO_ENOMEM, DECO_ELAPACK, DECO_EVALUE
+ * (an exponential that overflows). */
+int deco_analysis_step_info(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                            double t_end, deco_step_info *info);
 
 #ifdef __cplusplus
 }

@@ -14,6 +14,7 @@
 #include <signal.h>
 #include <stddef.h>
 #include "decosim/core.h"
+#include "decosim/analysis.h"
 #include "decosim/model.h"
 #include "decosim/signal.h"
 
@@ -118,6 +119,29 @@ typedef int (*deco_sample_fn)(void *user, size_t k, double t, const double *x,
 int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
                const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
                deco_sample_fn sample, void *user, deco_drive_stats *stats);
+
+/* ---- Stability regions (stability.c) ---- */
+
+/* The largest stable step of method t for a linear system with these poles
+ * (DESIGN section 5): the end of the first interval (0, h] on which h lambda
+ * lies in the method's stability region, the minimum over the poles.
+ * *h = INFINITY means no limit (backward-euler and trapezoid, which are
+ * A-stable, and exact; also when no pole limits the step); *h = 0 means no
+ * positive step is stable (euler or heun with a pole on the imaginary axis).
+ * Poles are taken with deco_analysis_axis_tol(poles, n): those within it of 0
+ * are left out, those with re > tol too (their growth is the model's, not
+ * the method's: no step makes a growing mode decay), and those with
+ * |re| <= tol count as exactly on the axis.
+ *   Explicit Runge-Kutta types: the stability polynomial R(z) = 1 +
+ *   z b^T (I - z A)^{-1} 1 = sum_k (b^T A^{k-1} 1) z^k from the tableau;
+ *   |R(x e^{i theta})|^2 - 1 is a real polynomial in x whose first sign
+ *   change to positive is the limit (scanned, then bisected to 1e-15).
+ *   ab2, ab3: the root condition of rho(zeta) - z sigma(zeta), changing only
+ *   where the ray crosses the boundary locus z = rho/sigma(e^{i phi}).
+ * Does not allocate.  Errors: DECO_EINVAL (NULL arguments), DECO_EUNSUPPORTED
+ * (a type whose stability region is not known here). */
+int deco_stepper_type_stable_step(deco_ctx *ctx, const deco_stepper_type *t,
+                                  const deco_root *poles, size_t n, double *h);
 
 #ifdef __cplusplus
 }

@@ -41,6 +41,7 @@ typedef struct ref_run {
   double *u;    /* inputs */
   const double *bp;
   size_t nbp, ib; /* breakpoints in (0, t_end) and the next one */
+  double *xpeak;  /* n: the largest |x_i| over the samples, or NULL */
 } ref_run;
 
 /* zn = E z with E long double or double (one of them NULL), then z = zn.
@@ -97,9 +98,12 @@ static int reset_exo(deco_ctx *ctx, ref_run *r, double t) {
   return rc;
 }
 
-/* y = C x + D u(t) with u from the right; sums in row order. */
+/* y = C x + D u(t) with u from the right; sums in row order.  Also the
+ * state peaks when asked for. */
 static void sample(ref_run *r, double t, double *y) {
   const deco_system *sys = r->ex->sys;
+  for (int i = 0; r->xpeak && i < r->ex->n; i++)
+    if (fabsl(r->z[i]) > r->xpeak[i]) r->xpeak[i] = (double)fabsl(r->z[i]);
   deco_csr C = deco_system_C(sys), D = deco_system_D(sys);
   if (r->ex->nin > 0)
     deco_env_eval(r->ex->env, t, DECO_SIDE_RIGHT, r->u);
@@ -206,12 +210,20 @@ static int run_alloc(deco_ctx *ctx, ref_run *r) {
 
 int deco_exact_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env, double t_end,
                          double dt_out, double *Y, double *x_end) {
+  return deco_exact_reference_peaks(ctx, sys, env, t_end, dt_out, Y, x_end, NULL);
+}
+
+int deco_exact_reference_peaks(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                               double t_end, double dt_out, double *Y, double *x_end,
+                               double *x_peak) {
   if (!(t_end > 0.0) || !isfinite(t_end) || !(dt_out > 0.0) || !isfinite(dt_out))
     return DECO_RAISE(ctx, DECO_EINVAL,
                       "exact reference: t_end (%g) and dt_out (%g) must be positive and finite",
                       t_end, dt_out);
   ref_run r = {0};
   r.dt_out = dt_out;
+  r.xpeak = x_peak;
+  for (size_t i = 0; x_peak && i < deco_system_nstates(sys); i++) x_peak[i] = 0.0;
   if (!(r.ex = deco_exact_alloc(ctx, sys, env)))
     return deco_ctx_status(ctx);
   double *bp = NULL;

@@ -2,7 +2,15 @@
  * the exact solution (or a step-halving estimate of it for models too large
  * for a dense exponential).  The reference is computed before the run on the
  * same output grid, so each sample is compared as it is produced and nothing
- * of the run itself is stored. */
+ * of the run itself is stored.
+ *
+ * Stability (DESIGN section 5): before a fixed-step run of a method with a
+ * bounded stability region, the poles give the method's largest stable step
+ * (integrate/stability.c) and a step beyond it is warned about.  During the
+ * run, a non-finite state (found by the driver) or, for a stable model with
+ * the exact reference, a state group beyond 1e6 times the largest |x| its
+ * exact solution reaches over the samples stops the run with DECO_EDIVERGE,
+ * naming the group (block), the time and the stable step. */
 #include "decosim/experiment.h"
 #include "decosim/analysis.h"
 #include "decosim/exec.h"
@@ -27,6 +35,18 @@ struct deco_result {
   double *final, *exact_final, *max_abs, *max_rel;
 };
 
+/* The stability of the model for the run's method (DESIGN section 5): known
+ * when the dense analysis was possible and the method has a bounded region. */
+typedef struct stab_info {
+  int known;
+  int stability; /* enum deco_stability */
+  double limit;  /* the largest stable step; INFINITY: no limit */
+  const char *method;
+} stab_info;
+
+/* A state beyond this many times its block's exact peak is divergence. */
+#define DIVERGE_FACTOR 1e6
+
 /* What the sample callback needs. */
 typedef struct run {
   deco_csr C, D;
@@ -42,6 +62,9 @@ typedef struct run {
   deco_sink *const *sinks;
   int nsinks;
   deco_ctx *ctx;
+  const deco_system *sys;
+  const double *gpeak;  /* per state group: the exact peak of its |x|, or NULL */
+  const stab_info *si;
 } run;
 
 static double now_s(void) {
@@ -60,8 +83,48 @@ static void outputs(const run *r, const double *x, const double *u) {
   }
 }
 
+/* "; the largest stable step for euler is 0.0108199 s", or "" when unknown. */
+static void limit_text(const stab_info *si, char *buf, size_t size) {
+  buf[0] = '\0';
+  if (!si || !si->known) return;
+  if (isinf(si->limit))
+    snprintf(buf, size, "; %s has no step limit for this model", si->method);
+  else if (si->limit == 0.0)
+    snprintf(buf, size, "; no positive step is stable for %s on this model", si->method);
+  else
+    snprintf(buf, size, "; the largest stable step for %s is %.6g s", si->method, si->limit);
+}
+
+/* A state group beyond DIVERGE_FACTOR times its exact peak stops the run,
+ * naming the group that grew most (relative to its peak). */
+static int check_growth(run *r, double t, const double *x) {
+  int worst = -1;
+  double worst_ratio = DIVERGE_FACTOR;
+  for (int g = 0; g < deco_system_ngroups(r->sys); g++) {
+    if (!(r->gpeak[g] > 0.0)) continue;
+    size_t first = deco_system_group_first(r->sys, g), cnt = deco_system_group_count(r->sys, g);
+    double mx = 0.0;
+    for (size_t i = first; i < first + cnt; i++)
+      if (fabs(x[i]) > mx) mx = fabs(x[i]);
+    if (mx / r->gpeak[g] > worst_ratio) {
+      worst_ratio = mx / r->gpeak[g];
+      worst = g;
+    }
+  }
+  if (worst < 0) return DECO_OK;
+  char lim[160];
+  limit_text(r->si, lim, sizeof lim);
+  return DECO_RAISE(r->ctx, DECO_EDIVERGE,
+                    "state of block %s grew beyond 1e6 times its exact peak at t = %.6g s%s",
+                    deco_system_group_name(r->sys, worst), t, lim);
+}
+
 static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
   run *r = user;
+  if (r->gpeak) {
+    int rc = check_growth(r, t, x);
+    if (rc) return rc;
+  }
   outputs(r, x, u);
   for (int s = 0; s < r->nsinks; s++) {
     int rc = deco_sink_write(r->ctx, r->sinks[s], t, r->y);
@@ -167,6 +230,69 @@ static int estimate_reference(deco_ctx *ctx, const deco_system *sys, const deco_
   return rc;
 }
 
+/* The regular step the driver will take: dt_out / ceil(dt_out / h), an
+ * integer ratio within 1e-9 taken as it is (as driver.c). */
+static double effective_step(double dt_out, double h) {
+  double q = dt_out / h, m = nearbyint(q);
+  if (!(m >= 1.0 && fabs(q - m) <= 1e-9 * m)) m = ceil(q) < 1.0 ? 1.0 : ceil(q);
+  return dt_out / m;
+}
+
+/* The poles and the method's stable step, for fixed-step methods with a
+ * bounded stability region when the model is small enough for the dense
+ * analysis; and the warning before a run whose step lies outside. */
+static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_settings *s,
+                             const deco_stepper_type *type, stab_info *si) {
+  unsigned fl = deco_stepper_type_flags(type);
+  size_t n = deco_system_nstates(sys);
+  si->known = 0;
+  si->method = deco_stepper_type_name(type);
+  if (!(fl & (DECO_STEPPER_EXPLICIT | DECO_STEPPER_MULTISTEP)) || n > DECO_DENSE_MAX)
+    return DECO_OK;
+  if ((fl & DECO_STEPPER_ADAPTIVE) && !s->fixed_step) return DECO_OK;
+  deco_root *poles = deco_alloc(ctx, n + 1, sizeof *poles);
+  if (!poles) return DECO_ENOMEM;
+  int rc = deco_analysis_poles(ctx, sys, poles);
+  if (rc == DECO_OK) rc = deco_stepper_type_stable_step(ctx, type, poles, n, &si->limit);
+  if (rc == DECO_OK) {
+    si->known = 1;
+    si->stability = deco_analysis_stability(poles, n);
+  }
+  deco_free(poles);
+  if (rc != DECO_OK) return rc;
+  double h = effective_step(s->dt_out, s->h);
+  if (h > si->limit * (1.0 + 1e-12)) {
+    char lim[96];
+    if (si->limit == 0.0) snprintf(lim, sizeof lim, "no positive step is stable");
+    else snprintf(lim, sizeof lim, "largest stable step %.6g s", si->limit);
+    deco_ctx_warn(ctx, DECO_NOLOC,
+                  "h = %g is outside %s's stability region for this model (%s): the run will "
+                  "diverge",
+                  h, si->method, lim);
+  }
+  return DECO_OK;
+}
+
+/* The exact peak of each state group from the peaks of its states. */
+static void group_peaks(const deco_system *sys, const double *xpeak, double *gpeak) {
+  for (int g = 0; g < deco_system_ngroups(sys); g++) {
+    size_t first = deco_system_group_first(sys, g), cnt = deco_system_group_count(sys, g);
+    gpeak[g] = 0.0;
+    for (size_t i = first; i < first + cnt; i++)
+      if (xpeak[i] > gpeak[g]) gpeak[g] = xpeak[i];
+  }
+}
+
+/* A non-finite state found by the driver: its message gets the stable step. */
+static void name_limit(deco_ctx *ctx, const stab_info *si) {
+  char lim[160], msg[512];
+  limit_text(si, lim, sizeof lim);
+  if (!lim[0] || deco_ctx_status(ctx) != DECO_EDIVERGE) return;
+  snprintf(msg, sizeof msg, "%s", deco_ctx_message(ctx));
+  if (strstr(msg, "stable step") || strstr(msg, "step limit")) return;
+  DECO_RAISE(ctx, DECO_EDIVERGE, "%s%s", msg, lim);
+}
+
 deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                                  const deco_settings *s, deco_sink *const *sinks, int nsinks) {
   const deco_stepper_type *type = deco_stepper_type_lookup(s->method);
@@ -178,10 +304,12 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   size_t nt = deco_grid_count(s->t_end, s->dt_out);
   int refmode = choose_reference(ctx, sys, env, s, type);
   if (refmode < 0) return NULL;
+  stab_info si;
+  if (analyse_stability(ctx, sys, s, type, &si) != DECO_OK) return NULL;
 
   deco_result *res = result_alloc(ctx, p);
   deco_backend *backend = NULL;
-  double *work = NULL, *yref = NULL;
+  double *work = NULL, *yref = NULL, *xpeak = NULL;
   int opened = 0, rc = DECO_OK;
   if (!res) return NULL;
   size_t pp = p > 0 ? (size_t)p : 1;
@@ -201,17 +329,26 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   r.last = work + 3 * pp;
   r.ref_scale = 1.0;
   r.ctx = ctx;
+  r.sys = sys;
+  r.si = &si;
 
   int with_ref = refmode == DECO_REF_EXACT && !(deco_stepper_type_flags(type) & DECO_STEPPER_EXACT);
   if (with_ref || refmode == DECO_REF_ESTIMATE) {
     yref = deco_alloc(ctx, nt, pp * sizeof(double));
     if (!yref) goto fail;
     r.yref = yref;
+    int growth = with_ref && si.known && si.stability == DECO_STABLE;
+    size_t n = deco_system_nstates(sys), ng = (size_t)deco_system_ngroups(sys);
+    if (growth && !(xpeak = deco_alloc(ctx, n + ng + 1, sizeof *xpeak))) goto fail;
     if (with_ref)
-      rc = deco_exact_reference(ctx, sys, env, s->t_end, s->dt_out, yref, NULL);
+      rc = deco_exact_reference_peaks(ctx, sys, env, s->t_end, s->dt_out, yref, NULL, xpeak);
     else
       rc = estimate_reference(ctx, sys, env, s, type, backend, &r);
     if (rc) goto fail;
+    if (xpeak) {
+      group_peaks(sys, xpeak, xpeak + n);
+      r.gpeak = xpeak + n;
+    }
   }
 
   const char *names[256], *units[256];
@@ -241,6 +378,7 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   double t0 = now_s();
   rc = integrate(ctx, sys, env, s, type, s->h, s->rtol, s->atol, &r, &st, backend);
   res->wall_s = now_s() - t0;
+  if (rc == DECO_EDIVERGE) name_limit(ctx, &si);
   if (rc) goto fail;
   for (int i = 0; i < nsinks; i++)
     if ((rc = deco_sink_commit(ctx, sinks[i]))) goto fail;
@@ -268,6 +406,7 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
     }
   }
   deco_free(yref);
+  deco_free(xpeak);
   deco_free(work);
   deco_backend_free(backend);
   return res;
@@ -278,6 +417,7 @@ fail_names:
 fail:
   for (int i = 0; i < opened && i < nsinks; i++) deco_sink_abort(sinks[i]);
   deco_free(yref);
+  deco_free(xpeak);
   deco_free(work);
   deco_backend_free(backend);
   deco_result_free(res);

@@ -95,7 +95,7 @@ def test_help_version(r):
     check("--help exits 0", rc == 0, err)
     check("--help names the run command and its form", "run MODEL" in out, out)
     check("--help lists no command of a later issue",
-          not re.search(r"^\s+(check|study|compare|decompose|plot)\b", out, re.M), out)
+          not re.search(r"^\s+(study|compare|decompose|plot)\b", out, re.M), out)
     rc, out, err = r.run("-h")
     check("-h exits 0", rc == 0 and "run MODEL" in out)
     rc, out, err = r.run("run", "--help")
@@ -143,9 +143,6 @@ def test_usage_errors(r, lag):
 
 
 def test_later_features(r, lag):
-    rc, out, err = r.run("check", lag)
-    check("check is refused", rc == 2 and
-          err.startswith("decosim: 'check' is not available in this version\n"), err)
     for cmd in ["study", "compare", "decompose", "plot"]:
         rc, out, err = r.run(cmd, lag)
         check(cmd + " is refused", rc == 2 and "'%s' is not available" % cmd in err, err)

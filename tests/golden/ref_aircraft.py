@@ -9,7 +9,7 @@ step's exosystem, by mpmath's matrix exponential.  The method run: rk4, h = 1e-3
 Writes tests/golden/aircraft.ref.  Run: /usr/bin/python3 tests/golden/ref_aircraft.py
 """
 import sys
-from refcommon import P, pmul, padd, pscale, StepResponse, Step, LTI, companion, block_diag, \
+from refcommon import P, padd, pscale, StepResponse, Step, LTI, companion, block_diag, \
     finish, matrix, mpf
 
 D = P(1, "1.1338", "62.7975", "28.6585", "4.09291")
