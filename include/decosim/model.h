@@ -145,7 +145,9 @@ deco_loc deco_model_decompose_loc(const deco_model *m, int i);
 
 typedef struct deco_system deco_system;
 
-/* Assemble: realise every tf/zpk block (controllable canonical form for now),
+/* Assemble: every tf/zpk block realised when it was set (companion form up to
+ * order 4 when well scaled, else a cascade of first- and second-order
+ * sections: src/model/realize.c),
  * eliminate gains and sums, resolve every connection, and build
  *   x' = A x + B u,  y = C x + D u
  * with u the model's inputs (in declaration order) and y the outputs (the

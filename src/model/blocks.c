@@ -90,9 +90,11 @@ static int normalise(deco_ctx *ctx, deco_loc loc, const double *num, int nd, con
   return DECO_OK;
 }
 
-/* The common path of tf and zpk. */
+/* The common path of tf and zpk; roots are zpk's zeros and poles as given
+ * (NULL for tf: the realisation finds them from the coefficients). */
 static int define_tf(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc, const double *num,
-                     int nd, const double *den, int dd, deco_sigref in, int kind) {
+                     int nd, const double *den, int dd, deco_sigref in, int kind,
+                     const deco_realize_info *roots) {
   int st;
   if ((st = check_coefs(ctx, loc, num, nd, "numerator")))
     return st;
@@ -112,7 +114,12 @@ static int define_tf(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc,
                          DECO_POLY_MAX_DEGREE);
   if ((st = normalise(ctx, loc, num, nd, den, dd, &b->tf)))
     return st;
-  if ((st = deco_realize_tf(ctx, &b->tf, &b->lti)))
+  deco_realize_info info = {0};
+  if (roots)
+    info = *roots;
+  info.name = b->name;
+  info.loc = loc;
+  if ((st = deco_realize_block(ctx, &b->tf, &info, &b->lti)))
     return st;
   if ((st = copy_sigs(ctx, m, b, 1, &in)))
     return st;
@@ -127,7 +134,7 @@ int deco_model_set_tf(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, con
     return st;
   if (!num || !den || num_deg < 0 || den_deg < 0)
     return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "tf needs a numerator and a denominator");
-  st = define_tf(ctx, m, b, loc, num, num_deg, den, den_deg, in, DECO_BLOCK_TF);
+  st = define_tf(ctx, m, b, loc, num, num_deg, den, den_deg, in, DECO_BLOCK_TF, NULL);
   if (st)
     undo(b);
   return st;
@@ -244,8 +251,9 @@ static int define_zpk(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc
     st = pair_conjugates(ctx, loc, pre, pim, np, "pole", partner);
   if (!st)
     expand(pre, pim, np, partner, 1.0, den);
+  deco_realize_info roots = {NULL, loc, 1, zre, zim, pre, pim, nz, np, k};
   if (!st)
-    st = define_tf(ctx, m, b, loc, num, nz, den, np, in, DECO_BLOCK_ZPK);
+    st = define_tf(ctx, m, b, loc, num, nz, den, np, in, DECO_BLOCK_ZPK, &roots);
   deco_free(partner);
   deco_free(num);
   deco_free(den);

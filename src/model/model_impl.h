@@ -70,10 +70,80 @@ typedef struct deco_tfcoef {
   double d;
 } deco_tfcoef;
 
+/* What a realisation knows about its block beyond the coefficients: the
+ * name and place for a warning, and for zpk the roots as given.  Borrowed
+ * for the call.  Zeros and poles are given as the user wrote them: real
+ * values (im == 0) and complete conjugate pairs (deco_model_set_zpk checks
+ * the pairing); the member with im > 0 of each pair is used. */
+typedef struct deco_realize_info {
+  const char *name; /* the block's name; NULL: "a transfer function" */
+  deco_loc loc;     /* where a warning points */
+  int roots_given;  /* nonzero: zre/zim/nz, pre/pim/np and k below */
+  const double *zre, *zim, *pre, *pim;
+  int nz, np; /* np must equal tf->n */
+  double k;   /* gain of k prod(s - z) / prod(s - p) */
+} deco_realize_info;
+
 /* Realises a normalised transfer function as a one-input one-output LTI
- * system.  The one place that chooses the realisation (today the
- * controllable canonical form), so that another can be swapped in. */
+ * system (n = tf->n states, always: no cancellation).  The one place that
+ * chooses the realisation:
+ * - the controllable canonical (companion) form when n <= 4 and its matrix
+ *   is well scaled (||A||_1 <= 1024 |a0|^(1/n), which bounds ||A||_1 by
+ *   1024 times the spectral radius); realize.c explains why it is kept there;
+ * - otherwise a cascade of first- and second-order sections built from the
+ *   poles and zeros (deco_realize_cascade).
+ * info may be NULL (no name, roots found from the coefficients); the
+ * companion form, where chosen, uses the coefficients only.  Warns
+ * (deco_ctx_warn at info->loc) when the roots found reproduce the
+ * coefficients poorly: "realisation of block G is ill-conditioned (...):
+ * expect reduced accuracy".  Allocates out's matrices (and scratch freed
+ * before return); on failure out is cleared.  Errors: DECO_ENOMEM,
+ * DECO_ELAPACK (the QR algorithm did not converge), DECO_EVALUE (a section
+ * gain overflows), DECO_EINVAL (info's roots do not match tf). */
+int deco_realize_block(deco_ctx *ctx, const deco_tfcoef *tf, const deco_realize_info *info,
+                       deco_lti *out);
+/* deco_realize_block without info. */
 int deco_realize_tf(deco_ctx *ctx, const deco_tfcoef *tf, deco_lti *out);
+/* The two realisations, whatever the order (for tests and comparisons).
+ * Companion (Kailath 1980, 2.1): x_i' = x_{i+1}, x_n' = -a.x + u,
+ * y = b.x + d u.  Cascade: sections in series, A block lower-triangular,
+ * each section's input the previous section's output including its
+ * feed-through; the last section's output is y. */
+int deco_realize_companion(deco_ctx *ctx, const deco_tfcoef *tf, deco_lti *out);
+int deco_realize_cascade(deco_ctx *ctx, const deco_tfcoef *tf, const deco_realize_info *info,
+                         deco_lti *out);
+
+/* ---- Roots of real polynomials (realize_roots.c) ---- */
+
+/* Roots as representatives: entry i is the real root re[i] when im[i] == 0,
+ * the pair re[i] +- j im[i] when im[i] > 0.  deg counts the roots (a pair
+ * twice); count <= deg entries are used.  The arrays are owned. */
+typedef struct deco_rootset {
+  int deg, count;
+  double *re, *im;
+} deco_rootset;
+
+/* Room for deg roots, none yet.  Raises DECO_ENOMEM (r is then empty). */
+int deco_rootset_alloc(deco_ctx *ctx, deco_rootset *r, int deg);
+/* Frees the arrays and zeroes the struct; safe on a zeroed struct. */
+void deco_rootset_clear(deco_rootset *r);
+/* The roots of c[0] + c[1] s + ... + c[deg] s^deg (finite, c[deg] != 0)
+ * into out (allocated here): exact zero roots deflated first, then the
+ * eigenvalues of the balanced companion matrix (LAPACK dgeev), the simple
+ * ones polished by Newton steps on the polynomial with residuals from the
+ * compensated Horner scheme in long double.  *backward (may be NULL)
+ * gets the backward error of the result as a factorisation of c:
+ *   max_i |coef_i(c[deg] prod(s - r)) - c[i]| / coef_i(|c[deg]| prod(s + |r|)),
+ * each coefficient measured against the size its rounding has in a
+ * product of linear factors (1e-16 for Butterworth's of order 20).  Time
+ * O(deg^3) (dgeev) plus O(deg^2) per polishing sweep; 1 s at degree 1000.
+ * Errors: DECO_ENOMEM, DECO_ELAPACK. */
+int deco_realize_roots(deco_ctx *ctx, const double *c, int deg, deco_rootset *out,
+                       double *backward);
+/* The backward error above of the root set r against c, into *eta.
+ * Allocates scratch (DECO_ENOMEM). */
+int deco_realize_backward_error(deco_ctx *ctx, const double *c, int deg, const deco_rootset *r,
+                                double *eta);
 
 /* ---- The model's insides (model.c) ---- */
 

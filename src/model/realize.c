@@ -1,6 +1,7 @@
-/* Realisation of transfer functions as state-space blocks.
+/* Realisation of transfer functions as state-space blocks, and the choice
+ * between the two forms.
  *
- * Today: the controllable canonical (companion) form (Kailath 1980, "Linear
+ * The controllable canonical (companion) form (Kailath 1980, "Linear
  * Systems", section 2.1; the form MATLAB's tf2ss gives up to the order of
  * the states).  For
  *   G(s) = d + (b0 + b1 s + ... + b_{n-1} s^(n-1)) / (a0 + a1 s + ... + s^n)
@@ -8,8 +9,39 @@
  *   x_i' = x_{i+1} (i < n),  x_n' = -a0 x1 - ... - a_{n-1} xn + u,
  *   y = b0 x1 + ... + b_{n-1} xn + d u.
  * Exact zeros among the coefficients are left out of the sparse matrices.
- * This is the one function that chooses the realisation: a cascade or
- * balanced form would replace it without touching assembly. */
+ *
+ * Why not the companion form for every order: its matrix has the expanded
+ * coefficients in one row, which span many orders of magnitude as the order
+ * grows (1 to 1.9e16 for a 20th-order Butterworth filter at 1 Hz),
+ * so ||A|| exceeds the spectral radius by as much.  The explicit steppers
+ * are not hurt by that (powers of two aside, their rounding is invariant
+ * under diagonal scaling), but everything that works with the matrix as a
+ * whole is: the matrix exponential of the exact reference and of `--method
+ * exact` squares once per factor of two of ||A h|| (Higham 2005), and its
+ * error grows with the excess.  Measured against mpmath references
+ * (tests/unit/test_realize.c): `--method exact` misses the 20th-order
+ * Butterworth filter of examples/butterworth20.deco by 1.1e-6 of the peak
+ * and the resonator chain of examples/resonators.deco by 1.0e-6 in the
+ * companion form, 1.7e-13 and 3.5e-13 as cascades (and a 6th-order
+ * Butterworth filter at 100 Hz by 1.3e-7, against 1.8e-14).  rk4 gives
+ * 1.6e-11 and 5.7e-12 in both forms, but the max_rel_error it reports is
+ * measured against the exact reference, so the companion form reports 3e-6
+ * and 1e-6.  The cascade's sections have entries of the
+ * size of their poles.
+ *
+ * Why the companion form is kept at low order: for n <= 4 and a matrix
+ * whose 1-norm is within 2^10 of the geometric mean of the pole magnitudes
+ * (|a0|^(1/n), a lower bound of the spectral radius) the matrix exponential
+ * takes at most ten squarings more than for a balanced matrix, and the
+ * companion form reproduces the coefficients exactly, which no realisation
+ * through computed roots can.  test_realize.c measures the aircraft against
+ * its independent reference: rk4 5.8e-11 of the peak in both forms, the
+ * exact method 9e-14 as companion and 3.6e-13 as cascade.
+ * It is also the form the rest of the project's tests and documents assume
+ * for the low-order models (the aircraft, feedback loops).  Above order 4,
+ * or when the guard fails, the cascade (realize_cascade.c) is used. */
+#include <math.h>
+
 #include "model/model_impl.h"
 
 void deco_lti_clear(deco_lti *s) {
@@ -58,7 +90,7 @@ static void fill_row(deco_spm *m, const double *v, int n) {
   m->rowptr[1] = q;
 }
 
-int deco_realize_tf(deco_ctx *ctx, const deco_tfcoef *tf, deco_lti *out) {
+int deco_realize_companion(deco_ctx *ctx, const deco_tfcoef *tf, deco_lti *out) {
   int n = tf->n;
   int st;
   out->n = n;
@@ -83,4 +115,34 @@ int deco_realize_tf(deco_ctx *ctx, const deco_tfcoef *tf, deco_lti *out) {
   fill_row(&out->C, tf->b, n);
   fill_row(&out->D, &tf->d, 1);
   return DECO_OK;
+}
+
+/* Companion largest order, and how far its 1-norm may exceed |a0|^(1/n). */
+#define COMPANION_MAX_ORDER 4
+#define COMPANION_MAX_EXCESS 1024.0
+
+/* The guard of the file comment: n <= 4, a0 != 0 (no pole at 0, whose
+ * cascade section is as simple) and ||A||_1 <= 2^10 |a0|^(1/n), where the
+ * companion matrix's column j holds a_j and, for j > 0, a superdiagonal 1. */
+static int companion_fits(const deco_tfcoef *tf) {
+  int n = tf->n;
+  if (n == 0)
+    return 1;
+  if (n > COMPANION_MAX_ORDER || tf->a[0] == 0.0)
+    return 0;
+  double norm = 0.0;
+  for (int j = 0; j < n; j++)
+    norm = fmax(norm, fabs(tf->a[j]) + (j > 0 ? 1.0 : 0.0));
+  return norm <= COMPANION_MAX_EXCESS * pow(fabs(tf->a[0]), 1.0 / n);
+}
+
+int deco_realize_block(deco_ctx *ctx, const deco_tfcoef *tf, const deco_realize_info *info,
+                       deco_lti *out) {
+  if (companion_fits(tf))
+    return deco_realize_companion(ctx, tf, out);
+  return deco_realize_cascade(ctx, tf, info, out);
+}
+
+int deco_realize_tf(deco_ctx *ctx, const deco_tfcoef *tf, deco_lti *out) {
+  return deco_realize_block(ctx, tf, NULL, out);
 }

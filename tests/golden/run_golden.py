@@ -64,6 +64,11 @@ TOL = {
     "stiff": dict(exact=3e-4, discrete=1e-11, max_rel=3e-4, exact_run=1e-12),
     # rk4, h = 1e-3: measured 6.5e-14 of scale; the table's corners are breakpoints.
     "table_input": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
+    # rk4, h = 1e-3: measured 1.65e-11 of scale (poles of modulus 6.28, 20 states per
+    # output; the tf and zpk forms realised as cascades of second-order sections).
+    "butterworth20": dict(exact=5e-11, discrete=1e-11, max_rel=5e-11, exact_run=1e-12),
+    # rk4, h = 5e-4: measured 5.7e-12 of scale (lightly damped poles up to 53.7 rad/s).
+    "resonators": dict(exact=2e-11, discrete=1e-11, max_rel=2e-11, exact_run=1e-12),
     # rk4, h = 1e-3: measured 2.4e-13 of scale (poles of modulus up to 3.6, a sine).
     "signals": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
 }
