@@ -71,6 +71,7 @@ static int opt_number(cli_run_opts *o, const opt_def *d, const char *val) {
   case DECO_KEY_DT_OUT: o->over.dt_out = v; break;
   case DECO_KEY_RTOL: o->over.rtol = v; break;
   case DECO_KEY_ATOL: o->over.atol = v; break;
+  case DECO_KEY_TARGET: o->over.target = v; break;
   default: return cli_usage_error("%s: internal error (no field)", d->name);
   }
   set_given(o, d->key);
@@ -177,6 +178,7 @@ static const opt_def options[] = {
     {"--dt-out", NULL, ARG_NEEDED, DECO_KEY_DT_OUT, opt_number, NULL},
     {"--rtol", NULL, ARG_NEEDED, DECO_KEY_RTOL, opt_number, NULL},
     {"--atol", NULL, ARG_NEEDED, DECO_KEY_ATOL, opt_number, NULL},
+    {"--target", NULL, ARG_NEEDED, DECO_KEY_TARGET, opt_number, NULL},
     {"--reference", NULL, ARG_NEEDED, DECO_KEY_REFERENCE, opt_reference, NULL},
     {"--fixed-step", NULL, ARG_NONE, -1, opt_flag, NULL},
     {"--output", "-o", ARG_NEEDED, -1, opt_output, NULL},
@@ -195,7 +197,6 @@ static const opt_def options[] = {
     LATER("--live-hold", ARG_NEEDED, "this build has no live view"),
     LATER("--realtime", ARG_OPTIONAL, "this build does not pace runs to the wall clock"),
     LATER("--overrun", ARG_NEEDED, "it needs --realtime, which this build lacks"),
-    LATER("--target", ARG_NEEDED, "this build cannot choose the step for a target accuracy"),
     LATER("--workers", ARG_NEEDED, "it belongs to 'decompose', which this version lacks"),
 };
 
@@ -302,6 +303,88 @@ int cli_parse_check(int argc, char **argv, cli_check_opts *o) {
   return CLI_CONTINUE;
 }
 
+/* The options study accepts besides --methods (parsed by study_option). */
+static int study_accepts(const opt_def *d) {
+  static const char *const names[] = {"--target", "--t-end", "--dt-out", "--precision",
+                                      "--json",   "--quiet", "--version"};
+  for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
+    if (strcmp(d->name, names[i]) == 0) return 1;
+  return 0;
+}
+
+/* --methods a,b,...: each a known method other than exact (the reference). */
+static int study_methods(cli_study_opts *o, const char *val) {
+  o->nmethods = 0;
+  const char *p = val;
+  for (;;) {
+    const char *comma = strchr(p, ',');
+    size_t n = comma ? (size_t)(comma - p) : strlen(p);
+    char name[DECO_WORD_MAX];
+    if (n == 0 || n >= sizeof name)
+      return cli_usage_error("--methods needs a comma-separated list of methods, not '%s'", val);
+    memcpy(name, p, n);
+    name[n] = '\0';
+    const deco_stepper_type *t = deco_stepper_type_lookup(name);
+    if (!t) return cli_usage_error("--methods: unknown method '%s'", name);
+    if (deco_stepper_type_flags(t) & DECO_STEPPER_EXACT)
+      return cli_usage_error("--methods: %s is the reference, not a method to study", name);
+    if (o->nmethods >= CLI_STUDY_MAX_METHODS)
+      return cli_usage_error("--methods: too many methods");
+    o->methods[o->nmethods++] = deco_stepper_type_name(t);
+    if (!comma) return CLI_CONTINUE;
+    p = comma + 1;
+  }
+}
+
+/* One option of study: --methods and --help here, the others by the table
+ * into a scratch cli_run_opts whose settings are merged into o. */
+static int study_option(int argc, char **argv, int *i, cli_study_opts *o) {
+  const char *arg = argv[*i], *eq;
+  if (strncmp(arg, "--methods", 9) == 0 && (arg[9] == '\0' || arg[9] == '=')) {
+    if (arg[9] == '=') return study_methods(o, arg + 10);
+    if (*i + 1 >= argc) return cli_usage_error("--methods needs a value");
+    return study_methods(o, argv[++*i]);
+  }
+  const opt_def *d = find_option(arg, &eq);
+  if (!d) return cli_usage_error("unknown option '%s'", arg);
+  if (strcmp(d->name, "--help") == 0) {
+    if (eq) return cli_usage_error("%s takes no value", d->name);
+    cli_print_study_help(stdout);
+    return CLI_OK;
+  }
+  if (!study_accepts(d)) return cli_usage_error("%s is an option of run, not of study", d->name);
+  cli_run_opts r;
+  memset(&r, 0, sizeof r);
+  r.over = o->over;
+  int rc = one_option(argc, argv, i, &r);
+  if (rc != CLI_CONTINUE) return rc;
+  o->over = r.over;
+  if (r.json) o->json = r.json;
+  if (r.quiet) o->quiet = 1;
+  return CLI_CONTINUE;
+}
+
+int cli_parse_study(int argc, char **argv, cli_study_opts *o) {
+  memset(o, 0, sizeof *o);
+  deco_settings_init(&o->over);
+  int only_positional = 0;
+  for (int i = 1; i < argc; i++) {
+    const char *arg = argv[i];
+    if (!only_positional && strcmp(arg, "--") == 0) {
+      only_positional = 1;
+    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
+      int rc = study_option(argc, argv, &i, o);
+      if (rc != CLI_CONTINUE) return rc;
+    } else if (o->model) {
+      return cli_usage_error("unexpected argument '%s' (study takes one MODEL)", arg);
+    } else {
+      o->model = arg;
+    }
+  }
+  if (!o->model) return cli_usage_error("study needs a MODEL file (decosim study MODEL [options])");
+  return CLI_CONTINUE;
+}
+
 void cli_print_version(FILE *out) { fprintf(out, "decosim %s\n", deco_version()); }
 
 void cli_print_help(FILE *out) {
@@ -315,10 +398,13 @@ void cli_print_help(FILE *out) {
         "                       write the outputs\n"
         "  check MODEL          analyse MODEL: poles, stability, the largest stable\n"
         "                       step of each method, DC gains, step response metrics\n"
+        "  study MODEL          error against step for each method, the fitted order\n"
+        "                       and the largest step meeting a target accuracy\n"
         "\n"
         "Options:\n"
         "  -h, --help           show this help ('decosim run --help', 'decosim check\n"
-        "                       --help': the options of each command)\n"
+        "                       --help', 'decosim study --help': the options of each\n"
+        "                       command)\n"
         "  --version            show the version\n"
         "\n"
         "Exit status: 0 success, 1 the run failed, 2 bad input or usage, 130 interrupted.\n",
@@ -345,7 +431,11 @@ void cli_print_run_help(FILE *out) {
         "  --method M           integration method (default rk4), one of\n",
         out);
   print_methods(out);
-  fputs("  --step H             step in seconds (default dt_out)\n"
+  fputs("                       or auto (with --target: the cheapest method meeting it)\n"
+        "  --step H             step in seconds (default dt_out)\n"
+        "  --target X           largest max rel error allowed: pick the largest step\n"
+        "                       dt_out/m meeting X (and the method, with --method auto\n"
+        "                       or no method given); exit 1 when the run misses it\n"
         "  --t-end T            end time in seconds (needed unless the model gives it)\n"
         "  --dt-out T           output interval in seconds (default t_end/1000)\n"
         "  --rtol X, --atol X   tolerances of dopri5 (default 1e-6, 1e-9)\n"
@@ -362,6 +452,30 @@ void cli_print_run_help(FILE *out) {
         "\n"
         "Files are written as FILE.partial and renamed when complete.\n"
         "Exit status: 0 success, 1 the run failed, 2 bad input or usage, 130 interrupted.\n",
+        out);
+}
+
+void cli_print_study_help(FILE *out) {
+  fputs("Usage: decosim study MODEL [options]\n"
+        "\n"
+        "For each method, run MODEL over a geometric range of steps h = dt_out/m (from\n"
+        "near the largest stable step, halving, about 8-10 points), measure the max\n"
+        "rel error of each run against the exact solution (computed once), fit the\n"
+        "order over the asymptotic points, and find the largest step meeting the\n"
+        "target by bisection, checked by running it.  Double precision only.\n"
+        "\n"
+        "  --target X           target max rel error (default 0.002)\n"
+        "  --methods a,b,...    methods to study (default every method but exact;\n"
+        "                       dopri5 runs its tableau at fixed steps)\n"
+        "  --t-end T            end time in seconds (needed unless the model gives it)\n"
+        "  --dt-out T           output interval: the largest step tested\n"
+        "  --json FILE          write the study as JSON to FILE ('-': standard output;\n"
+        "                       the tables then go to standard error)\n"
+        "  --quiet              print no tables (warnings and errors still appear)\n"
+        "  -h, --help           show this help\n"
+        "  --version            show the version\n"
+        "\n"
+        "Exit status: 0 success, 1 the study failed, 2 bad input or usage.\n",
         out);
 }
 

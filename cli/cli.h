@@ -1,6 +1,6 @@
 /* The decosim command: what its parts share.  main.c dispatches commands,
- * args.c parses the options of `run` and `check`, run.c runs, check.c
- * analyses, summary.c prints the human summary of a run, json_out.c its JSON,
+ * args.c parses the options of `run`, `check` and `study`, run.c runs, check.c
+ * analyses, study.c studies the error against step, summary.c prints the human summary of a run, json_out.c its JSON,
  * diag.c the diagnostics. */
 #ifndef DECO_CLI_H
 #define DECO_CLI_H
@@ -39,6 +39,18 @@ typedef struct cli_check_opts {
   int quiet;
 } cli_check_opts;
 
+/* The options of `study`.  over holds the settings given by flags (t_end,
+ * dt_out, target, precision), as in cli_run_opts. */
+#define CLI_STUDY_MAX_METHODS 16
+typedef struct cli_study_opts {
+  const char *model; /* MODEL, borrowed from argv */
+  deco_settings over;
+  const char *methods[CLI_STUDY_MAX_METHODS]; /* --methods a,b: names (static strings) */
+  int nmethods;                               /* 0: every fixed-step method */
+  const char *json;                           /* --json FILE or "-", or NULL */
+  int quiet;
+} cli_study_opts;
+
 /* Print "decosim: MESSAGE" and "Try 'decosim --help'." to stderr; returns
  * CLI_USAGE. */
 int cli_usage_error(const char *fmt, ...)
@@ -57,7 +69,13 @@ int cli_parse_run(int argc, char **argv, cli_run_opts *o);
  * Returns as cli_parse_run. */
 int cli_parse_check(int argc, char **argv, cli_check_opts *o);
 
+/* Parse argv[1..argc-1] (argv[0] is "study"): MODEL, --target, --methods,
+ * --t-end, --dt-out, --precision, --json, --quiet, --help, --version; the
+ * other options of run are refused by name.  Returns as cli_parse_run. */
+int cli_parse_study(int argc, char **argv, cli_study_opts *o);
+
 void cli_print_help(FILE *out);
+void cli_print_study_help(FILE *out);
 void cli_print_run_help(FILE *out);
 void cli_print_check_help(FILE *out);
 void cli_print_version(FILE *out);
@@ -67,6 +85,9 @@ int cli_run(int argc, char **argv);
 /* `decosim check`: the whole command (cli/check.c); returns the exit status. */
 int cli_check(int argc, char **argv);
 
+/* `decosim study`: the whole command (cli/study.c); returns the exit status. */
+int cli_study(int argc, char **argv);
+
 /* Name of a reference mode (enum deco_reference) as the JSON writes it. */
 const char *cli_reference_name(int ref);
 
@@ -75,9 +96,19 @@ const char *cli_reference_name(int ref);
 void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
                        const deco_result *r, const deco_system *sys);
 
-/* The run object of DESIGN section 4 as JSON, written to f.  Returns 0, or -1
- * when out of memory or the write fails (errno set by the write). */
+/* What a run with a target accuracy adds to its JSON (`run --target`). */
+typedef struct cli_target_json {
+  double target;
+  int met;               /* the run's max_rel_error stayed below target */
+  int method_chosen;     /* the method was chosen (auto), not named */
+  int limited_by_dt_out; /* the step is dt_out itself: a larger one was not tried */
+  long search_runs;      /* runs the step search made */
+} cli_target_json;
+
+/* The run object of DESIGN section 4 as JSON, written to f, with the target
+ * fields when target is not NULL.  Returns 0, or -1 when out of memory or the
+ * write fails (errno set by the write). */
 int cli_write_json(FILE *f, const char *model, const deco_settings *s, const deco_result *r,
-                   const deco_system *sys);
+                   const deco_system *sys, const cli_target_json *target);
 
 #endif

@@ -37,7 +37,7 @@ static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *
 }
 
 static json_t *run_object(const char *model, const deco_settings *s, const deco_result *r,
-                          const deco_system *sys) {
+                          const deco_system *sys, const cli_target_json *t) {
   json_t *o = json_object();
   int ok = o != NULL;
   if (!ok) return NULL;
@@ -55,6 +55,13 @@ static json_t *run_object(const char *model, const deco_settings *s, const deco_
   put(o, "steps", json_integer(deco_result_steps(r)), &ok);
   put(o, "rejected", json_integer(deco_result_rejected(r)), &ok);
   put(o, "wall_s", real_or_null(deco_result_wall_s(r)), &ok);
+  if (t) {
+    put(o, "target", real_or_null(t->target), &ok);
+    put(o, "target_met", json_boolean(t->met), &ok);
+    put(o, "method_chosen", json_boolean(t->method_chosen), &ok);
+    put(o, "limited_by_dt_out", json_boolean(t->limited_by_dt_out), &ok);
+    put(o, "search_runs", json_integer(t->search_runs), &ok);
+  }
   if (!ok) {
     json_decref(o);
     return NULL;
@@ -63,8 +70,8 @@ static json_t *run_object(const char *model, const deco_settings *s, const deco_
 }
 
 int cli_write_json(FILE *f, const char *model, const deco_settings *s, const deco_result *r,
-                   const deco_system *sys) {
-  json_t *o = run_object(model, s, r, sys);
+                   const deco_system *sys, const cli_target_json *target) {
+  json_t *o = run_object(model, s, r, sys, target);
   if (!o) return -1;
   size_t flags = JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17);
   int rc = json_dumpf(o, f, flags);

@@ -12,7 +12,7 @@ typedef struct command {
 } command;
 
 static const command commands[] = {
-    {"run", cli_run},      {"check", cli_check}, {"study", NULL},
+    {"run", cli_run},      {"check", cli_check}, {"study", cli_study},
     {"compare", NULL},     {"decompose", NULL}, {"plot", NULL},
 };
 
@@ -32,6 +32,7 @@ static int help(int argc, char **argv) {
   if (!c) return cli_usage_error("unknown command '%s'", argv[2]);
   if (!c->fn) return cli_usage_error("'%s' is not available in this version", c->name);
   if (c->fn == cli_check) cli_print_check_help(stdout);
+  else if (c->fn == cli_study) cli_print_study_help(stdout);
   else cli_print_run_help(stdout);
   return CLI_OK;
 }

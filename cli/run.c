@@ -1,5 +1,6 @@
 /* `decosim run`: read the model, load it, apply the flags, resolve the
- * settings, assemble, create the sinks, run, print.  Each stage returns an
+ * settings, assemble, create the sinks, choose the step for a target
+ * accuracy (when one is given), run, print.  Each stage returns an
  * exit status; every failure is reported once, where it is found, and
  * everything built so far is freed on the way out.
  *
@@ -12,8 +13,9 @@
 #include "load.h"
 
 #include <errno.h>
+#include <math.h>
 #include <signal.h>
-#include <stdlib.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "decosim/lang.h"
@@ -28,6 +30,10 @@ typedef struct run_state {
   FILE *json;         /* the open JSON partial file, or NULL */
   char *json_partial; /* its name */
   deco_result *result;
+  int has_target;          /* --target or `target =`: the step (and method) were chosen */
+  int target_met;
+  deco_study_entry choice; /* what the search found */
+  int auto_method;         /* the method was chosen too */
 } run_state;
 
 /* The SIGINT flag the run polls (through deco_settings.interrupt). */
@@ -144,6 +150,84 @@ static int create_sinks(run_state *r) {
   return open_json(r);
 }
 
+/* ---- A target accuracy (DESIGN section 4: --target) ----
+ *
+ * The study's search (src/experiment/study.c) on this model picks the
+ * largest step dt_out / m meeting the target, for the named method or, with
+ * method auto, for the cheapest method (fewest right-hand-side evaluations);
+ * the run then uses it, and its own error decides whether the target was met. */
+
+static int target_refused(const char *why) {
+  return cli_usage_error("--target: %s", why);
+}
+
+/* Replaces method auto and h by the search's choice. */
+static int choose_step(run_state *r) {
+  deco_settings *s = &r->m.settings;
+  if (!((s->given >> DECO_KEY_TARGET) & 1u)) return CLI_OK;
+  r->has_target = 1;
+  if (strcmp(s->reference, "none") == 0 || strcmp(s->reference, "estimate") == 0)
+    return target_refused("a target needs the exact reference (reference = exact or the "
+                          "default), not an estimate or none");
+  if (strcmp(s->method, "exact") == 0)
+    return target_refused("method exact is the exact solution itself: it has no step to choose");
+  deco_study *st = deco_study_alloc(r->ctx, r->sys, r->m.env, s);
+  if (!st) return report(r, 0, 0);
+  r->auto_method = strcmp(s->method, "auto") == 0;
+  int rc = r->auto_method
+               ? deco_study_choose(r->ctx, st, s->target, &r->choice)
+               : deco_study_method(r->ctx, st, s->method, s->target, DECO_STUDY_TO_TARGET,
+                                   &r->choice);
+  deco_study_free(st);
+  if (rc != DECO_OK) return report(r, 0, 1);
+  const deco_study_entry *e = &r->choice;
+  if (!e->found && !isfinite(e->best_h)) {
+    fprintf(stderr, "decosim: error: every run of %s diverged at the steps tried (down to h = "
+                    "%g): no step meets the target %g\n",
+            e->method, e->npoints ? e->points[e->npoints - 1].h : s->dt_out, s->target);
+    return CLI_FAILED;
+  }
+  snprintf(s->method, sizeof s->method, "%s", e->method);
+  s->h = e->found ? e->step_for_target : e->best_h;
+  s->fixed_step = 1; /* dopri5 runs its tableau at the chosen step */
+  if (!e->found)
+    fprintf(stderr,
+            "decosim: warning: no step dt_out/m of %s meets the target %g (the smallest error "
+            "found is %.3g, at h = %g, where the search stopped); running at that step\n",
+            e->method, s->target, e->best_error, e->best_h);
+  return CLI_OK;
+}
+
+/* Whether every output's max rel error (null ones aside) is within target. */
+static int met_target(const deco_result *res, double target) {
+  for (int i = 0; i < deco_result_noutputs(res); i++) {
+    double e = deco_result_max_rel_error(res, i);
+    if (isnan(e)) continue;
+    if (!(e <= target)) return 0;
+  }
+  return 1;
+}
+
+static double worst_error(const deco_result *res) {
+  double w = 0.0;
+  for (int i = 0; i < deco_result_noutputs(res); i++) {
+    double e = deco_result_max_rel_error(res, i);
+    if (!isnan(e) && !(e <= w)) w = e;
+  }
+  return w;
+}
+
+static void print_target(FILE *out, const run_state *r) {
+  const deco_settings *s = &r->m.settings;
+  const deco_study_entry *e = &r->choice;
+  fprintf(out, "\ntarget     %g: %s (max rel error %.3g, worst output)\n", s->target,
+          r->target_met ? "met" : "MISSED", worst_error(r->result));
+  fprintf(out, "chosen     %s%s, h = dt_out/%ld%s, from %d search runs\n", e->method,
+          r->auto_method ? " (method auto: fewest right-hand-side evaluations)" : "",
+          e->found ? e->m_for_target : (long)nearbyint(s->dt_out / s->h),
+          e->found && e->limited_by_dt_out ? " (the step is limited by dt_out)" : "", e->nruns);
+}
+
 /* Names the partial files a failed run leaves. */
 static void name_partials(run_state *r, const char *lead) {
   const char *p = deco_sink_abort(r->csv);
@@ -157,7 +241,10 @@ static int simulate(run_state *r) {
   if (r->csv) sinks[nsinks++] = r->csv;
   r->m.settings.interrupt = &interrupted;
   r->result = deco_experiment_run(r->ctx, r->sys, r->m.env, &r->m.settings, sinks, nsinks);
-  if (r->result) return CLI_OK;
+  if (r->result) {
+    if (r->has_target) r->target_met = met_target(r->result, r->m.settings.target);
+    return CLI_OK;
+  }
   int status = deco_ctx_status(r->ctx);
   print_warnings(r);
   if (status == DECO_EINTERRUPT) {
@@ -186,7 +273,10 @@ static int write_json(run_state *r) {
   FILE *f = r->json ? r->json : stdout;
   errno = 0;
   int err = 0;
-  if (cli_write_json(f, r->o->model, &r->m.settings, r->result, r->sys) != 0)
+  cli_target_json t = {r->m.settings.target, r->target_met, r->auto_method,
+                       r->choice.found && r->choice.limited_by_dt_out, r->choice.nruns};
+  if (cli_write_json(f, r->o->model, &r->m.settings, r->result, r->sys,
+                     r->has_target ? &t : NULL) != 0)
     err = errno ? errno : ENOMEM;
   if (!r->json) {
     if (!err) return CLI_OK;
@@ -205,8 +295,17 @@ static int present(run_state *r) {
   print_warnings(r);
   const char *json = r->o->json;
   FILE *out = json && strcmp(json, "-") == 0 ? stderr : stdout;
-  if (!r->o->quiet) cli_print_summary(out, r->o->model, &r->m.settings, r->result, r->sys);
-  return write_json(r);
+  if (!r->o->quiet) {
+    cli_print_summary(out, r->o->model, &r->m.settings, r->result, r->sys);
+    if (r->has_target) print_target(out, r);
+  }
+  int rc = write_json(r);
+  if (rc != CLI_OK || !r->has_target || r->target_met) return rc;
+  fprintf(stderr, "decosim: error: the run missed its target: max rel error %.3g > %g (%s, h = "
+                  "%g)\n",
+          worst_error(r->result), r->m.settings.target, deco_result_method(r->result),
+          deco_result_h(r->result));
+  return CLI_FAILED;
 }
 
 /* Frees everything; an unfinished JSON partial file (the run failed before
@@ -226,7 +325,7 @@ static void cleanup(run_state *r) {
 
 static int stages(run_state *r) {
   int (*const steps[])(run_state *) = {read_model, load, settings, assemble,
-                                       create_sinks, simulate,   present};
+                                       create_sinks, choose_step, simulate, present};
   for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
     int rc = steps[i](r);
     if (rc != CLI_OK) return rc;

@@ -53,8 +53,12 @@ void deco_settings_init(deco_settings *s);
 /* Fill defaults (method rk4, dt_out = t_end/1000, h = dt_out, precision
  * double, coupling stage, coupling_step = h, rtol 1e-6, atol 1e-9) and check
  * every value: t_end given and > 0, h, dt_out > 0, finite; a known method;
- * precision/coupling/target other than the default refused until their issue
- * lands (DECO_EUNSUPPORTED).  Errors are raised at the key's loc (a model file
+ * precision/coupling other than the default refused until their issue lands
+ * (DECO_EUNSUPPORTED).  A target (> 0) is accepted; with a target and no
+ * method given the method becomes "auto", and "auto" without a target is
+ * refused (DECO_EVALUE).  "auto" is for the caller to replace (the study
+ * chooses the method and step, deco_study_choose): deco_experiment_run does
+ * not know it.  Errors are raised at the key's loc (a model file
  * place, or NOLOC for a flag, which the CLI reports as a usage error). */
 int deco_settings_resolve(deco_ctx *ctx, deco_settings *s);
 
@@ -92,6 +96,92 @@ double deco_result_final(const deco_result *r, int i);
 double deco_result_exact_final(const deco_result *r, int i);
 double deco_result_max_abs_error(const deco_result *r, int i);
 double deco_result_max_rel_error(const deco_result *r, int i);
+
+/* ---- Error against step (study.c) ----
+ *
+ * DESIGN section 4's study: for one method, runs over a geometric range of
+ * steps h = dt_out / m (m integer, so every step lands on the output grid and
+ * no step above dt_out is tested), each point's error against the exact
+ * reference (computed once, in deco_study_alloc, and reused by every run),
+ * the order fitted to the asymptotic points, and the largest step of that
+ * form meeting a target accuracy, found by bisection on m and checked by
+ * running it.  Double precision only (single is a later issue). */
+
+#define DECO_STUDY_MAX_POINTS 10
+/* The default target: 0.2 % global relative accuracy, what engineering
+ * applications need (the seed paper, section 2.2). */
+#define DECO_STUDY_DEFAULT_TARGET 0.002
+/* A sweep stops once a point's error is at or below this (round-off). */
+#define DECO_STUDY_ROUNDOFF 1e-13
+/* ... or once a run would take more than this many state-steps (n t_end / h). */
+#define DECO_STUDY_MAX_WORK 1e7
+
+typedef struct deco_study_point {
+  double h;             /* dt_out / m */
+  long m;
+  double max_rel_error; /* worst max_rel_error over the outputs; NaN: diverged */
+  long rhs_evals;       /* right-hand-side evaluations of the run */
+  int in_fit;           /* 1: used in the order fit */
+} deco_study_point;
+
+/* What one method's study found (plain data, filled by deco_study_method). */
+typedef struct deco_study_entry {
+  char method[DECO_WORD_MAX];
+  int theory_order;      /* deco_stepper_type_order */
+  double stable_step;    /* largest stable step; INFINITY: no limit; 0: none */
+  int npoints;
+  deco_study_point points[DECO_STUDY_MAX_POINTS]; /* decreasing h */
+  double order;          /* least-squares slope of log err on log h; NaN: under 2 points */
+  int nfit;              /* points in the fit */
+  double target;
+  int found;             /* 1: a step meeting the target was found and run */
+  double step_for_target; /* dt_out / m_for_target when found, else NaN */
+  long m_for_target;
+  double error_at_step;  /* its error (from the run) */
+  long rhs_evals_at_step; /* its cost: stages x steps (field evaluations) */
+  int limited_by_dt_out; /* found with m = 1: the step may be larger than dt_out */
+  double best_h, best_error; /* the point with the smallest error (NaN: none) */
+  int nruns;             /* runs made (sweep and bisection) */
+} deco_study_entry;
+
+enum deco_study_mode {
+  DECO_STUDY_FULL = 0,     /* sweep down to round-off or the work limit, fit the order */
+  DECO_STUDY_TO_TARGET = 1 /* stop the sweep at the first point meeting the target */
+};
+
+typedef struct deco_study deco_study;
+
+/* Sets up a study of sys driven by env (both borrowed; they must outlive it)
+ * on the grid of s (t_end, dt_out; s->interrupt is polled, other fields are
+ * not used): the poles, a serial backend and the exact reference outputs,
+ * computed once here.  Errors: DECO_ELIMIT (above DECO_DENSE_MAX states with
+ * the exosystems: no exact reference), DECO_EVALUE (no output, or every exact
+ * output identically 0: no relative error), DECO_ENOMEM, DECO_ELAPACK. */
+deco_study *deco_study_alloc(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                             const deco_settings *s);
+/* NULL is a no-op. */
+void deco_study_free(deco_study *st);
+
+/* Studies one fixed-step method (dopri5 runs its tableau at fixed steps; exact
+ * is refused with DECO_EINVAL: it is the reference) for target (> 0) in the
+ * given mode (enum deco_study_mode), filling e.  A diverged run is a point
+ * with error NaN, not a failure.  Allocates only inside the driver's runs.
+ * Errors: DECO_EINVAL, DECO_ENOMEM, DECO_ELAPACK, DECO_EINTERRUPT. */
+int deco_study_method(deco_ctx *ctx, deco_study *st, const char *method, double target,
+                      int mode, deco_study_entry *e);
+
+/* Method auto: studies every fixed-step method to the target (mode
+ * DECO_STUDY_TO_TARGET) and fills e with the cheapest one that meets it
+ * (fewest right-hand-side evaluations at its step; ties: the earlier method
+ * in deco_study_methods' order).  When none meets it, e is the method whose
+ * best error is smallest, with found = 0.  e->nruns counts the runs of every
+ * method searched.  Errors as deco_study_method. */
+int deco_study_choose(deco_ctx *ctx, deco_study *st, double target, deco_study_entry *e);
+
+/* The methods a study covers by default: every stepper type but exact, in the
+ * integrator's order.  names gets up to max entries (static strings); returns
+ * the count. */
+int deco_study_methods(const char **names, int max);
 
 #ifdef __cplusplus
 }

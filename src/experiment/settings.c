@@ -55,10 +55,12 @@ static int check_word(deco_ctx *ctx, const deco_settings *s, int key, const char
 
 static int check_method(deco_ctx *ctx, const deco_settings *s) {
   if (deco_stepper_type_lookup(s->method)) return DECO_OK;
-  if (strcmp(s->method, "auto") == 0)
-    return DECO_RAISE_AT(ctx, DECO_EUNSUPPORTED, s->loc[DECO_KEY_METHOD],
-                         "method = auto needs a target accuracy, which is not available in "
-                         "this version");
+  if (strcmp(s->method, "auto") == 0) {
+    if (given(s, DECO_KEY_TARGET)) return DECO_OK;
+    return DECO_RAISE_AT(ctx, DECO_EVALUE, s->loc[DECO_KEY_METHOD],
+                         "method = auto chooses the method for a target accuracy: give a "
+                         "target (target = X, or --target X)");
+  }
   int n = 0;
   const deco_stepper_type *const *all = deco_stepper_types(&n);
   char list[512] = "";
@@ -86,7 +88,9 @@ int deco_settings_resolve(deco_ctx *ctx, deco_settings *s) {
   if ((rc = check_positive(ctx, s, DECO_KEY_DT_OUT, s->dt_out))) return rc;
   if (!given(s, DECO_KEY_H)) s->h = s->dt_out;
   if ((rc = check_positive(ctx, s, DECO_KEY_H, s->h))) return rc;
-  if (!given(s, DECO_KEY_METHOD)) strcpy(s->method, "rk4");
+  /* A target with no method named anywhere lets the study choose it
+   * (DESIGN section 4: `--target` alone means `--method auto`). */
+  if (!given(s, DECO_KEY_METHOD)) strcpy(s->method, given(s, DECO_KEY_TARGET) ? "auto" : "rk4");
   if ((rc = check_method(ctx, s))) return rc;
   if (!given(s, DECO_KEY_PRECISION)) strcpy(s->precision, "double");
   if ((rc = check_word(ctx, s, DECO_KEY_PRECISION, s->precision, precisions, precisions_later)))
@@ -99,11 +103,9 @@ int deco_settings_resolve(deco_ctx *ctx, deco_settings *s) {
   if (given(s, DECO_KEY_REFERENCE) &&
       (rc = check_word(ctx, s, DECO_KEY_REFERENCE, s->reference, references, NULL)))
     return rc;
-  if (given(s, DECO_KEY_TARGET)) {
-    if ((rc = check_positive(ctx, s, DECO_KEY_TARGET, s->target))) return rc;
-    return DECO_RAISE_AT(ctx, DECO_EUNSUPPORTED, s->loc[DECO_KEY_TARGET],
-                         "a target accuracy is not available in this version");
-  }
+  if (given(s, DECO_KEY_TARGET) &&
+      (rc = check_positive(ctx, s, DECO_KEY_TARGET, s->target)))
+    return rc;
   if (!given(s, DECO_KEY_RTOL)) s->rtol = 1e-6;
   if ((rc = check_positive(ctx, s, DECO_KEY_RTOL, s->rtol))) return rc;
   if (!given(s, DECO_KEY_ATOL)) s->atol = 1e-9;

@@ -95,7 +95,7 @@ def test_help_version(r):
     check("--help exits 0", rc == 0, err)
     check("--help names the run command and its form", "run MODEL" in out, out)
     check("--help lists no command of a later issue",
-          not re.search(r"^\s+(study|compare|decompose|plot)\b", out, re.M), out)
+          not re.search(r"^\s+(compare|decompose|plot)\b", out, re.M), out)
     rc, out, err = r.run("-h")
     check("-h exits 0", rc == 0 and "run MODEL" in out)
     rc, out, err = r.run("run", "--help")
@@ -143,7 +143,7 @@ def test_usage_errors(r, lag):
 
 
 def test_later_features(r, lag):
-    for cmd in ["study", "compare", "decompose", "plot"]:
+    for cmd in ["compare", "decompose", "plot"]:
         rc, out, err = r.run(cmd, lag)
         check(cmd + " is refused", rc == 2 and "'%s' is not available" % cmd in err, err)
     rc, out, err = r.run("run", lag, "--backend", "openmp")
@@ -152,7 +152,7 @@ def test_later_features(r, lag):
     later = [["--backend", "mpi"], ["--precision", "single"], ["--coupling", "jacobi"],
              ["--threads", "4"], ["--coupling-step", "0.1"], ["--plot", "x.png"],
              ["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--realtime"],
-             ["--overrun", "skip"], ["--target", "1e-6"], ["--workers", "4"]]
+             ["--overrun", "skip"], ["--workers", "4"]]
     for args in later:
         rc, out, err = r.run("run", lag, *args)
         check("later option refused: " + " ".join(args),

@@ -1,0 +1,261 @@
+/* `decosim study`: the error against step of each method, its fitted order
+ * and the largest step meeting a target accuracy (DESIGN section 4; the
+ * numerics are src/experiment/study.c).
+ *
+ * Loading follows run.c and check.c (cli/load.h: same errors, exit 2 for bad
+ * input); a failure of the study itself (memory, LAPACK) exits 1.  A method
+ * whose runs diverge is not a failure: its points have a null error. */
+#include "cli.h"
+#include "diag.h"
+#include "load.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <math.h>
+#include <string.h>
+
+#include "decosim/integrate.h"
+
+typedef struct study_state {
+  const cli_study_opts *o;
+  deco_ctx *ctx;
+  cli_model mf;
+  deco_system *sys;
+  deco_study *study;
+  double target;
+  int nmethods;
+  const char *names[CLI_STUDY_MAX_METHODS];
+  deco_study_entry entries[CLI_STUDY_MAX_METHODS];
+  FILE *json;
+  char *json_partial;
+} study_state;
+
+static int exit_for(int status) {
+  switch (status) {
+  case DECO_ENOMEM:
+  case DECO_ELAPACK: return CLI_FAILED;
+  case DECO_EINTERRUPT: return CLI_INTERRUPT;
+  default: return CLI_USAGE;
+  }
+}
+
+static int report(study_state *c, int about_model) {
+  cli_model_report(&c->mf, about_model);
+  return exit_for(deco_ctx_status(c->ctx));
+}
+
+/* Flags over the model's simulate line, then the defaults and checks. */
+static int settings(study_state *c) {
+  deco_settings *s = &c->mf.settings;
+  const deco_settings *f = &c->o->over;
+  static const int keys[] = {DECO_KEY_T_END, DECO_KEY_DT_OUT, DECO_KEY_TARGET,
+                             DECO_KEY_PRECISION};
+  for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+    int k = keys[i];
+    if (!((f->given >> k) & 1u)) continue;
+    if (k == DECO_KEY_T_END) s->t_end = f->t_end;
+    if (k == DECO_KEY_DT_OUT) s->dt_out = f->dt_out;
+    if (k == DECO_KEY_TARGET) s->target = f->target;
+    if (k == DECO_KEY_PRECISION) memcpy(s->precision, f->precision, sizeof s->precision);
+    s->given |= 1u << k;
+    s->loc[k] = DECO_NOLOC;
+  }
+  if (deco_settings_resolve(c->ctx, s) != DECO_OK) {
+    if (deco_ctx_loc(c->ctx).file) return report(c, 1);
+    cli_model_warnings(&c->mf);
+    return cli_usage_error("%s", deco_ctx_message(c->ctx));
+  }
+  c->target = (s->given & (1u << DECO_KEY_TARGET)) ? s->target : DECO_STUDY_DEFAULT_TARGET;
+  if (c->o->nmethods > 0) {
+    c->nmethods = c->o->nmethods;
+    memcpy(c->names, c->o->methods, sizeof c->names);
+  } else {
+    c->nmethods = deco_study_methods(c->names, CLI_STUDY_MAX_METHODS);
+  }
+  return CLI_OK;
+}
+
+static int open_json(study_state *c) {
+  const char *path = c->o->json;
+  if (!path || strcmp(path, "-") == 0) return CLI_OK;
+  size_t n = strlen(path);
+  if (!(c->json_partial = deco_alloc(c->ctx, n + sizeof ".partial", 1))) return report(c, 0);
+  memcpy(c->json_partial, path, n);
+  memcpy(c->json_partial + n, ".partial", sizeof ".partial");
+  if (!(c->json = fopen(c->json_partial, "w"))) {
+    fprintf(stderr, "decosim: cannot create '%s': %s\n", path, strerror(errno));
+    return CLI_USAGE;
+  }
+  return CLI_OK;
+}
+
+static int analyse(study_state *c) {
+  if (!(c->sys = deco_system_assemble(c->ctx, c->mf.model))) return report(c, 1);
+  cli_model_warnings(&c->mf);
+  if (!(c->study = deco_study_alloc(c->ctx, c->sys, c->mf.env, &c->mf.settings)))
+    return report(c, 0);
+  for (int i = 0; i < c->nmethods; i++)
+    if (deco_study_method(c->ctx, c->study, c->names[i], c->target, DECO_STUDY_FULL,
+                          &c->entries[i]) != DECO_OK)
+      return report(c, 0);
+  return CLI_OK;
+}
+
+/* ---- The tables ---- */
+
+static void fmt(char *buf, size_t size, const char *f, double v) {
+  if (isfinite(v)) snprintf(buf, size, f, v);
+  else snprintf(buf, size, "-");
+}
+
+static void print_step(FILE *out, const deco_study_entry *e) {
+  char b[40];
+  if (!e->found) {
+    fprintf(out, "  %-14s", "not met");
+    return;
+  }
+  fmt(b, sizeof b, "%.6g", e->step_for_target);
+  if (e->limited_by_dt_out) fprintf(out, "  >= %-11s", b);
+  else fprintf(out, "  %-14s", b);
+}
+
+static void print_tables(FILE *out, const study_state *c) {
+  const deco_settings *s = &c->mf.settings;
+  char a[40], b[40];
+  fprintf(out, "model      %s\n", c->o->model);
+  fprintf(out, "t_end      %.10g\ndt_out     %.10g (the largest step tested)\n", s->t_end,
+          s->dt_out);
+  fprintf(out, "target     %g (max rel error, worst output)\n", c->target);
+  fprintf(out, "precision  double\nreference  exact (computed once)\n\n");
+  fprintf(out, "%-15s  %-13s  %-14s  %-13s  %s\n", "method", "order (theory)", "step for target",
+          "error there", "stable step");
+  for (int i = 0; i < c->nmethods; i++) {
+    const deco_study_entry *e = &c->entries[i];
+    fmt(a, sizeof a, "%.3f", e->order);
+    fprintf(out, "%-15s  %6s (%d)    ", e->method, a, e->theory_order);
+    print_step(out, e);
+    fmt(a, sizeof a, "%.3g", e->found ? e->error_at_step : NAN);
+    if (isinf(e->stable_step)) snprintf(b, sizeof b, "no limit");
+    else fmt(b, sizeof b, "%.6g", e->stable_step);
+    fprintf(out, "   %-13s  %s\n", a, b);
+  }
+  for (int i = 0; i < c->nmethods; i++) {
+    const deco_study_entry *e = &c->entries[i];
+    fprintf(out, "\n%s: h, max rel error (* in the order fit)\n", e->method);
+    for (int k = 0; k < e->npoints; k++) {
+      const deco_study_point *pt = &e->points[k];
+      fmt(a, sizeof a, "%.6e", pt->max_rel_error);
+      fprintf(out, "  %-14.6g %-14s%s\n", pt->h, isfinite(pt->max_rel_error) ? a : "diverged",
+              pt->in_fit ? " *" : "");
+    }
+  }
+}
+
+/* ---- JSON (DESIGN section 4, plus the fields named in docs/accuracy.md) ---- */
+
+static json_t *real_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
+
+static void put(json_t *obj, const char *key, json_t *value, int *ok) {
+  if (!value || json_object_set_new(obj, key, value) != 0) *ok = 0;
+}
+
+static json_t *entry_object(const deco_study_entry *e, int *ok) {
+  json_t *o = json_object(), *pts = json_array();
+  if (!o || !pts) {
+    json_decref(o);
+    json_decref(pts);
+    *ok = 0;
+    return NULL;
+  }
+  put(o, "method", json_string(e->method), ok);
+  put(o, "precision", json_string("double"), ok);
+  put(o, "order", real_or_null(e->order), ok);
+  put(o, "theory_order", json_integer(e->theory_order), ok);
+  put(o, "step_for_target", real_or_null(e->found ? e->step_for_target : NAN), ok);
+  put(o, "limited_by_dt_out", json_boolean(e->found && e->limited_by_dt_out), ok);
+  put(o, "error_at_step", real_or_null(e->found ? e->error_at_step : NAN), ok);
+  put(o, "stable_step", real_or_null(e->stable_step), ok);
+  put(o, "runs", json_integer(e->nruns), ok);
+  for (int k = 0; k < e->npoints; k++) {
+    json_t *p = json_object();
+    if (!p || json_array_append_new(pts, p) != 0) {
+      *ok = 0;
+      break;
+    }
+    put(p, "h", json_real(e->points[k].h), ok);
+    put(p, "max_rel_error", real_or_null(e->points[k].max_rel_error), ok);
+    put(p, "in_fit", json_boolean(e->points[k].in_fit), ok);
+  }
+  put(o, "points", pts, ok);
+  return o;
+}
+
+static int write_json(study_state *c) {
+  if (!c->o->json) return CLI_OK;
+  json_t *root = json_object(), *arr = json_array();
+  int ok = root && arr;
+  if (ok) {
+    put(root, "model", json_string(c->o->model), &ok);
+    put(root, "t_end", json_real(c->mf.settings.t_end), &ok);
+    put(root, "dt_out", json_real(c->mf.settings.dt_out), &ok);
+    put(root, "target", json_real(c->target), &ok);
+    for (int i = 0; i < c->nmethods && ok; i++) {
+      json_t *e = entry_object(&c->entries[i], &ok);
+      if (e && json_array_append_new(arr, e) != 0) ok = 0;
+    }
+    put(root, "methods", arr, &ok);
+    arr = NULL;
+  }
+  FILE *f = c->json ? c->json : stdout;
+  size_t flags = JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17);
+  errno = 0;
+  int err = 0;
+  if (!ok || json_dumpf(root, f, flags) != 0 || fputc('\n', f) == EOF) err = errno ? errno : ENOMEM;
+  json_decref(root);
+  json_decref(arr);
+  if (c->json) {
+    if ((fflush(c->json) != 0 || ferror(c->json)) && !err) err = errno ? errno : EIO;
+    if (fclose(c->json) != 0 && !err) err = errno ? errno : EIO;
+    c->json = NULL;
+    if (!err && rename(c->json_partial, c->o->json) != 0) err = errno;
+  }
+  if (!err) return CLI_OK;
+  fprintf(stderr, "decosim: error: cannot write the JSON study: %s\n", strerror(err));
+  return CLI_FAILED;
+}
+
+static int present(study_state *c) {
+  cli_model_warnings(&c->mf);
+  FILE *out = c->o->json && strcmp(c->o->json, "-") == 0 ? stderr : stdout;
+  if (!c->o->quiet) print_tables(out, c);
+  return write_json(c);
+}
+
+int cli_study(int argc, char **argv) {
+  cli_study_opts o;
+  int rc = cli_parse_study(argc, argv, &o);
+  if (rc != CLI_CONTINUE) return rc;
+  study_state c;
+  memset(&c, 0, sizeof c);
+  c.o = &o;
+  if (!(c.ctx = deco_ctx_alloc())) {
+    fputs("decosim: error: out of memory\n", stderr);
+    return CLI_FAILED;
+  }
+  rc = cli_model_read(&c.mf, c.ctx, o.model);
+  if (rc == CLI_OK) rc = cli_model_load(&c.mf);
+  if (rc == CLI_OK) rc = settings(&c);
+  if (rc == CLI_OK) rc = open_json(&c);
+  if (rc == CLI_OK) rc = analyse(&c);
+  if (rc == CLI_OK) rc = present(&c);
+  if (c.json) {
+    fclose(c.json);
+    remove(c.json_partial);
+  }
+  deco_study_free(c.study);
+  deco_system_free(c.sys);
+  cli_model_clear(&c.mf);
+  deco_free(c.json_partial);
+  deco_ctx_free(c.ctx);
+  return rc;
+}

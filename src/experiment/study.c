@@ -1,0 +1,375 @@
+/* Error against step (DESIGN section 4's study) and the step for a target
+ * accuracy.
+ *
+ * The exact reference on the output grid is computed once, in
+ * deco_study_alloc, and every run of every method is compared with it as its
+ * samples come (the same max_rel_error as a run: the largest |y - y_exact|
+ * over the samples over the largest |y_exact|, worst over the outputs).
+ *
+ * Steps are h = dt_out / m with m an integer, so that the driver never
+ * adjusts them to the grid; the sweep starts at m0 = ceil(dt_out / h0), h0
+ * the method's largest stable step (or t_end / 10 for a method without a
+ * limit) capped at dt_out, and doubles m until the error reaches round-off,
+ * the work passes DECO_STUDY_MAX_WORK state-steps, or DECO_STUDY_MAX_POINTS
+ * points are done.
+ *
+ * The order is the least-squares slope of log(err) on log(h) over the
+ * asymptotic points: finite, inside the stable region, between FIT_FLOOR and
+ * FIT_CEIL, before the error stagnates at round-off, and, starting from the
+ * two smallest such steps, every larger step whose local slope stays within
+ * SLOPE_TOL of theirs (larger steps are pre-asymptotic: Hairer, Norsett &
+ * Wanner, Solving ODEs I, section II.4, the error constant dominates only as
+ * h -> 0).
+ *
+ * The step for a target is bracketed by the sweep (the largest tested step
+ * meeting it and the next larger one, which does not) and refined by
+ * bisection on m; every step reported was run and met the target. */
+#include "decosim/experiment.h"
+#include "decosim/analysis.h"
+#include "decosim/exec.h"
+#include "decosim/integrate.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <string.h>
+
+/* Points below this error are too close to round-off (about 1e-14 here) to
+ * give a slope: a 1 % perturbation changes a halving's slope by 0.014. */
+#define FIT_FLOOR 1e-12
+/* Points above this error are far from the asymptotic range. */
+#define FIT_CEIL 0.5
+#define SLOPE_TOL 0.1
+/* A run whose output error passes this many times the output's exact peak
+ * has diverged (DESIGN section 5's factor, applied to the outputs). */
+#define DIVERGE_FACTOR 1e6
+#define MAX_METHODS 16
+
+struct deco_study {
+  const deco_system *sys;
+  const deco_env *env;
+  double t_end, dt_out;
+  volatile sig_atomic_t *interrupt;
+  size_t n, nt;
+  int p;
+  deco_backend *backend;
+  deco_root *poles;
+  double *yref; /* nt * p exact outputs */
+  double *peak; /* p: largest |y_exact| over the samples */
+  double *y;    /* p: outputs of the current sample */
+  double *err;  /* p: largest |y - y_exact| of the current run */
+  deco_csr C, D;
+};
+
+void deco_study_free(deco_study *st) {
+  if (!st) return;
+  deco_backend_free(st->backend);
+  deco_free(st->poles);
+  deco_free(st->yref);
+  deco_free(st->peak);
+  deco_free(st->y);
+  deco_free(st->err);
+  deco_free(st);
+}
+
+/* The peaks of the exact outputs; DECO_EVALUE when none is nonzero. */
+static int reference_peaks(deco_ctx *ctx, deco_study *st) {
+  int any = 0;
+  for (int i = 0; i < st->p; i++) {
+    st->peak[i] = 0.0;
+    for (size_t k = 0; k < st->nt; k++) {
+      double v = fabs(st->yref[k * (size_t)st->p + (size_t)i]);
+      if (v > st->peak[i]) st->peak[i] = v;
+    }
+    if (st->peak[i] > 0.0) any = 1;
+  }
+  if (any) return DECO_OK;
+  return DECO_RAISE(ctx, DECO_EVALUE,
+                    "every exact output is identically 0: there is no relative error to study");
+}
+
+deco_study *deco_study_alloc(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                             const deco_settings *s) {
+  size_t n = deco_system_nstates(sys), dim = n + (size_t)deco_env_exo_dim(env);
+  int p = deco_system_noutputs(sys);
+  if (dim > DECO_DENSE_MAX) {
+    DECO_RAISE(ctx, DECO_ELIMIT,
+               "the error against step needs the exact reference, a dense exponential of %zu "
+               "states; the limit is %d",
+               dim, DECO_DENSE_MAX);
+    return NULL;
+  }
+  if (p <= 0) {
+    DECO_RAISE(ctx, DECO_EVALUE, "the model has no output to measure the error on");
+    return NULL;
+  }
+  deco_study *st = deco_alloc(ctx, 1, sizeof *st);
+  if (!st) return NULL;
+  st->sys = sys;
+  st->env = env;
+  st->t_end = s->t_end;
+  st->dt_out = s->dt_out;
+  st->interrupt = s->interrupt;
+  st->n = n;
+  st->p = p;
+  st->nt = deco_grid_count(s->t_end, s->dt_out);
+  st->C = deco_system_C(sys);
+  st->D = deco_system_D(sys);
+  st->poles = deco_alloc(ctx, n + 1, sizeof *st->poles);
+  st->yref = deco_alloc(ctx, st->nt, (size_t)p * sizeof(double));
+  st->peak = deco_alloc(ctx, (size_t)p, sizeof(double));
+  st->y = deco_alloc(ctx, (size_t)p, sizeof(double));
+  st->err = deco_alloc(ctx, (size_t)p, sizeof(double));
+  if (!st->poles || !st->yref || !st->peak || !st->y || !st->err) goto fail;
+  st->backend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys);
+  if (!st->backend) goto fail;
+  if (deco_analysis_poles(ctx, sys, st->poles) != DECO_OK) goto fail;
+  if (deco_exact_reference(ctx, sys, env, s->t_end, s->dt_out, st->yref, NULL) != DECO_OK)
+    goto fail;
+  if (reference_peaks(ctx, st) != DECO_OK) goto fail;
+  return st;
+fail:
+  deco_study_free(st);
+  return NULL;
+}
+
+/* The sample callback: outputs y = C x + D u (each row in column order, as
+ * experiment.c), their errors, and the divergence test. */
+static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
+  deco_study *st = user;
+  (void)t;
+  const double *yr = st->yref + k * (size_t)st->p;
+  for (int i = 0; i < st->p; i++) {
+    double acc = 0.0;
+    for (size_t j = st->C.rowptr[i]; j < st->C.rowptr[i + 1]; j++)
+      acc += st->C.val[j] * x[st->C.col[j]];
+    for (size_t j = st->D.rowptr[i]; j < st->D.rowptr[i + 1]; j++)
+      acc += st->D.val[j] * u[st->D.col[j]];
+    double e = fabs(acc - yr[i]);
+    if (!(e <= DIVERGE_FACTOR * st->peak[i]) && st->peak[i] > 0.0) return DECO_EDIVERGE;
+    if (e > st->err[i]) st->err[i] = e;
+  }
+  return DECO_OK;
+}
+
+/* One run at h = dt_out / m: *err gets the worst relative error over the
+ * outputs, NaN when the run diverged (which is not a failure here). */
+static int run_once(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, long m,
+                    double *err, long *evals) {
+  deco_drive_opts o;
+  memset(&o, 0, sizeof o);
+  o.t_end = st->t_end;
+  o.dt_out = st->dt_out;
+  o.h = st->dt_out / (double)m;
+  o.rtol = 1e-6;
+  o.atol = 1e-9;
+  o.fixed_step = 1;
+  o.interrupt = st->interrupt;
+  for (int i = 0; i < st->p; i++) st->err[i] = 0.0;
+  deco_drive_stats stats;
+  memset(&stats, 0, sizeof stats);
+  int rc = deco_drive(ctx, type, st->sys, st->env, deco_backend_rhs(st->backend), &o, on_sample,
+                      st, &stats);
+  *evals = stats.rhs_evals;
+  if (rc == DECO_EDIVERGE) {
+    *err = NAN;
+    return DECO_OK;
+  }
+  if (rc != DECO_OK) return rc;
+  double worst = 0.0;
+  for (int i = 0; i < st->p; i++)
+    if (st->peak[i] > 0.0 && st->err[i] / st->peak[i] > worst) worst = st->err[i] / st->peak[i];
+  *err = worst;
+  return DECO_OK;
+}
+
+/* The first m of the sweep: from the largest stable step (or t_end / 10 when
+ * there is no limit, or no positive stable step), capped at dt_out. */
+static long first_m(const deco_study *st, double limit) {
+  double h0 = st->dt_out;
+  if (isfinite(limit) && limit > 0.0) h0 = fmin(h0, limit * (1.0 - 1e-9));
+  else h0 = fmin(h0, st->t_end / 10.0);
+  double m = ceil(st->dt_out / h0 * (1.0 - 1e-12));
+  return m < 1.0 ? 1 : (long)m;
+}
+
+/* Whether a point is inside the stable region (steps beyond the limit are
+ * left out of the fit, and never reported as the step for a target). */
+static int stable_point(const deco_study_entry *e, double h) {
+  return !(h > e->stable_step * (1.0 + 1e-12));
+}
+
+static int sweep(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, int mode,
+                 deco_study_entry *e) {
+  long m = first_m(st, e->stable_step);
+  for (int k = 0; k < DECO_STUDY_MAX_POINTS; k++, m *= 2) {
+    double h = st->dt_out / (double)m;
+    if (k > 0 && (double)st->n * st->t_end / h > DECO_STUDY_MAX_WORK) break;
+    deco_study_point *pt = &e->points[e->npoints];
+    pt->h = h;
+    pt->m = m;
+    pt->in_fit = 0;
+    int rc = run_once(ctx, st, type, m, &pt->max_rel_error, &pt->rhs_evals);
+    if (rc != DECO_OK) return rc;
+    e->npoints++;
+    e->nruns++;
+    double err = pt->max_rel_error;
+    if (isfinite(err) && (!isfinite(e->best_error) || err < e->best_error)) {
+      e->best_error = err;
+      e->best_h = h;
+    }
+    if (isfinite(err) && err <= DECO_STUDY_ROUNDOFF) break;
+    if (mode == DECO_STUDY_TO_TARGET && isfinite(err) && err <= e->target && stable_point(e, h))
+      break;
+  }
+  return DECO_OK;
+}
+
+/* Marks the asymptotic points (see the top of the file) and fits the order. */
+static void fit_order(deco_study_entry *e) {
+  int idx[DECO_STUDY_MAX_POINTS], nv = 0;
+  double prev = NAN;
+  for (int k = 0; k < e->npoints; k++) {
+    double err = e->points[k].max_rel_error;
+    if (!isfinite(err)) continue;
+    /* Stagnation at round-off: the error stopped falling. */
+    if (isfinite(prev) && prev < 1e-9 && err > prev / 1.3) break;
+    prev = err;
+    if (err < FIT_FLOOR) break;
+    if (err > FIT_CEIL || !stable_point(e, e->points[k].h)) continue;
+    idx[nv++] = k;
+  }
+  e->order = NAN;
+  e->nfit = 0;
+  if (nv < 2) return;
+  double lh[DECO_STUDY_MAX_POINTS], le[DECO_STUDY_MAX_POINTS];
+  for (int i = 0; i < nv; i++) {
+    lh[i] = log(e->points[idx[i]].h);
+    le[i] = log(e->points[idx[i]].max_rel_error);
+  }
+  double seed = (le[nv - 2] - le[nv - 1]) / (lh[nv - 2] - lh[nv - 1]);
+  int first = nv - 2;
+  while (first > 0) {
+    double s = (le[first - 1] - le[first]) / (lh[first - 1] - lh[first]);
+    if (fabs(s - seed) > SLOPE_TOL) break;
+    first--;
+  }
+  double sx = 0.0, sy = 0.0, sxx = 0.0, sxy = 0.0, cnt = (double)(nv - first);
+  for (int i = first; i < nv; i++) {
+    sx += lh[i];
+    sy += le[i];
+    e->points[idx[i]].in_fit = 1;
+  }
+  for (int i = first; i < nv; i++) {
+    sxx += (lh[i] - sx / cnt) * (lh[i] - sx / cnt);
+    sxy += (lh[i] - sx / cnt) * (le[i] - sy / cnt);
+  }
+  e->order = sxy / sxx;
+  e->nfit = nv - first;
+}
+
+/* The bracket from the sweep: hi the smallest m (largest step) meeting the
+ * target inside the stable region, lo the largest m below it known or taken
+ * to fail (the next larger tested step, or the stability limit).  Returns 0
+ * when no tested step meets the target. */
+static int bracket(const deco_study *st, const deco_study_entry *e, long *lo, long *hi,
+                   double *err_hi, long *evals_hi) {
+  for (int k = 0; k < e->npoints; k++) {
+    const deco_study_point *pt = &e->points[k];
+    if (!(pt->max_rel_error <= e->target) || !stable_point(e, pt->h)) continue;
+    *hi = pt->m;
+    *err_hi = pt->max_rel_error;
+    *evals_hi = pt->rhs_evals;
+    if (k > 0) {
+      *lo = e->points[k - 1].m;
+    } else {
+      /* Above the first tested step: only stable steps dt_out / m count. */
+      double lim = e->stable_step;
+      double mmin = isfinite(lim) && lim > 0.0 ? ceil(st->dt_out / lim * (1.0 - 1e-12)) : 1.0;
+      *lo = mmin < 1.0 ? 0 : (long)mmin - 1;
+    }
+    return 1;
+  }
+  return 0;
+}
+
+/* Bisection on m in (lo, hi]: the smallest m whose run meets the target,
+ * assuming the error grows with the step (each answer is a run that met it). */
+static int refine(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
+                  deco_study_entry *e) {
+  long lo = 0, hi = 0, evals = 0;
+  double err = NAN;
+  if (!bracket(st, e, &lo, &hi, &err, &evals)) return DECO_OK;
+  while (hi - lo > 1) {
+    long mid = lo + (hi - lo) / 2, ev = 0;
+    double em;
+    int rc = run_once(ctx, st, type, mid, &em, &ev);
+    if (rc != DECO_OK) return rc;
+    e->nruns++;
+    if (em <= e->target) {
+      hi = mid;
+      err = em;
+      evals = ev;
+    } else {
+      lo = mid;
+    }
+  }
+  e->found = 1;
+  e->m_for_target = hi;
+  e->step_for_target = st->dt_out / (double)hi;
+  e->error_at_step = err;
+  e->rhs_evals_at_step = evals;
+  e->limited_by_dt_out = hi == 1;
+  return DECO_OK;
+}
+
+int deco_study_method(deco_ctx *ctx, deco_study *st, const char *method, double target,
+                      int mode, deco_study_entry *e) {
+  const deco_stepper_type *type = deco_stepper_type_lookup(method);
+  memset(e, 0, sizeof *e);
+  e->order = e->step_for_target = e->error_at_step = e->best_h = e->best_error = NAN;
+  if (!type) return DECO_RAISE(ctx, DECO_EINVAL, "unknown method '%s'", method);
+  if (deco_stepper_type_flags(type) & DECO_STEPPER_EXACT)
+    return DECO_RAISE(ctx, DECO_EINVAL, "method %s is the reference: it has no step error",
+                      method);
+  if (!(target > 0.0) || !isfinite(target))
+    return DECO_RAISE(ctx, DECO_EINVAL, "the target must be a positive number (got %g)", target);
+  snprintf(e->method, sizeof e->method, "%s", deco_stepper_type_name(type));
+  e->theory_order = deco_stepper_type_order(type);
+  e->target = target;
+  int rc = deco_stepper_type_stable_step(ctx, type, st->poles, st->n, &e->stable_step);
+  if (rc != DECO_OK) return rc;
+  if ((rc = sweep(ctx, st, type, mode, e)) != DECO_OK) return rc;
+  fit_order(e);
+  return refine(ctx, st, type, e);
+}
+
+int deco_study_methods(const char **names, int max) {
+  int n = 0, count = 0;
+  const deco_stepper_type *const *all = deco_stepper_types(&n);
+  for (int i = 0; i < n && count < max; i++)
+    if (!(deco_stepper_type_flags(all[i]) & DECO_STEPPER_EXACT))
+      names[count++] = deco_stepper_type_name(all[i]);
+  return count;
+}
+
+int deco_study_choose(deco_ctx *ctx, deco_study *st, double target, deco_study_entry *e) {
+  const char *names[MAX_METHODS];
+  int n = deco_study_methods(names, MAX_METHODS), have = 0, runs = 0;
+  deco_study_entry cur;
+  for (int i = 0; i < n; i++) {
+    int rc = deco_study_method(ctx, st, names[i], target, DECO_STUDY_TO_TARGET, &cur);
+    if (rc != DECO_OK) return rc;
+    runs += cur.nruns;
+    int better;
+    if (!have) better = 1;
+    else if (cur.found != e->found) better = cur.found;
+    else if (cur.found) better = cur.rhs_evals_at_step < e->rhs_evals_at_step;
+    else better = isfinite(cur.best_error) &&
+                  (!isfinite(e->best_error) || cur.best_error < e->best_error);
+    if (better) *e = cur;
+    have = 1;
+  }
+  if (!have) return DECO_RAISE(ctx, DECO_EINVAL, "no method to choose from");
+  e->nruns = runs;
+  return DECO_OK;
+}
