@@ -47,6 +47,8 @@ int deco_exact_exo_at(deco_ctx *ctx, deco_exact *ex, double t, double *w);
  * from the right.  Also the exact state at t_end in x_end (n entries) when not
  * NULL.  Allocates only inside the call (workspace freed before return).
  * Y has deco_grid_count(t_end, dt_out) * p entries (caller's storage).
+ * An exact output beyond the range of double (an unstable model over a long
+ * span) is +inf in Y, from the first sample where it overflows.
  * Accuracy: up to 256 augmented states e^{M dt_out} and the propagation are
  * in long double, which keeps the result at the round-off of the outputs
  * (aircraft: 2.3e-16 relative to each output's peak over 2501 samples);

@@ -104,7 +104,10 @@ typedef int (*deco_sample_fn)(void *user, size_t k, double t, const double *x,
  * methods start, and restart after every breakpoint or change of step, with
  * rk4 steps.  A non-finite state stops the run with DECO_EDIVERGE ("state of
  * block NAME is not finite at t = ..."; the time is the first output time at
- * which it was seen).  All memory is allocated before the first step.
+ * which it was seen); so does a non-finite input or output at an output time
+ * ("input NAME ..." or "output NAME is not finite at t = ..."), which finite
+ * states can still produce through an overflowing signal or feed-through.
+ * All memory is allocated before the first step.
  *
  * Details: the steps inside an output interval end at t_k + j h_eff (products,
  * the last exactly t_k+1).  A step whose length is h_eff within 1e-9

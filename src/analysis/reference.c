@@ -113,7 +113,10 @@ static void sample(ref_run *r, double t, double *y) {
       sum += (ldbl)C.val[p] * r->z[C.col[p]];
     for (size_t p = D.rowptr[i]; p < D.rowptr[i + 1]; p++)
       sum += (ldbl)D.val[p] * r->u[D.col[p]];
-    y[i] = (double)sum;
+    /* Past the range of double the exact value is +inf, never NaN (an
+     * overflowed exponential can give inf - inf): a NaN would drop out of
+     * every maximum taken over the samples, an infinity makes them null. */
+    y[i] = isfinite(sum) && isfinite((double)sum) ? (double)sum : INFINITY;
   }
 }
 
@@ -141,11 +144,13 @@ static int output_step(deco_ctx *ctx, ref_run *r) {
   if (r->ework) {
     if (!isfinite(r->dt_out))
       return DECO_RAISE(ctx, DECO_EVALUE, "exact reference: dt_out is not finite");
+    /* An entry beyond the range of double (even of long double) is the
+     * exact solution growing past it, as an unstable model does over a long
+     * span: the reference carries it on, and sample() reports +inf for the
+     * outputs it reaches, so the run itself goes on until its own values
+     * stop being finite and is stopped there, naming the block (DESIGN
+     * section 5: unstable models stop only at non-finite values). */
     deco_exact_expm_ext(d, r->ex->M, r->dt_out, r->E_out, r->ework);
-    for (size_t e = 0; e < dd; e++)
-      if (!isfinite((double)r->E_out[e]))
-        return DECO_RAISE(ctx, DECO_EVALUE, "exact reference: e^{M dt_out} overflows (dt_out = %g)",
-                          r->dt_out);
     return DECO_OK;
   }
   int rc = deco_exact_expm(ctx, r->ex, r->dt_out, r->E_outd);

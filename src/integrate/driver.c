@@ -56,10 +56,38 @@ int deco_run_diverged(deco_run *r, const double *x, double t) {
                     t);
 }
 
+/* Finite states can still give a non-finite input or output: a ramp whose
+ * value overflows at a late time, or a gain of 1e308 on a signal of 1e308
+ * (a block without states, so no state ever overflows).  Each output is
+ * recomputed here as y_i = C_i x + D_i u, in the same order as the
+ * experiment's, without storing it: this allocates nothing and costs one
+ * pass over C and D per sample, far below the steps between samples. */
+static int check_signals(deco_run *r, double t, const double *x) {
+  for (int j = 0; j < r->ninputs; j++)
+    if (!isfinite(r->u[j]))
+      return DECO_RAISE(r->ctx, DECO_EDIVERGE, "input %s is not finite at t = %.9g (%g)",
+                        deco_system_input_name(r->sys, j), t, r->u[j]);
+  deco_csr C = deco_system_C(r->sys), D = deco_system_D(r->sys);
+  for (int i = 0; i < deco_system_noutputs(r->sys); i++) {
+    double acc = 0.0;
+    if (C.rowptr)
+      for (size_t k = C.rowptr[i]; k < C.rowptr[i + 1]; k++) acc += C.val[k] * x[C.col[k]];
+    if (D.rowptr && r->ninputs > 0)
+      for (size_t k = D.rowptr[i]; k < D.rowptr[i + 1]; k++) acc += D.val[k] * r->u[D.col[k]];
+    if (!isfinite(acc))
+      return DECO_RAISE(r->ctx, DECO_EDIVERGE,
+                        "output %s is not finite at t = %.9g (the arithmetic overflows)",
+                        deco_system_output_name(r->sys, i), t);
+  }
+  return DECO_OK;
+}
+
 int deco_run_sample(deco_run *r, size_t k, double t, const double *x) {
   if (deco_run_first_nonfinite(r, x) < r->n) return deco_run_diverged(r, x, t);
+  if (r->ninputs > 0) deco_env_eval(r->env, t, DECO_SIDE_RIGHT, r->u);
+  int bad = check_signals(r, t, x);
+  if (bad != DECO_OK) return bad;
   if (r->sample) {
-    if (r->ninputs > 0) deco_env_eval(r->env, t, DECO_SIDE_RIGHT, r->u);
     int status = r->sample(r->user, k, t, x, r->u);
     if (status < 0) return status;
   }
