@@ -12,6 +12,9 @@
  * open writes the header, write appends one line per sample (buffered), and
  * commit flushes, closes (both checked) and renames FILE.partial to FILE.
  * abort closes and leaves FILE.partial in place (the message names it).
+ * A directory (or a path ending in '/') is refused with EISDIR; an existing
+ * device, FIFO, socket or symbolic link is written through directly, with
+ * no partial file and no rename (abort then names nothing).
  * Header `t [s],<name> [<unit>],...` (a unit-less output has no bracket),
  * RFC 4180 quoting of a cell that contains a comma, a quote, CR or LF (the
  * cell in double quotes, each quote doubled), lines end with LF, values

@@ -4,13 +4,23 @@
  * reported before the run starts.  Samples are formatted into a line buffer
  * allocated by open and handed to stdio, whose buffer is also ours (allocated
  * up front): writing a sample never allocates.  Quoting follows RFC 4180,
- * section 2, rules 5-7. */
+ * section 2, rules 5-7.
+ *
+ * A path that names something other than a regular file is never renamed
+ * over: a directory is refused at once, and an existing device, FIFO, socket
+ * or symbolic link (-o /dev/stdout, -o /dev/full) is written through
+ * directly, with no partial file, because renaming FILE.partial onto it
+ * would replace the link or the device node (as root, `-o /dev/full` used to
+ * turn /dev/full into a regular file, and `-o /dev/stdout` the link). */
 #include "observe_impl.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
 
 #define IOBUF_SIZE (64u * 1024u)
 /* "%.17g" of a double takes at most 24 bytes ("-2.2250738585072014e-308"). */
@@ -18,7 +28,8 @@
 
 typedef struct csv_sink {
   char *path;    /* the final name */
-  char *partial; /* path + ".partial" */
+  char *partial; /* path + ".partial"; path itself when direct */
+  int direct;    /* writing straight to a device or FIFO: no partial file */
   FILE *f;
   char *iobuf;   /* stdio buffer, IOBUF_SIZE bytes */
   char *line;    /* one sample line */
@@ -108,6 +119,7 @@ static int csv_commit(deco_ctx *ctx, void *self) {
   int err = fflush(c->f) != 0 || ferror(c->f) ? (errno ? errno : EIO) : 0;
   int cerr = close_file(c);
   if (err || cerr) return raise_io(ctx, "write", c->partial, err ? err : cerr);
+  if (c->direct) return DECO_OK;
   if (rename(c->partial, c->path) != 0) {
     int e = errno;
     return DECO_RAISE(ctx, DECO_EIO, "cannot rename '%s' to '%s': %s", c->partial, c->path,
@@ -120,6 +132,7 @@ static const char *csv_abort(void *self, int opened) {
   csv_sink *c = self;
   int was_open = c->f != NULL;
   close_file(c);
+  if (c->direct) return NULL; /* no partial file to remove or to name */
   /* Never opened: nothing was written, so the empty partial file is removed
    * rather than left behind to be mistaken for output. */
   if (!opened) {
@@ -145,16 +158,33 @@ static const deco_sink_ops csv_ops = {
     csv_free,
 };
 
-/* Creates the partial file with our own stdio buffer. */
+/* Opens an existing device, FIFO or link for writing (creating the target
+ * of a dangling link, as fopen would).  Non-blocking, so that a
+ * FIFO nobody reads fails at once (ENXIO) instead of hanging in open(2);
+ * blocking again afterwards, so that writes wait for a slow reader. */
+static FILE *open_direct(const char *path) {
+  int fd = open(path, O_WRONLY | O_CREAT | O_TRUNC | O_NONBLOCK, 0666);
+  if (fd < 0) return NULL;
+  int fl = fcntl(fd, F_GETFL);
+  FILE *f = fl >= 0 && fcntl(fd, F_SETFL, fl & ~O_NONBLOCK) == 0 ? fdopen(fd, "w") : NULL;
+  if (!f) {
+    int e = errno;
+    close(fd);
+    errno = e;
+  }
+  return f;
+}
+
+/* Creates the partial file (or opens the device) with our own stdio buffer. */
 static int create_partial(deco_ctx *ctx, csv_sink *c) {
   c->iobuf = deco_alloc(ctx, IOBUF_SIZE, 1);
   if (!c->iobuf) return DECO_ENOMEM;
   errno = 0;
-  c->f = fopen(c->partial, "w");
+  c->f = c->direct ? open_direct(c->path) : fopen(c->partial, "w");
   if (!c->f) return raise_io(ctx, "create", c->path, errno ? errno : EIO);
   if (setvbuf(c->f, c->iobuf, _IOFBF, IOBUF_SIZE) != 0) {
     close_file(c);
-    remove(c->partial);
+    if (!c->direct) remove(c->partial);
     return raise_io(ctx, "create", c->path, EIO);
   }
   return DECO_OK;
@@ -165,9 +195,20 @@ deco_sink *deco_sink_csv_alloc(deco_ctx *ctx, const char *path) {
     DECO_RAISE(ctx, DECO_EINVAL, "a CSV sink needs a file name");
     return NULL;
   }
+  /* What the path names now: a directory (or a name ending in '/') can
+   * never become the file, and anything else that is not a regular file is
+   * written in place. */
+  struct stat st, lst;
+  int exists = stat(path, &st) == 0;
+  int link = lstat(path, &lst) == 0 && !S_ISREG(lst.st_mode);
+  size_t n = strlen(path);
+  if ((exists && S_ISDIR(st.st_mode)) || path[n - 1] == '/') {
+    raise_io(ctx, "create", path, EISDIR);
+    return NULL;
+  }
   csv_sink *c = deco_alloc(ctx, 1, sizeof *c);
   if (!c) return NULL;
-  size_t n = strlen(path);
+  c->direct = link || (exists && !S_ISREG(st.st_mode));
   c->path = deco_strdup(ctx, path);
   c->partial = deco_alloc(ctx, n + sizeof ".partial", 1);
   if (!c->path || !c->partial) {
@@ -176,6 +217,7 @@ deco_sink *deco_sink_csv_alloc(deco_ctx *ctx, const char *path) {
   }
   memcpy(c->partial, path, n);
   memcpy(c->partial + n, ".partial", sizeof ".partial");
+  if (c->direct) c->partial[n] = '\0';
   if (create_partial(ctx, c) != DECO_OK) {
     csv_free(c);
     return NULL;

@@ -56,6 +56,13 @@ GENERATED = {
     "gen_long_line": long_line,
 }
 
+# Files a committed case needs beside it that cannot be committed: a FIFO
+# (opening one with no writer used to block for ever).
+SIDE_FILES = {
+    "fifo_table": lambda d: os.mkfifo(os.path.join(d, "pipe.csv")),
+    "fifo_mtx": lambda d: os.mkfifo(os.path.join(d, "pipe.mtx")),
+}
+
 # Usage errors: arguments after `decosim`; MODEL is replaced by a valid model.
 USAGE = [
     ["run", "MODEL", "--frobnicate", "-o", "OUT.csv"],
@@ -93,6 +100,8 @@ def check_case(decosim, name, data, want, verbose):
     with tempfile.TemporaryDirectory(prefix="deco_err_") as d:
         with open(os.path.join(d, name + ".deco"), "wb") as f:
             f.write(data)
+        if name in SIDE_FILES:
+            SIDE_FILES[name](d)
         p = run(decosim, ["run", name + ".deco", "-o", "OUT.csv"], d)
         if p is None:
             return "timed out after %d s" % TIMEOUT_S

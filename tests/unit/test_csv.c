@@ -280,13 +280,15 @@ static void write_failure_mid_run(void **state) {
 static void rename_failure(void **state) {
   fixture *fx = *state;
   char keep[160];
+  /* The directory appears after the sink was made (a directory already
+   * there is refused at once: directory_refused). */
+  deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
+  assert_non_null(s);
   assert_int_equal(mkdir(fx->path, 0700), 0);
   snprintf(keep, sizeof keep, "%s/keep", fx->path);
   FILE *f = fopen(keep, "w");
   assert_non_null(f);
   fclose(f);
-  deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
-  assert_non_null(s);
   deco_sink_header h = {2, two_names, two_units, 0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_EIO);
@@ -294,6 +296,79 @@ static void rename_failure(void **state) {
   assert_string_equal(deco_sink_abort(s), fx->partial);
   deco_sink_free(s);
   assert_true(exists(fx->partial));
+}
+
+/* A directory, or a name ending in '/', can never become the file: refused
+ * before the run, with no partial file made inside it or beside it. */
+static void directory_refused(void **state) {
+  fixture *fx = *state;
+  char expect[256], slash[160], inside[192];
+  assert_int_equal(mkdir(fx->path, 0700), 0);
+  assert_null(deco_sink_csv_alloc(fx->ctx, fx->path));
+  assert_int_equal(deco_ctx_status(fx->ctx), DECO_EIO);
+  snprintf(expect, sizeof expect, "cannot create '%s': %s", fx->path, strerror(EISDIR));
+  assert_string_equal(deco_ctx_message(fx->ctx), expect);
+  assert_false(exists(fx->partial));
+  snprintf(slash, sizeof slash, "%s/", fx->path);
+  snprintf(inside, sizeof inside, "%s/.partial", fx->path);
+  assert_null(deco_sink_csv_alloc(fx->ctx, slash));
+  assert_int_equal(deco_ctx_status(fx->ctx), DECO_EIO);
+  assert_false(exists(inside));
+}
+
+/* A device is written through, never renamed over: /dev/null stays a
+ * character device and no /dev/null.partial appears; /dev/full fails at the
+ * first flush with ENOSPC, and abort has no partial file to name. */
+static void device_written_through(void **state) {
+  fixture *fx = *state;
+  struct stat st;
+  deco_sink_header h = {2, two_names, two_units, 1};
+  double y[2] = {1.0, 2.0};
+  deco_sink *s = deco_sink_csv_alloc(fx->ctx, "/dev/null");
+  assert_non_null(s);
+  assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
+  assert_int_equal(deco_sink_write(fx->ctx, s, 0.0, y), DECO_OK);
+  assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_OK);
+  deco_sink_free(s);
+  assert_int_equal(stat("/dev/null", &st), 0);
+  assert_true(S_ISCHR(st.st_mode));
+  assert_false(exists("/dev/null.partial"));
+  if (stat("/dev/full", &st) != 0 || !S_ISCHR(st.st_mode)) return;
+  s = deco_sink_csv_alloc(fx->ctx, "/dev/full");
+  assert_non_null(s);
+  assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
+  assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_EIO);
+  assert_string_equal(deco_ctx_message(fx->ctx),
+                      "cannot write '/dev/full': No space left on device");
+  assert_null(deco_sink_abort(s));
+  deco_sink_free(s);
+  assert_int_equal(stat("/dev/full", &st), 0);
+  assert_true(S_ISCHR(st.st_mode));
+  assert_false(exists("/dev/full.partial"));
+}
+
+/* A symbolic link is written through: it stays a link and its target gets
+ * the file (renaming onto it would replace the link, as -o /dev/stdout did). */
+static void symlink_written_through(void **state) {
+  fixture *fx = *state;
+  char target[160];
+  struct stat st;
+  snprintf(target, sizeof target, "%s/target.csv", fx->dir);
+  assert_int_equal(symlink("target.csv", fx->path), 0);
+  deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
+  assert_non_null(s);
+  deco_sink_header h = {2, two_names, two_units, 0};
+  assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
+  assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_OK);
+  deco_sink_free(s);
+  assert_int_equal(lstat(fx->path, &st), 0);
+  assert_true(S_ISLNK(st.st_mode));
+  char *text = slurp(target);
+  assert_non_null(text);
+  assert_string_equal(text, "t [s],y1,v [m/s]\n");
+  free(text);
+  assert_false(exists(fx->partial));
+  remove(target);
 }
 
 /* Fail the n-th allocation for every n until the whole sequence succeeds:
@@ -335,6 +410,9 @@ int main(void) {
       cmocka_unit_test_setup_teardown(write_does_not_allocate, setup, teardown),
       cmocka_unit_test_setup_teardown(write_failure_mid_run, setup, teardown),
       cmocka_unit_test_setup_teardown(rename_failure, setup, teardown),
+      cmocka_unit_test_setup_teardown(directory_refused, setup, teardown),
+      cmocka_unit_test_setup_teardown(device_written_through, setup, teardown),
+      cmocka_unit_test_setup_teardown(symlink_written_through, setup, teardown),
       cmocka_unit_test_setup_teardown(allocation_failures, setup, teardown),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
