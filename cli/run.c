@@ -17,6 +17,7 @@
 #include <signal.h>
 #include <stdio.h>
 #include <string.h>
+#include <sys/stat.h>
 
 #include "decosim/lang.h"
 #include "decosim/observe.h"
@@ -28,7 +29,8 @@ typedef struct run_state {
   deco_system *sys;
   deco_sink *csv;
   FILE *json;         /* the open JSON partial file, or NULL */
-  char *json_partial; /* its name */
+  char *json_partial; /* its name (the path itself when json_direct) */
+  int json_direct;    /* --json names a device, FIFO or link: written in place */
   deco_result *result;
   int has_target;          /* --target or `target =`: the step (and method) were chosen */
   int target_met;
@@ -121,15 +123,27 @@ static int assemble(run_state *r) {
   return CLI_OK;
 }
 
-/* Creates FILE.partial for the JSON summary now, so a bad path fails early. */
+/* Creates FILE.partial for the JSON summary now, so a bad path fails early.
+ * As for the CSV sink (src/observe/csv.c): a directory is refused, and an
+ * existing device, FIFO or symbolic link is written through directly (no
+ * partial file: renaming one onto it would replace the device or the link). */
 static int open_json(run_state *r) {
   const char *path = r->o->json;
   if (!path || strcmp(path, "-") == 0) return CLI_OK;
   size_t n = strlen(path);
+  struct stat st, lst;
+  int exists = stat(path, &st) == 0;
+  if ((exists && S_ISDIR(st.st_mode)) || n == 0 || path[n - 1] == '/') {
+    fprintf(stderr, "decosim: cannot create '%s': %s\n", path, strerror(EISDIR));
+    return CLI_USAGE;
+  }
+  r->json_direct = (lstat(path, &lst) == 0 && !S_ISREG(lst.st_mode)) ||
+                   (exists && !S_ISREG(st.st_mode));
   r->json_partial = deco_alloc(r->ctx, n + sizeof ".partial", 1);
   if (!r->json_partial) return report(r, 0, 0);
   memcpy(r->json_partial, path, n);
   memcpy(r->json_partial + n, ".partial", sizeof ".partial");
+  if (r->json_direct) r->json_partial[n] = '\0';
   r->json = fopen(r->json_partial, "w");
   if (!r->json) {
     fprintf(stderr, "decosim: cannot create '%s': %s\n", path, strerror(errno));
@@ -262,7 +276,7 @@ static int finish_json_file(run_state *r) {
   if (fflush(r->json) != 0 || ferror(r->json)) err = errno ? errno : EIO;
   if (fclose(r->json) != 0 && !err) err = errno ? errno : EIO;
   r->json = NULL;
-  if (!err && rename(r->json_partial, r->o->json) != 0) err = errno;
+  if (!err && !r->json_direct && rename(r->json_partial, r->o->json) != 0) err = errno;
   return err;
 }
 
@@ -286,8 +300,11 @@ static int write_json(run_state *r) {
   int close_err = finish_json_file(r);
   if (!err) err = close_err;
   if (!err) return CLI_OK;
-  fprintf(stderr, "decosim: error: cannot write '%s': %s; partial output left in %s\n",
-          r->o->json, strerror(err), r->json_partial);
+  if (r->json_direct)
+    fprintf(stderr, "decosim: error: cannot write '%s': %s\n", r->o->json, strerror(err));
+  else
+    fprintf(stderr, "decosim: error: cannot write '%s': %s; partial output left in %s\n",
+            r->o->json, strerror(err), r->json_partial);
   return CLI_FAILED;
 }
 
@@ -313,7 +330,7 @@ static int present(run_state *r) {
 static void cleanup(run_state *r) {
   if (r->json) {
     fclose(r->json);
-    remove(r->json_partial);
+    if (!r->json_direct) remove(r->json_partial); /* never the device or link itself */
   }
   deco_result_free(r->result);
   deco_sink_free(r->csv);

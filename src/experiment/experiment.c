@@ -83,11 +83,15 @@ static void outputs(const run *r, const double *x, const double *u) {
   }
 }
 
-/* "; the largest stable step for euler is 0.0108199 s", or "" when unknown. */
+/* "; the largest stable step for euler is 0.0108199 s", or "" when unknown.
+ * An unstable model grows whatever the step: say that, not a step limit
+ * (right-half-plane poles are left out of the stable step). */
 static void limit_text(const stab_info *si, char *buf, size_t size) {
   buf[0] = '\0';
   if (!si || !si->known) return;
-  if (isinf(si->limit))
+  if (si->stability == DECO_UNSTABLE)
+    snprintf(buf, size, "; the model itself is unstable (a pole in the right half plane)");
+  else if (isinf(si->limit))
     snprintf(buf, size, "; %s has no step limit for this model", si->method);
   else if (si->limit == 0.0)
     snprintf(buf, size, "; no positive step is stable for %s on this model", si->method);
@@ -260,7 +264,8 @@ static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_s
   }
   deco_free(poles);
   if (rc != DECO_OK) return rc;
-  double h = effective_step(s->dt_out, s->h);
+  /* A span shorter than dt_out is one output interval of length t_end. */
+  double h = effective_step(fmin(s->dt_out, s->t_end), s->h);
   if (h > si->limit * (1.0 + 1e-12)) {
     char lim[96];
     if (si->limit == 0.0) snprintf(lim, sizeof lim, "no positive step is stable");

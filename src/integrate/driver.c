@@ -135,7 +135,10 @@ static int run_fixed(deco_run *r) {
   int exact = 0;
   size_t m = steps_for(o->dt_out, o->h, &exact);
   double h_eff = o->dt_out / (double)m;
-  r->stats->h_used = h_eff;
+  /* A span shorter than dt_out is one interval of length t_end: its steps
+   * are what the run takes, so they are what it reports. */
+  r->stats->h_used = o->t_end < o->dt_out ? o->t_end / (double)steps_for(o->t_end, h_eff, NULL)
+                                          : h_eff;
   r->stats->h_adjusted = !exact;
   int status = reset(r, 0.0);
   if (status == DECO_OK) status = deco_run_sample(r, 0, 0.0, r->x);

@@ -70,6 +70,9 @@ def test_unstable_long(exe, d):
         check("unstable to 1e6 with %s exits 1" % method, rc == 1, "rc=%d %s" % (rc, err))
         check("unstable to 1e6 with %s names the block" % method,
               "state of block p is not finite at t = " in err, err)
+        if method == "rk4":
+            check("unstable with rk4 blames the model, not a step limit",
+                  "the model itself is unstable" in err and "no step limit" not in err, err)
         for f in left(d):
             os.remove(os.path.join(d, f))
 
@@ -77,13 +80,15 @@ def test_unstable_long(exe, d):
 def test_directory_output(exe, d):
     m = write(d, "lag.deco", LAG)
     os.mkdir(os.path.join(d, "OUTDIR"))
-    for target in ("OUTDIR", "OUTDIR/"):
-        rc, out, err = run(exe, d, "run", m, "-o", target)
-        check("-o %s exits 2 before the run" % target,
-              rc == 2 and err == "decosim: cannot create '%s': Is a directory\n" % target,
-              "rc=%d %r" % (rc, err))
-        check("-o %s leaves nothing" % target,
-              left(d) == ["OUTDIR"] and os.listdir(os.path.join(d, "OUTDIR")) == [], str(left(d)))
+    for flag in ("-o", "--json"):
+        for target in ("OUTDIR", "OUTDIR/"):
+            rc, out, err = run(exe, d, "run", m, flag, target)
+            check("%s %s exits 2 before the run" % (flag, target),
+                  rc == 2 and err == "decosim: cannot create '%s': Is a directory\n" % target,
+                  "rc=%d %r" % (rc, err))
+            check("%s %s leaves nothing" % (flag, target),
+                  left(d) == ["OUTDIR"] and os.listdir(os.path.join(d, "OUTDIR")) == [],
+                  str(left(d)))
 
 
 def is_char_device(path):
@@ -107,6 +112,12 @@ def test_devices(exe, d):
               rc == 1 and "cannot write '/dev/full': No space left on device" in err,
               "rc=%d %r" % (rc, err))
         check("-o /dev/full leaves the device", is_char_device("/dev/full")
+              and not os.path.exists("/dev/full.partial"))
+        rc, out, err = run(exe, d, "run", m, "--quiet", "--json", "/dev/full")
+        check("--json /dev/full exits 1 naming the failed write",
+              rc == 1 and "cannot write '/dev/full': No space left on device" in err,
+              "rc=%d %r" % (rc, err))
+        check("--json /dev/full leaves the device", is_char_device("/dev/full")
               and not os.path.exists("/dev/full.partial"))
 
 
