@@ -228,25 +228,39 @@ static int one_option(int argc, char **argv, int *i, cli_run_opts *o) {
   return d->fn(o, d, val);
 }
 
-int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
-  memset(o, 0, sizeof *o);
-  deco_settings_init(&o->over);
+/* The argument loop every command shares: options (through option, which
+ * gets the command's own options struct) until "--", and exactly one MODEL. */
+typedef int (*option_fn)(int argc, char **argv, int *i, void *o);
+
+static int parse_command(int argc, char **argv, const char *cmd, option_fn option, void *o,
+                         const char **model) {
   int only_positional = 0;
   for (int i = 1; i < argc; i++) {
     const char *arg = argv[i];
     if (!only_positional && strcmp(arg, "--") == 0) {
       only_positional = 1;
     } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
-      int rc = one_option(argc, argv, &i, o);
+      int rc = option(argc, argv, &i, o);
       if (rc != CLI_CONTINUE) return rc;
-    } else if (o->model) {
-      return cli_usage_error("unexpected argument '%s' (run takes one MODEL)", arg);
+    } else if (*model) {
+      return cli_usage_error("unexpected argument '%s' (%s takes one MODEL)", arg, cmd);
     } else {
-      o->model = arg;
+      *model = arg;
     }
   }
-  if (!o->model) return cli_usage_error("run needs a MODEL file (decosim run MODEL [options])");
+  if (!*model)
+    return cli_usage_error("%s needs a MODEL file (decosim %s MODEL [options])", cmd, cmd);
   return CLI_CONTINUE;
+}
+
+static int run_option(int argc, char **argv, int *i, void *o) {
+  return one_option(argc, argv, i, o);
+}
+
+int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
+  memset(o, 0, sizeof *o);
+  deco_settings_init(&o->over);
+  return parse_command(argc, argv, "run", run_option, o, &o->model);
 }
 
 /* The options check accepts; every other option of the table belongs to run. */
@@ -258,7 +272,8 @@ static int check_accepts(const opt_def *d) {
 }
 
 /* One option of check: parsed by the table into a scratch cli_run_opts. */
-static int check_option(int argc, char **argv, int *i, cli_check_opts *o) {
+static int check_option(int argc, char **argv, int *i, void *opts) {
+  cli_check_opts *o = opts;
   const char *eq;
   const opt_def *d = find_option(argv[*i], &eq);
   if (!d) return cli_usage_error("unknown option '%s'", argv[*i]);
@@ -285,22 +300,7 @@ static int check_option(int argc, char **argv, int *i, cli_check_opts *o) {
 
 int cli_parse_check(int argc, char **argv, cli_check_opts *o) {
   memset(o, 0, sizeof *o);
-  int only_positional = 0;
-  for (int i = 1; i < argc; i++) {
-    const char *arg = argv[i];
-    if (!only_positional && strcmp(arg, "--") == 0) {
-      only_positional = 1;
-    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
-      int rc = check_option(argc, argv, &i, o);
-      if (rc != CLI_CONTINUE) return rc;
-    } else if (o->model) {
-      return cli_usage_error("unexpected argument '%s' (check takes one MODEL)", arg);
-    } else {
-      o->model = arg;
-    }
-  }
-  if (!o->model) return cli_usage_error("check needs a MODEL file (decosim check MODEL [options])");
-  return CLI_CONTINUE;
+  return parse_command(argc, argv, "check", check_option, o, &o->model);
 }
 
 /* The options study accepts besides --methods (parsed by study_option). */
@@ -338,7 +338,8 @@ static int study_methods(cli_study_opts *o, const char *val) {
 
 /* One option of study: --methods and --help here, the others by the table
  * into a scratch cli_run_opts whose settings are merged into o. */
-static int study_option(int argc, char **argv, int *i, cli_study_opts *o) {
+static int study_option(int argc, char **argv, int *i, void *opts) {
+  cli_study_opts *o = opts;
   const char *arg = argv[*i], *eq;
   if (strncmp(arg, "--methods", 9) == 0 && (arg[9] == '\0' || arg[9] == '=')) {
     if (arg[9] == '=') return study_methods(o, arg + 10);
@@ -367,22 +368,7 @@ static int study_option(int argc, char **argv, int *i, cli_study_opts *o) {
 int cli_parse_study(int argc, char **argv, cli_study_opts *o) {
   memset(o, 0, sizeof *o);
   deco_settings_init(&o->over);
-  int only_positional = 0;
-  for (int i = 1; i < argc; i++) {
-    const char *arg = argv[i];
-    if (!only_positional && strcmp(arg, "--") == 0) {
-      only_positional = 1;
-    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
-      int rc = study_option(argc, argv, &i, o);
-      if (rc != CLI_CONTINUE) return rc;
-    } else if (o->model) {
-      return cli_usage_error("unexpected argument '%s' (study takes one MODEL)", arg);
-    } else {
-      o->model = arg;
-    }
-  }
-  if (!o->model) return cli_usage_error("study needs a MODEL file (decosim study MODEL [options])");
-  return CLI_CONTINUE;
+  return parse_command(argc, argv, "study", study_option, o, &o->model);
 }
 
 void cli_print_version(FILE *out) { fprintf(out, "decosim %s\n", deco_version()); }

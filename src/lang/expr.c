@@ -271,21 +271,24 @@ static node *unary(parser *p) {
   return n;
 }
 
-/* A left-associative chain of operands joined by '*' and '/', shared by term
- * (operands are unary) and mterm (operands are munary): the rules differ
- * only in their operand. */
-static node *product_chain(parser *p, node *(*operand)(parser *)) {
+/* A left-associative chain of operands joined by two operators: term (by
+ * '*' and '/' over unary), mterm (the same over munary) and expr ('+' and '-'
+ * over term) differ only in their operand and operators.  A chain is one
+ * node with the operands as children, each marked with the operator before
+ * it (the first with op_a), so a long chain is a loop, never deep recursion. */
+static node *binary_chain(parser *p, node *(*operand)(parser *), int tok_a, int tok_b,
+                          int kind, int op_a, int op_b) {
   node *first = operand(p);
-  if (!first || (p->tok.kind != T_STAR && p->tok.kind != T_SLASH))
+  if (!first || (p->tok.kind != tok_a && p->tok.kind != tok_b))
     return first;
-  node *n = p_node(p, N_PROD, first->line, first->col);
+  node *n = p_node(p, kind, first->line, first->col);
   if (!n)
     return NULL;
   node **tail = &n->kids;
-  first->op = '*';
+  first->op = op_a;
   append(&tail, first);
-  while (p->tok.kind == T_STAR || p->tok.kind == T_SLASH) {
-    int op = p->tok.kind == T_STAR ? '*' : '/';
+  while (p->tok.kind == tok_a || p->tok.kind == tok_b) {
+    int op = p->tok.kind == tok_a ? op_a : op_b;
     if (p_advance(p, LEX_NORMAL))
       return NULL;
     node *f = operand(p);
@@ -299,31 +302,12 @@ static node *product_chain(parser *p, node *(*operand)(parser *)) {
 
 /* term = unary { ( "*" | "/" ) unary } ;  (left-associative) */
 static node *term(parser *p) {
-  return product_chain(p, unary);
+  return binary_chain(p, unary, T_STAR, T_SLASH, N_PROD, '*', '/');
 }
 
 /* expr = term { ( "+" | "-" ) term } ;  (+/- after a complete operand: binary) */
 node *parse_expr(parser *p) {
-  node *first = term(p);
-  if (!first || (p->tok.kind != T_PLUS && p->tok.kind != T_MINUS))
-    return first;
-  node *n = p_node(p, N_SUM, first->line, first->col);
-  if (!n)
-    return NULL;
-  node **tail = &n->kids;
-  first->op = '+';
-  append(&tail, first);
-  while (p->tok.kind == T_PLUS || p->tok.kind == T_MINUS) {
-    int op = p->tok.kind == T_PLUS ? '+' : '-';
-    if (p_advance(p, LEX_NORMAL))
-      return NULL;
-    node *t = term(p);
-    if (!t)
-      return NULL;
-    t->op = op;
-    append(&tail, t);
-  }
-  return n;
+  return binary_chain(p, term, T_PLUS, T_MINUS, N_SUM, '+', '-');
 }
 
 /* ---- Matrices: the innermost open bracket is "[" ---- */
@@ -352,7 +336,7 @@ static node *munary(parser *p) {
 
 /* mterm = munary { ( "*" | "/" ) munary } ; */
 static node *mterm(parser *p) {
-  return product_chain(p, munary);
+  return binary_chain(p, munary, T_STAR, T_SLASH, N_PROD, '*', '/');
 }
 
 /* A '+' or '-' after a complete operand at the top level of '[' is a GAP (a
