@@ -1,7 +1,9 @@
 /* The human summary of a run: what was run (every value used, DESIGN section
  * 3), then one row per output with its value at t_end, the exact value and
- * the errors.  Numbers are %.10g: enough to compare by eye, short enough to
- * read; a null (no reference, or not finite) is "-". */
+ * the errors.  Values are %.15g, so that a run can be compared with the exact
+ * value to the last digits that matter (the theme of the tool); errors are
+ * %.3g, as more digits of an error say nothing.  Settings are %.10g.  A null
+ * (no reference, or not finite) is "-". */
 #include "cli.h"
 
 #include <math.h>
@@ -21,10 +23,12 @@ const char *cli_reference_name(int ref) {
   }
 }
 
-static void fmt_num(char *buf, double v) {
-  if (isfinite(v)) snprintf(buf, NUM_MAX, "%.10g", v);
+static void fmt_digits(char *buf, double v, int digits) {
+  if (isfinite(v)) snprintf(buf, NUM_MAX, "%.*g", digits, v);
   else snprintf(buf, NUM_MAX, "-");
 }
+
+static void fmt_num(char *buf, double v) { fmt_digits(buf, v, 10); }
 
 static int is_adaptive(const deco_settings *s) {
   const deco_stepper_type *t = deco_stepper_type_lookup(s->method);
@@ -61,10 +65,10 @@ static void print_header(FILE *out, const char *model, const deco_settings *s,
 
 /* The numeric cells of output i. */
 static void row_numbers(const deco_result *r, int i, char cells[4][NUM_MAX]) {
-  fmt_num(cells[0], deco_result_final(r, i));
-  fmt_num(cells[1], deco_result_exact_final(r, i));
-  fmt_num(cells[2], deco_result_max_abs_error(r, i));
-  fmt_num(cells[3], deco_result_max_rel_error(r, i));
+  fmt_digits(cells[0], deco_result_final(r, i), 15);
+  fmt_digits(cells[1], deco_result_exact_final(r, i), 15);
+  fmt_digits(cells[2], deco_result_max_abs_error(r, i), 3);
+  fmt_digits(cells[3], deco_result_max_rel_error(r, i), 3);
 }
 
 static void widen(size_t *w, const char *s) {
