@@ -15,7 +15,7 @@ usage: check_layering.py --decosim PATH --source SRCDIR     (PATH is not used)
    (src/<stage>/*_impl.h and the like), never another module's.  The public headers
    obey the same order among themselves.
 2. Nothing in src/ outside src/lang/ includes lang.h: only cli/ (and tests) do.
-3. No build file or source asks for fast math (-ffast-math, -Ofast, the unsafe-math
+3. No build file or source asks for fast math (the fast-math and O-fast options, the unsafe-math
    flags, optimize("fast-math") attributes or pragmas) or for a contraction setting
    other than -ffp-contract=off (DESIGN section 6: every backend computes the same
    bits).

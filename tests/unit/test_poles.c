@@ -14,35 +14,7 @@
 #include "decosim/analysis.h"
 #include "decosim/lang.h"
 #include "testutil.h"
-
-/* A model loaded from text and assembled. */
-typedef struct loaded {
-  deco_ctx *ctx;
-  deco_model *m;
-  deco_env *env;
-  deco_settings set;
-  deco_system *sys;
-} loaded;
-
-static loaded load(const char *text) {
-  loaded l;
-  memset(&l, 0, sizeof l);
-  l.ctx = deco_ctx_alloc();
-  int rc = deco_lang_load(l.ctx, "t.deco", text, strlen(text), NULL, &l.m, &l.env, &l.set);
-  if (rc)
-    print_error("%s\n", deco_ctx_message(l.ctx));
-  assert_int_equal(rc, DECO_OK);
-  l.sys = deco_system_assemble(l.ctx, l.m);
-  assert_non_null(l.sys);
-  return l;
-}
-
-static void done(loaded *l) {
-  deco_system_free(l->sys);
-  deco_env_free(l->env);
-  deco_model_free(l->m);
-  deco_ctx_free(l->ctx);
-}
+#include "testmodel.h"
 
 static const char AIRCRAFT[] =
     "let D = s^4 + 1.1338 s^3 + 62.7975 s^2 + 28.6585 s + 4.09291\n"
