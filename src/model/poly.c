@@ -257,6 +257,20 @@ void deco_ratfn_clear(deco_ratfn *r) {
   deco_poly_clear(&r->den);
 }
 
+/* The common end of the rational operations: check the new denominator of t,
+ * then hand t over to r, or free it and leave r empty on any failure. */
+static int rat_finish(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, deco_ratfn *t, int st) {
+  if (!st)
+    st = check_den(ctx, loc, t);
+  if (st) {
+    deco_ratfn_clear(t);
+    rat_empty(r);
+    return st;
+  }
+  *r = *t;
+  return DECO_OK;
+}
+
 /* r = a + sign b.  Equal constant denominators are kept as they are, so
  * that p/c + q/c = (p + q)/c; otherwise (a.num b.den + sign b.num a.den) /
  * (a.den b.den), with constants scaling. */
@@ -281,15 +295,7 @@ static int rat_add_signed(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco
     deco_poly_clear(&u);
     deco_poly_clear(&v);
   }
-  if (!st)
-    st = check_den(ctx, loc, &t);
-  if (st) {
-    deco_ratfn_clear(&t);
-    rat_empty(r);
-    return st;
-  }
-  *r = t;
-  return DECO_OK;
+  return rat_finish(ctx, loc, r, &t, st);
 }
 
 int deco_ratfn_add(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_ratfn *a,
@@ -311,15 +317,7 @@ static int rat_cross(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_poly
   st = mul_or_scale(ctx, loc, &t.num, pn, qn);
   if (!st)
     st = mul_or_scale(ctx, loc, &t.den, pd, qd);
-  if (!st)
-    st = check_den(ctx, loc, &t);
-  if (st) {
-    deco_ratfn_clear(&t);
-    rat_empty(r);
-    return st;
-  }
-  *r = t;
-  return DECO_OK;
+  return rat_finish(ctx, loc, r, &t, st);
 }
 
 int deco_ratfn_mul(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_ratfn *a,

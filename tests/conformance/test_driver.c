@@ -18,34 +18,7 @@
 #include "decosim/integrate.h"
 #include "decosim/model.h"
 #include "decosim/signal.h"
-
-/* ---- A tiny CSR rhs over the system's matrices ---- */
-
-typedef struct csr_rhs {
-  deco_rhs rhs;
-  deco_csr A, B;
-} csr_rhs;
-
-static void csr_apply(void *self, const double *x, const double *u, double *dx) {
-  const csr_rhs *r = self;
-  for (int i = 0; i < r->A.rows; i++) {
-    double acc = 0.0;
-    for (size_t k = r->A.rowptr[i]; k < r->A.rowptr[i + 1]; k++) acc += r->A.val[k] * x[r->A.col[k]];
-    if (u)
-      for (size_t k = r->B.rowptr[i]; k < r->B.rowptr[i + 1]; k++)
-        acc += r->B.val[k] * u[r->B.col[k]];
-    dx[i] = acc;
-  }
-}
-
-static void csr_rhs_init(csr_rhs *r, const deco_system *sys) {
-  r->A = deco_system_A(sys);
-  r->B = deco_system_B(sys);
-  r->rhs.self = r;
-  r->rhs.n = deco_system_nstates(sys);
-  r->rhs.ninputs = deco_system_ninputs(sys);
-  r->rhs.apply = csr_apply;
-}
+#include "testrhs.h"
 
 typedef struct problem {
   deco_ctx *ctx;

@@ -16,25 +16,7 @@
 #include "decosim/integrate.h"
 #include "decosim/model.h"
 #include "decosim/signal.h"
-
-/* ---- A tiny CSR rhs over the system's matrices (the test's own backend) ---- */
-
-typedef struct csr_rhs {
-  deco_rhs rhs;
-  deco_csr A, B;
-} csr_rhs;
-
-static void csr_apply(void *self, const double *x, const double *u, double *dx) {
-  const csr_rhs *r = self;
-  for (int i = 0; i < r->A.rows; i++) {
-    double acc = 0.0;
-    for (size_t k = r->A.rowptr[i]; k < r->A.rowptr[i + 1]; k++) acc += r->A.val[k] * x[r->A.col[k]];
-    if (u)
-      for (size_t k = r->B.rowptr[i]; k < r->B.rowptr[i + 1]; k++)
-        acc += r->B.val[k] * u[r->B.col[k]];
-    dx[i] = acc;
-  }
-}
+#include "testrhs.h"
 
 /* ---- Problems: x' = A x + B u with one input ---- */
 
@@ -71,12 +53,7 @@ static void problem_make(problem *p, int n, const double *A_rm, const double *B,
   p->env = deco_env_alloc(p->ctx, 1);
   assert_non_null(p->env);
   assert_int_equal(deco_env_set(p->ctx, p->env, 0, sig), DECO_OK);
-  p->rhs.A = deco_system_A(p->sys);
-  p->rhs.B = deco_system_B(p->sys);
-  p->rhs.rhs.self = &p->rhs;
-  p->rhs.rhs.n = deco_system_nstates(p->sys);
-  p->rhs.rhs.ninputs = 1;
-  p->rhs.rhs.apply = csr_apply;
+  csr_rhs_init(&p->rhs, p->sys);
 }
 
 static void problem_free(problem *p) {
