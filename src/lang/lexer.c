@@ -318,23 +318,30 @@ static token lex_number(lexer *lx) {
   return t;
 }
 
-/* STRING = '"' { ok_byte - ( '"' | LF ) } '"' ;  (no escapes) */
-static token lex_string(lexer *lx) {
-  size_t start = lx->pos;
-  lx->pos++;
+/* Moves lx->pos from the opening byte at start to the closing byte close on
+ * the same line (text bytes only: UTF-8 allowed, no control bytes).  Returns
+ * 0, or -1 with the error raised (unclosed: msg, at the opening byte). */
+static int scan_to(lexer *lx, size_t start, int close, const char *msg) {
+  lx->pos = start + 1;
   for (;;) {
-    if (peekc(lx, lx->pos) == '"')
-      break;
+    if (peekc(lx, lx->pos) == close)
+      return 0;
     long n = text_byte(lx, lx->pos);
     if (n < 0)
-      return error_token();
+      return -1;
     if (n == 0) {
-      DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, loc_at(lx, start),
-                    "string is not closed before the end of the line");
-      return error_token();
+      DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, loc_at(lx, start), "%s", msg);
+      return -1;
     }
     lx->pos += (size_t)n;
   }
+}
+
+/* STRING = '"' { ok_byte - ( '"' | LF ) } '"' ;  (no escapes) */
+static token lex_string(lexer *lx) {
+  size_t start = lx->pos;
+  if (scan_to(lx, start, '"', "string is not closed before the end of the line"))
+    return error_token();
   token t = make(lx, T_STRING, start, lx->pos + 1);
   t.text.p = lx->buf + start + 1;
   t.text.n = lx->pos - start - 1;
@@ -346,20 +353,8 @@ static token lex_string(lexer *lx) {
  * trimmed; the bracket does not count towards the nesting depth. */
 static token lex_unit(lexer *lx) {
   size_t start = lx->pos;
-  lx->pos++;
-  for (;;) {
-    if (peekc(lx, lx->pos) == ']')
-      break;
-    long n = text_byte(lx, lx->pos);
-    if (n < 0)
-      return error_token();
-    if (n == 0) {
-      DECO_RAISE_AT(lx->ctx, DECO_ESYNTAX, loc_at(lx, start),
-                    "unit is not closed: expected ']' before the end of the line");
-      return error_token();
-    }
-    lx->pos += (size_t)n;
-  }
+  if (scan_to(lx, start, ']', "unit is not closed: expected ']' before the end of the line"))
+    return error_token();
   size_t a = start + 1, b = lx->pos;
   while (a < b && (lx->buf[a] == ' ' || lx->buf[a] == '\t'))
     a++;
