@@ -32,6 +32,7 @@ pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
 find_path(LAPACKE_INCLUDE_DIR lapack.h PATHS /usr/include /usr/include/x86_64-linux-gnu)
 find_library(LAPACK_LIB NAMES lapack REQUIRED)
 find_library(BLAS_LIB NAMES blas openblas REQUIRED)
+find_library(ARPACK_LIB NAMES arpack REQUIRED)
 find_library(M_LIB m)
 
 # The library: every module under src/, in pipeline order.
@@ -41,10 +42,24 @@ foreach(mod ${DECO_MODULES})
   file(GLOB mod_src CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${mod}/*.c)
   list(APPEND DECO_SOURCES ${mod_src})
 endforeach()
-add_library(decosim STATIC ${DECO_SOURCES})
+# The integration kernels in single precision: the same sources compiled a
+# second time with DECO_SINGLE (src/integrate/real.h says how).
+set(DECO_TWICE field rk dopri5 implicit linsolve_dense multistep exact taylor driver control
+    registry)
+set(DECO_SINGLE_SOURCES)
+foreach(f ${DECO_TWICE})
+  if(EXISTS ${CMAKE_SOURCE_DIR}/src/integrate/${f}.c)
+    list(APPEND DECO_SINGLE_SOURCES ${CMAKE_SOURCE_DIR}/src/integrate/${f}.c)
+  endif()
+endforeach()
+add_library(decosim_single OBJECT ${DECO_SINGLE_SOURCES})
+target_compile_definitions(decosim_single PRIVATE DECO_SINGLE)
+target_include_directories(decosim_single PRIVATE ${CMAKE_SOURCE_DIR}/include
+                           ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR})
+add_library(decosim STATIC ${DECO_SOURCES} $<TARGET_OBJECTS:decosim_single>)
 target_include_directories(decosim PUBLIC ${CMAKE_SOURCE_DIR}/include
                            PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR})
-target_link_libraries(decosim PUBLIC PkgConfig::JANSSON ${LAPACK_LIB} ${BLAS_LIB} ${M_LIB})
+target_link_libraries(decosim PUBLIC PkgConfig::JANSSON ${ARPACK_LIB} ${LAPACK_LIB} ${BLAS_LIB} ${M_LIB})
 
 file(GLOB DECO_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
 add_executable(decosim_cli ${DECO_CLI_SOURCES})

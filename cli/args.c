@@ -23,7 +23,7 @@ typedef int (*opt_fn)(cli_run_opts *o, const opt_def *d, const char *val);
 
 /* A word option whose default is its only choice in this build. */
 typedef struct choice_def {
-  const char *ok;            /* the value accepted now */
+  const char *const *ok;     /* the values accepted now, NULL-terminated */
   const char *const *later;  /* values of later issues, NULL-terminated */
   const char *why;           /* the missing capability */
 } choice_def;
@@ -100,13 +100,17 @@ static int opt_reference(cli_run_opts *o, const opt_def *d, const char *val) {
 
 static int opt_choice(cli_run_opts *o, const opt_def *d, const char *val) {
   const choice_def *c = d->data;
-  if (strcmp(val, c->ok) == 0) {
-    if (d->key == DECO_KEY_PRECISION) return set_word(o, d, o->over.precision, val);
-    if (d->key == DECO_KEY_COUPLING) return set_word(o, d, o->over.coupling, val);
-    return CLI_CONTINUE; /* --backend serial: the only backend, nothing to set */
-  }
   char known[128];
-  int n = snprintf(known, sizeof known, "%s", c->ok);
+  int n = 0;
+  for (int i = 0; c->ok[i]; i++) {
+    if (strcmp(val, c->ok[i]) == 0) {
+      if (d->key == DECO_KEY_PRECISION) return set_word(o, d, o->over.precision, val);
+      if (d->key == DECO_KEY_COUPLING) return set_word(o, d, o->over.coupling, val);
+      return CLI_CONTINUE; /* --backend serial: the only backend, nothing to set */
+    }
+    if (n >= 0 && (size_t)n < sizeof known)
+      n += snprintf(known + n, sizeof known - (size_t)n, "%s%s", i ? ", " : "", c->ok[i]);
+  }
   for (int i = 0; c->later[i]; i++) {
     if (strcmp(val, c->later[i]) == 0)
       return cli_usage_error("%s %s is not available yet: %s", d->name, val, c->why);
@@ -160,14 +164,16 @@ static int opt_version(cli_run_opts *o, const opt_def *d, const char *val) {
   return CLI_OK;
 }
 
-static const char *const later_precision[] = {"single", NULL};
+static const char *const ok_precision[] = {"double", "single", NULL};
+static const char *const ok_backend[] = {"serial", NULL};
+static const char *const ok_coupling[] = {"stage", NULL};
+static const char *const later_none[] = {NULL};
 static const char *const later_backend[] = {"openmp", "mpi", "hybrid", NULL};
 static const char *const later_coupling[] = {"jacobi", NULL};
-static const choice_def precision_choice = {"double", later_precision,
-                                            "this build computes in double precision only"};
-static const choice_def backend_choice = {"serial", later_backend, "this build runs serial only"};
+static const choice_def precision_choice = {ok_precision, later_none, ""};
+static const choice_def backend_choice = {ok_backend, later_backend, "this build runs serial only"};
 static const choice_def coupling_choice = {
-    "stage", later_coupling, "this build exchanges coupling values at every stage only"};
+    ok_coupling, later_coupling, "this build exchanges coupling values at every stage only"};
 
 #define LATER(name, arg, why) {name, NULL, arg, -1, opt_later, why}
 

@@ -93,6 +93,9 @@ const char *cli_reference_name(int ref);
 
 /* The human summary of a finished run (model path as given, settings after
  * resolve, the result, the system for output names and units). */
+/* The round-off share of output i of a single run: roundoff_error over
+ * max_abs_error, at most 1; NaN when either is unknown. */
+double cli_roundoff_share(const deco_result *r, int i);
 void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
                        const deco_result *r, const deco_system *sys);
 

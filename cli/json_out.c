@@ -9,6 +9,13 @@
 
 static json_t *real_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
 
+double cli_roundoff_share(const deco_result *r, int i) {
+  double ro = deco_result_roundoff_error(r, i), e = deco_result_max_abs_error(r, i);
+  if (!isfinite(ro) || !isfinite(e)) return NAN;
+  if (e <= 0.0) return ro > 0.0 ? 1.0 : NAN;
+  return ro >= e ? 1.0 : ro / e;
+}
+
 /* Sets key to value (a new reference); remembers any failure in *ok. */
 static void put(json_t *obj, const char *key, json_t *value, int *ok) {
   if (!value || json_object_set_new(obj, key, value) != 0) *ok = 0;
@@ -32,6 +39,11 @@ static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *
     put(o, "exact_final", real_or_null(deco_result_exact_final(r, i)), ok);
     put(o, "max_abs_error", real_or_null(deco_result_max_abs_error(r, i)), ok);
     put(o, "max_rel_error", real_or_null(deco_result_max_rel_error(r, i)), ok);
+    /* Single runs: the round-off against the double run at the same step,
+     * and its share of the error (null in double). */
+    double ro = deco_result_roundoff_error(r, i);
+    put(o, "roundoff_error", real_or_null(ro), ok);
+    put(o, "roundoff_share", real_or_null(cli_roundoff_share(r, i)), ok);
   }
   return arr;
 }

@@ -4,7 +4,10 @@
  *
  * Loading follows run.c and check.c (cli/load.h: same errors, exit 2 for bad
  * input); a failure of the study itself (memory, LAPACK) exits 1.  A method
- * whose runs diverge is not a failure: its points have a null error. */
+ * whose runs diverge is not a failure: its points have a null error.
+ *
+ * Both precisions are studied unless --precision (or precision = in the
+ * model) names one: the double table first, then the single one. */
 #include "cli.h"
 #include "diag.h"
 #include "load.h"
@@ -25,7 +28,9 @@ typedef struct study_state {
   double target;
   int nmethods;
   const char *names[CLI_STUDY_MAX_METHODS];
-  deco_study_entry entries[CLI_STUDY_MAX_METHODS];
+  int nprec;
+  int prec[2]; /* enum deco_precision, in table order */
+  deco_study_entry entries[2][CLI_STUDY_MAX_METHODS];
   FILE *json;
   char *json_partial;
 } study_state;
@@ -66,6 +71,15 @@ static int settings(study_state *c) {
     return cli_usage_error("%s", deco_ctx_message(c->ctx));
   }
   c->target = (s->given & (1u << DECO_KEY_TARGET)) ? s->target : DECO_STUDY_DEFAULT_TARGET;
+  if (s->given & (1u << DECO_KEY_PRECISION)) {
+    c->nprec = 1;
+    c->prec[0] = strcmp(s->precision, "single") == 0 ? DECO_PRECISION_SINGLE
+                                                     : DECO_PRECISION_DOUBLE;
+  } else {
+    c->nprec = 2;
+    c->prec[0] = DECO_PRECISION_DOUBLE;
+    c->prec[1] = DECO_PRECISION_SINGLE;
+  }
   if (c->o->nmethods > 0) {
     c->nmethods = c->o->nmethods;
     memcpy(c->names, c->o->methods, sizeof c->names);
@@ -94,10 +108,13 @@ static int analyse(study_state *c) {
   cli_model_warnings(&c->mf);
   if (!(c->study = deco_study_alloc(c->ctx, c->sys, c->mf.env, &c->mf.settings)))
     return report(c, 0);
-  for (int i = 0; i < c->nmethods; i++)
-    if (deco_study_method(c->ctx, c->study, c->names[i], c->target, DECO_STUDY_FULL,
-                          &c->entries[i]) != DECO_OK)
-      return report(c, 0);
+  for (int q = 0; q < c->nprec; q++) {
+    deco_study_set_precision(c->study, c->prec[q]);
+    for (int i = 0; i < c->nmethods; i++)
+      if (deco_study_method(c->ctx, c->study, c->names[i], c->target, DECO_STUDY_FULL,
+                            &c->entries[q][i]) != DECO_OK)
+        return report(c, 0);
+  }
   return CLI_OK;
 }
 
@@ -119,18 +136,15 @@ static void print_step(FILE *out, const deco_study_entry *e) {
   else fprintf(out, "  %-14s", b);
 }
 
-static void print_tables(FILE *out, const study_state *c) {
-  const deco_settings *s = &c->mf.settings;
+static const char *prec_name(int p) { return p == DECO_PRECISION_SINGLE ? "single" : "double"; }
+
+static void print_table(FILE *out, const study_state *c, int q) {
   char a[40], b[40];
-  fprintf(out, "model      %s\n", c->o->model);
-  fprintf(out, "t_end      %.10g\ndt_out     %.10g (the largest step tested)\n", s->t_end,
-          s->dt_out);
-  fprintf(out, "target     %g (max rel error, worst output)\n", c->target);
-  fprintf(out, "precision  double\nreference  exact (computed once)\n\n");
+  fprintf(out, "precision  %s\n", prec_name(c->prec[q]));
   fprintf(out, "%-15s  %-13s  %-14s  %-13s  %s\n", "method", "order (theory)", "step for target",
           "error there", "stable step");
   for (int i = 0; i < c->nmethods; i++) {
-    const deco_study_entry *e = &c->entries[i];
+    const deco_study_entry *e = &c->entries[q][i];
     fmt(a, sizeof a, "%.3f", e->order);
     fprintf(out, "%-15s  %6s (%d)    ", e->method, a, e->theory_order);
     print_step(out, e);
@@ -139,9 +153,25 @@ static void print_tables(FILE *out, const study_state *c) {
     else fmt(b, sizeof b, "%.6g", e->stable_step);
     fprintf(out, "   %-13s  %s\n", a, b);
   }
+}
+
+static void print_tables(FILE *out, const study_state *c) {
+  const deco_settings *s = &c->mf.settings;
+  char a[40];
+  fprintf(out, "model      %s\n", c->o->model);
+  fprintf(out, "t_end      %.10g\ndt_out     %.10g (the largest step tested)\n", s->t_end,
+          s->dt_out);
+  fprintf(out, "target     %g (max rel error, worst output)\n", c->target);
+  fprintf(out, "reference  exact (computed once, in double)\n");
+  for (int q = 0; q < c->nprec; q++) {
+    fputc('\n', out);
+    print_table(out, c, q);
+  }
+  for (int q = 0; q < c->nprec; q++)
   for (int i = 0; i < c->nmethods; i++) {
-    const deco_study_entry *e = &c->entries[i];
-    fprintf(out, "\n%s: h, max rel error (* in the order fit)\n", e->method);
+    const deco_study_entry *e = &c->entries[q][i];
+    fprintf(out, "\n%s, %s: h, max rel error (* in the order fit)\n", e->method,
+            prec_name(e->precision));
     for (int k = 0; k < e->npoints; k++) {
       const deco_study_point *pt = &e->points[k];
       fmt(a, sizeof a, "%.6e", pt->max_rel_error);
@@ -168,7 +198,7 @@ static json_t *entry_object(const deco_study_entry *e, int *ok) {
     return NULL;
   }
   put(o, "method", json_string(e->method), ok);
-  put(o, "precision", json_string("double"), ok);
+  put(o, "precision", json_string(prec_name(e->precision)), ok);
   put(o, "order", real_or_null(e->order), ok);
   put(o, "theory_order", json_integer(e->theory_order), ok);
   put(o, "step_for_target", real_or_null(e->found ? e->step_for_target : NAN), ok);
@@ -199,10 +229,11 @@ static int write_json(study_state *c) {
     put(root, "t_end", json_real(c->mf.settings.t_end), &ok);
     put(root, "dt_out", json_real(c->mf.settings.dt_out), &ok);
     put(root, "target", json_real(c->target), &ok);
-    for (int i = 0; i < c->nmethods && ok; i++) {
-      json_t *e = entry_object(&c->entries[i], &ok);
-      if (e && json_array_append_new(arr, e) != 0) ok = 0;
-    }
+    for (int q = 0; q < c->nprec; q++)
+      for (int i = 0; i < c->nmethods && ok; i++) {
+        json_t *e = entry_object(&c->entries[q][i], &ok);
+        if (e && json_array_append_new(arr, e) != 0) ok = 0;
+      }
     put(root, "methods", arr, &ok);
     arr = NULL;
   }

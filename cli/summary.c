@@ -12,7 +12,7 @@
 #include "decosim/integrate.h"
 
 #define NUM_MAX 32
-#define NCOLS 6
+#define NCOLS 8
 
 const char *cli_reference_name(int ref) {
   switch (ref) {
@@ -64,11 +64,15 @@ static void print_header(FILE *out, const char *model, const deco_settings *s,
 }
 
 /* The numeric cells of output i. */
-static void row_numbers(const deco_result *r, int i, char cells[4][NUM_MAX]) {
+static void row_numbers(const deco_result *r, int i, char cells[NCOLS - 2][NUM_MAX]) {
   fmt_digits(cells[0], deco_result_final(r, i), 15);
   fmt_digits(cells[1], deco_result_exact_final(r, i), 15);
   fmt_digits(cells[2], deco_result_max_abs_error(r, i), 3);
   fmt_digits(cells[3], deco_result_max_rel_error(r, i), 3);
+  fmt_digits(cells[4], deco_result_roundoff_error(r, i), 3);
+  double share = cli_roundoff_share(r, i);
+  if (isfinite(share)) snprintf(cells[5], NUM_MAX, "%.0f %%", 100.0 * share);
+  else snprintf(cells[5], NUM_MAX, "-");
 }
 
 static void widen(size_t *w, const char *s) {
@@ -78,29 +82,33 @@ static void widen(size_t *w, const char *s) {
 
 void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
                        const deco_result *r, const deco_system *sys) {
-  static const char *const head[NCOLS] = {"output", "unit",          "final",
-                                          "exact",  "max abs error", "max rel error"};
+  static const char *const head[NCOLS] = {"output",        "unit",          "final",
+                                          "exact",         "max abs error", "max rel error",
+                                          "round-off",     "share"};
   print_header(out, model, s, r);
   int p = deco_result_noutputs(r);
   if (p <= 0) return;
+  /* The round-off columns (single runs): the largest difference from the
+   * double run at the same step, and its share of the error. */
+  int ncols = deco_result_single(r) ? NCOLS : NCOLS - 2, ncells = ncols - 2;
   size_t w[NCOLS];
-  char cells[4][NUM_MAX];
+  char cells[NCOLS - 2][NUM_MAX];
   for (int c = 0; c < NCOLS; c++) w[c] = strlen(head[c]);
   for (int i = 0; i < p; i++) {
     widen(&w[0], deco_system_output_name(sys, i));
     widen(&w[1], deco_system_output_unit(sys, i));
     row_numbers(r, i, cells);
-    for (int c = 0; c < 4; c++) widen(&w[2 + c], cells[c]);
+    for (int c = 0; c < ncells; c++) widen(&w[2 + c], cells[c]);
   }
   fputc('\n', out);
   fprintf(out, "%-*s  %-*s", (int)w[0], head[0], (int)w[1], head[1]);
-  for (int c = 2; c < NCOLS; c++) fprintf(out, "  %*s", (int)w[c], head[c]);
+  for (int c = 2; c < ncols; c++) fprintf(out, "  %*s", (int)w[c], head[c]);
   fputc('\n', out);
   for (int i = 0; i < p; i++) {
     row_numbers(r, i, cells);
     fprintf(out, "%-*s  %-*s", (int)w[0], deco_system_output_name(sys, i), (int)w[1],
             deco_system_output_unit(sys, i));
-    for (int c = 0; c < 4; c++) fprintf(out, "  %*s", (int)w[2 + c], cells[c]);
+    for (int c = 0; c < ncells; c++) fprintf(out, "  %*s", (int)w[2 + c], cells[c]);
     fputc('\n', out);
   }
 }

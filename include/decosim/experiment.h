@@ -96,6 +96,13 @@ double deco_result_final(const deco_result *r, int i);
 double deco_result_exact_final(const deco_result *r, int i);
 double deco_result_max_abs_error(const deco_result *r, int i);
 double deco_result_max_rel_error(const deco_result *r, int i);
+/* 1 when the run computed in single precision. */
+int deco_result_single(const deco_result *r);
+/* Single runs with a reference: the largest |y_single - y_double| of output
+ * i over the samples, the double run taken with the same method and step
+ * (its round-off, since their truncation errors agree to far below it);
+ * NaN for double runs and runs without a reference. */
+double deco_result_roundoff_error(const deco_result *r, int i);
 
 /* ---- Error against step (study.c) ----
  *
@@ -105,7 +112,8 @@ double deco_result_max_rel_error(const deco_result *r, int i);
  * reference (computed once, in deco_study_alloc, and reused by every run),
  * the order fitted to the asymptotic points, and the largest step of that
  * form meeting a target accuracy, found by bisection on m and checked by
- * running it.  Double precision only (single is a later issue). */
+ * running it.  In double (the default) or single precision
+ * (deco_study_set_precision); the reference is the exact one either way. */
 
 #define DECO_STUDY_MAX_POINTS 10
 /* The default target: 0.2 % global relative accuracy, what engineering
@@ -127,6 +135,7 @@ typedef struct deco_study_point {
 /* What one method's study found (plain data, filled by deco_study_method). */
 typedef struct deco_study_entry {
   char method[DECO_WORD_MAX];
+  int precision;         /* enum deco_precision of its runs */
   int theory_order;      /* deco_stepper_type_order */
   double stable_step;    /* largest stable step; INFINITY: no limit; 0: none */
   int npoints;
@@ -161,6 +170,10 @@ deco_study *deco_study_alloc(deco_ctx *ctx, const deco_system *sys, const deco_e
                              const deco_settings *s);
 /* NULL is a no-op. */
 void deco_study_free(deco_study *st);
+/* The precision (enum deco_precision) of the runs of the calls that follow;
+ * double until set.  The sweep's round-off stop and the order fit's floor
+ * follow it. */
+void deco_study_set_precision(deco_study *st, int precision);
 
 /* Studies one fixed-step method (dopri5 runs its tableau at fixed steps; exact
  * is refused with DECO_EINVAL: it is the reference) for target (> 0) in the

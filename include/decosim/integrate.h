@@ -30,15 +30,15 @@ typedef struct deco_rhs {
   size_t n;
   int ninputs;
   void (*apply)(void *self, const double *x, const double *u, double *dx);
+  /* The same products in single precision (float data, float sums), for
+   * runs with precision single; NULL when the environment has none. */
+  void (*apply_single)(void *self, const float *x, const float *u, float *dx);
 } deco_rhs;
 
-/* The field a stepper evaluates.  The driver owns it; steppers only call these
- * two functions.  Neither allocates. */
-typedef struct deco_field deco_field;
-/* dx = A x + B u(tau) with u from the side inside the current step. */
-void deco_field_eval(deco_field *f, double tau, const double *x, double *dx);
-/* bu = B u(tau) (the forcing alone), for implicit and exact steppers. */
-void deco_field_forcing(deco_field *f, double tau, double *bu);
+/* The precision of a run's state and arithmetic (DESIGN section 5): both
+ * come from one source (src/integrate/real.h). */
+enum deco_precision { DECO_PRECISION_DOUBLE = 0, DECO_PRECISION_SINGLE = 1 };
+
 
 /* ---- Stepper types (an ops table each; the bodies are internal) ---- */
 
@@ -79,6 +79,7 @@ typedef struct deco_drive_opts {
   /* Checked at every output time: nonzero stops the run with DECO_EINTERRUPT.
    * NULL: never.  Borrowed. */
   volatile sig_atomic_t *interrupt;
+  int precision; /* enum deco_precision (0: double) */
 } deco_drive_opts;
 
 typedef struct deco_drive_stats {

@@ -7,29 +7,35 @@
 typedef struct serial {
   deco_rhs rhs;
   deco_csr A, B;
+  float *avf, *bvf; /* A's and B's values rounded to float, for single runs */
 } serial;
 
-static void apply(void *self, const double *restrict x, const double *restrict u,
-                  double *restrict dx) {
-  const serial *s = self;
-  const size_t *ap = s->A.rowptr, *bp = s->B.rowptr;
-  const int *ac = s->A.col, *bc = s->B.col;
-  const double *av = s->A.val, *bv = s->B.val;
-  const int n = s->A.rows;
-  if (u) {
-    for (int i = 0; i < n; i++) {
-      double acc = 0.0;
-      for (size_t k = ap[i]; k < ap[i + 1]; k++) acc += av[k] * x[ac[k]];
-      for (size_t k = bp[i]; k < bp[i + 1]; k++) acc += bv[k] * u[bc[k]];
-      dx[i] = acc;
-    }
-  } else {
-    for (int i = 0; i < n; i++) {
-      double acc = 0.0;
-      for (size_t k = ap[i]; k < ap[i + 1]; k++) acc += av[k] * x[ac[k]];
-      dx[i] = acc;
-    }
-  }
+#define CSR_REAL double
+#define CSR_NAME apply
+#define CSR_AV A.val
+#define CSR_BV B.val
+#include "csr_kernel.h"
+
+#define CSR_REAL float
+#define CSR_NAME apply_single
+#define CSR_AV avf
+#define CSR_BV bvf
+#include "csr_kernel.h"
+
+static float *to_float(deco_ctx *ctx, const deco_csr *m) {
+  size_t nnz = m->rowptr ? m->rowptr[m->rows] : 0;
+  float *v = deco_alloc(ctx, nnz > 0 ? nnz : 1, sizeof(float));
+  if (v)
+    for (size_t k = 0; k < nnz; k++) v[k] = (float)m->val[k];
+  return v;
+}
+
+static void serial_free(void *self) {
+  serial *s = self;
+  if (!s) return;
+  deco_free(s->avf);
+  deco_free(s->bvf);
+  deco_free(s);
 }
 
 static void *serial_alloc(deco_ctx *ctx, const deco_system *sys) {
@@ -41,10 +47,15 @@ static void *serial_alloc(deco_ctx *ctx, const deco_system *sys) {
   s->rhs.n = deco_system_nstates(sys);
   s->rhs.ninputs = deco_system_ninputs(sys);
   s->rhs.apply = apply;
+  s->avf = to_float(ctx, &s->A);
+  s->bvf = to_float(ctx, &s->B);
+  if (!s->avf || !s->bvf) {
+    serial_free(s);
+    return NULL;
+  }
+  s->rhs.apply_single = apply_single;
   return s;
 }
-
-static void serial_free(void *self) { deco_free(self); }
 static const deco_rhs *serial_rhs(const void *self) { return &((const serial *)self)->rhs; }
 static int serial_workers(const void *self) {
   (void)self;

@@ -10,7 +10,13 @@
  * run, a non-finite state (found by the driver) or, for a stable model with
  * the exact reference, a state group beyond 1e6 times the largest |x| its
  * exact solution reaches over the samples stops the run with DECO_EDIVERGE,
- * naming the group (block), the time and the stable step. */
+ * naming the group (block), the time and the stable step.
+ *
+ * Precision (DESIGN section 5): a single-precision run is compared with the
+ * double reference like any other, and also with the same method at the
+ * same step in double (run first, its outputs kept): the largest difference
+ * is the run's round-off, and its ratio to the error is the round-off share
+ * the summary shows.  An estimate reference is always a double run. */
 #include "decosim/experiment.h"
 #include "decosim/analysis.h"
 #include "decosim/exec.h"
@@ -33,6 +39,8 @@ struct deco_result {
   size_t nsamples;
   int p;
   double *final, *exact_final, *max_abs, *max_rel;
+  double *roundoff; /* single runs: max |y - y_double| per output; else NaN */
+  int single;
 };
 
 /* The stability of the model for the run's method (DESIGN section 5): known
@@ -59,6 +67,8 @@ typedef struct run {
   double *max_abs;      /* p */
   double *last;         /* p: outputs at the last sample */
   double *keep;         /* nt * p: store every sample here (reference runs), or NULL */
+  const double *ycmp;   /* nt * p outputs of the double run at the same step, or NULL */
+  double *max_cmp;      /* p: largest |y - ycmp| */
   deco_sink *const *sinks;
   int nsinks;
   deco_ctx *ctx;
@@ -142,6 +152,13 @@ static int on_sample(void *user, size_t k, double t, const double *x, const doub
       if (fabs(yr[i]) > r->ref_peak[i]) r->ref_peak[i] = fabs(yr[i]);
     }
   }
+  if (r->ycmp) {
+    const double *yc = r->ycmp + k * (size_t)r->p;
+    for (int i = 0; i < r->p; i++) {
+      double e = fabs(r->y[i] - yc[i]);
+      if (e > r->max_cmp[i]) r->max_cmp[i] = e;
+    }
+  }
   if (r->keep) memcpy(r->keep + k * (size_t)r->p, r->y, (size_t)r->p * sizeof(double));
   memcpy(r->last, r->y, (size_t)r->p * sizeof(double));
   return DECO_OK;
@@ -153,6 +170,7 @@ void deco_result_free(deco_result *r) {
   deco_free(r->exact_final);
   deco_free(r->max_abs);
   deco_free(r->max_rel);
+  deco_free(r->roundoff);
   deco_free(r);
 }
 
@@ -165,7 +183,8 @@ static deco_result *result_alloc(deco_ctx *ctx, int p) {
   r->exact_final = deco_alloc(ctx, n, sizeof(double));
   r->max_abs = deco_alloc(ctx, n, sizeof(double));
   r->max_rel = deco_alloc(ctx, n, sizeof(double));
-  if (!r->final || !r->exact_final || !r->max_abs || !r->max_rel) {
+  r->roundoff = deco_alloc(ctx, n, sizeof(double));
+  if (!r->final || !r->exact_final || !r->max_abs || !r->max_rel || !r->roundoff) {
     deco_result_free(r);
     return NULL;
   }
@@ -173,10 +192,10 @@ static deco_result *result_alloc(deco_ctx *ctx, int p) {
 }
 
 /* Integrate once with the given method and step, feeding the callback state. */
-static int integrate(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
-                     const deco_settings *s, const deco_stepper_type *type, double h,
-                     double rtol, double atol, run *r, deco_drive_stats *stats,
-                     const deco_backend *backend) {
+static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                        const deco_settings *s, const deco_stepper_type *type, double h,
+                        double rtol, double atol, run *r, deco_drive_stats *stats,
+                        const deco_backend *backend, int precision) {
   deco_drive_opts o;
   memset(&o, 0, sizeof o);
   o.t_end = s->t_end;
@@ -186,7 +205,35 @@ static int integrate(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
   o.atol = atol;
   o.fixed_step = s->fixed_step;
   o.interrupt = s->interrupt;
+  o.precision = precision;
   return deco_drive(ctx, type, sys, env, deco_backend_rhs(backend), &o, on_sample, r, stats);
+}
+
+static int is_single(const deco_settings *s) { return strcmp(s->precision, "single") == 0; }
+
+/* In the run's precision. */
+static int integrate(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                     const deco_settings *s, const deco_stepper_type *type, double h,
+                     double rtol, double atol, run *r, deco_drive_stats *stats,
+                     const deco_backend *backend) {
+  return integrate_in(ctx, sys, env, s, type, h, rtol, atol, r, stats, backend,
+                      is_single(s) ? DECO_PRECISION_SINGLE : DECO_PRECISION_DOUBLE);
+}
+
+/* A run without sinks or reference whose outputs go to keep, in double. */
+static int kept_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                    const deco_settings *s, const deco_stepper_type *type, double h,
+                    double rtol, double atol, const deco_backend *backend, const run *r,
+                    double *keep) {
+  run q = *r;
+  q.yref = NULL;
+  q.ycmp = NULL;
+  q.sinks = NULL;
+  q.nsinks = 0;
+  q.keep = keep;
+  deco_drive_stats st;
+  return integrate_in(ctx, sys, env, s, type, h, rtol, atol, &q, &st, backend,
+                      DECO_PRECISION_DOUBLE);
 }
 
 /* Which reference this run gets (DESIGN section 5: exact where feasible,
@@ -198,7 +245,8 @@ static int choose_reference(deco_ctx *ctx, const deco_system *sys, const deco_en
   if (strcmp(s->reference, "exact") == 0) want = DECO_REF_EXACT;
   if (strcmp(s->reference, "estimate") == 0) want = DECO_REF_ESTIMATE;
   if (strcmp(s->reference, "none") == 0) want = DECO_REF_NONE;
-  if (deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) return DECO_REF_EXACT;
+  /* A double exact run is its own reference; a single one is measured. */
+  if ((deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) && !is_single(s)) return DECO_REF_EXACT;
   if (want == DECO_REF_NONE || want == DECO_REF_ESTIMATE) return want;
   if (dim <= DECO_DENSE_MAX) return DECO_REF_EXACT;
   if (want == DECO_REF_EXACT)
@@ -219,16 +267,10 @@ static int choose_reference(deco_ctx *ctx, const deco_system *sys, const deco_en
 static int estimate_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                               const deco_settings *s, const deco_stepper_type *type,
                               const deco_backend *backend, run *r) {
-  run q = *r;
-  q.yref = NULL;
-  q.sinks = NULL;
-  q.nsinks = 0;
-  q.keep = (double *)r->yref;
-  deco_drive_stats st;
   int adaptive = (deco_stepper_type_flags(type) & DECO_STEPPER_ADAPTIVE) && !s->fixed_step;
-  int rc = integrate(ctx, sys, env, s, type, adaptive ? s->h : 0.5 * s->h,
-                     adaptive ? s->rtol / 32.0 : s->rtol, adaptive ? s->atol / 32.0 : s->atol,
-                     &q, &st, backend);
+  int rc = kept_run(ctx, sys, env, s, type, adaptive ? s->h : 0.5 * s->h,
+                    adaptive ? s->rtol / 32.0 : s->rtol, adaptive ? s->atol / 32.0 : s->atol,
+                    backend, r, (double *)r->yref);
   double p = (double)deco_stepper_type_order(type);
   r->ref_scale = adaptive ? 1.0 : pow(2.0, p) / (pow(2.0, p) - 1.0);
   return rc;
@@ -314,11 +356,11 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
 
   deco_result *res = result_alloc(ctx, p);
   deco_backend *backend = NULL;
-  double *work = NULL, *yref = NULL, *xpeak = NULL;
+  double *work = NULL, *yref = NULL, *xpeak = NULL, *ycmp = NULL;
   int opened = 0, rc = DECO_OK;
   if (!res) return NULL;
   size_t pp = p > 0 ? (size_t)p : 1;
-  work = deco_alloc(ctx, 4 * pp, sizeof(double));
+  work = deco_alloc(ctx, 5 * pp, sizeof(double));
   backend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys);
   if (!work || !backend) goto fail;
 
@@ -332,12 +374,14 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   r.ref_peak = work + pp;
   r.max_abs = work + 2 * pp;
   r.last = work + 3 * pp;
+  r.max_cmp = work + 4 * pp;
   r.ref_scale = 1.0;
   r.ctx = ctx;
   r.sys = sys;
   r.si = &si;
 
-  int with_ref = refmode == DECO_REF_EXACT && !(deco_stepper_type_flags(type) & DECO_STEPPER_EXACT);
+  int with_ref = refmode == DECO_REF_EXACT &&
+                 (!(deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) || is_single(s));
   if (with_ref || refmode == DECO_REF_ESTIMATE) {
     yref = deco_alloc(ctx, nt, pp * sizeof(double));
     if (!yref) goto fail;
@@ -354,6 +398,14 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
       group_peaks(sys, xpeak, xpeak + n);
       r.gpeak = xpeak + n;
     }
+  }
+
+  if (is_single(s) && refmode != DECO_REF_NONE) {
+    ycmp = deco_alloc(ctx, nt, pp * sizeof(double));
+    if (!ycmp) goto fail;
+    if ((rc = kept_run(ctx, sys, env, s, type, s->h, s->rtol, s->atol, backend, &r, ycmp)))
+      goto fail;
+    r.ycmp = ycmp;
   }
 
   const char *names[256], *units[256];
@@ -397,7 +449,9 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   res->steps = st.steps;
   res->rejected = st.rejected;
   res->nsamples = nt;
+  res->single = is_single(s);
   for (int i = 0; i < p; i++) {
+    res->roundoff[i] = r.ycmp ? r.max_cmp[i] : NAN;
     res->final[i] = r.last[i];
     res->exact_final[i] = NAN;
     res->max_abs[i] = NAN;
@@ -411,6 +465,7 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
     }
   }
   deco_free(yref);
+  deco_free(ycmp);
   deco_free(xpeak);
   deco_free(work);
   deco_backend_free(backend);
@@ -422,6 +477,7 @@ fail_names:
 fail:
   for (int i = 0; i < opened && i < nsinks; i++) deco_sink_abort(sinks[i]);
   deco_free(yref);
+  deco_free(ycmp);
   deco_free(xpeak);
   deco_free(work);
   deco_backend_free(backend);
@@ -443,4 +499,6 @@ int deco_result_noutputs(const deco_result *r) { return r->p; }
 double deco_result_final(const deco_result *r, int i) { return r->final[i]; }
 double deco_result_exact_final(const deco_result *r, int i) { return r->exact_final[i]; }
 double deco_result_max_abs_error(const deco_result *r, int i) { return r->max_abs[i]; }
+int deco_result_single(const deco_result *r) { return r->single; }
+double deco_result_roundoff_error(const deco_result *r, int i) { return r->roundoff[i]; }
 double deco_result_max_rel_error(const deco_result *r, int i) { return r->max_rel[i]; }

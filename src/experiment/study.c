@@ -33,9 +33,19 @@
 #include <stdio.h>
 #include <string.h>
 
-/* Points below this error are too close to round-off (about 1e-14 here) to
- * give a slope: a 1 % perturbation changes a halving's slope by 0.014. */
-#define FIT_FLOOR 1e-12
+/* Where round-off takes over, per precision.  Double: a sweep stops at
+ * DECO_STUDY_ROUNDOFF; points below 1e-12 are too close to round-off (about
+ * 1e-14 here) to give a slope (a 1 % perturbation changes a halving's slope
+ * by 0.014); an error under 1e-9 that stops falling has stagnated.  Single:
+ * the same margins above float's round-off, which on the examples is
+ * 1e-7 to 1e-6 of the peak after 1e4 to 1e5 steps. */
+typedef struct prec_limits {
+  double roundoff, fit_floor, stagnation;
+} prec_limits;
+static const prec_limits limits[2] = {
+    {DECO_STUDY_ROUNDOFF, 1e-12, 1e-9}, /* double */
+    {2e-6, 2e-5, 1e-3},                 /* single */
+};
 /* Points above this error are far from the asymptotic range. */
 #define FIT_CEIL 0.5
 #define SLOPE_TOL 0.1
@@ -57,8 +67,14 @@ struct deco_study {
   double *peak; /* p: largest |y_exact| over the samples */
   double *y;    /* p: outputs of the current sample */
   double *err;  /* p: largest |y - y_exact| of the current run */
+  int precision; /* enum deco_precision of the runs */
   deco_csr C, D;
 };
+
+static const prec_limits *limits_of(const deco_study *st) {
+  return &limits[st->precision == DECO_PRECISION_SINGLE ? 1 : 0];
+}
+
 
 void deco_study_free(deco_study *st) {
   if (!st) return;
@@ -164,6 +180,7 @@ static int run_once(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type
   o.atol = 1e-9;
   o.fixed_step = 1;
   o.interrupt = st->interrupt;
+  o.precision = st->precision;
   for (int i = 0; i < st->p; i++) st->err[i] = 0.0;
   deco_drive_stats stats;
   memset(&stats, 0, sizeof stats);
@@ -217,7 +234,7 @@ static int sweep(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, i
       e->best_error = err;
       e->best_h = h;
     }
-    if (isfinite(err) && err <= DECO_STUDY_ROUNDOFF) break;
+    if (isfinite(err) && err <= limits_of(st)->roundoff) break;
     if (mode == DECO_STUDY_TO_TARGET && isfinite(err) && err <= e->target && stable_point(e, h))
       break;
   }
@@ -225,16 +242,17 @@ static int sweep(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, i
 }
 
 /* Marks the asymptotic points (see the top of the file) and fits the order. */
-static void fit_order(deco_study_entry *e) {
+static void fit_order(const deco_study *st, deco_study_entry *e) {
+  const prec_limits *lim = limits_of(st);
   int idx[DECO_STUDY_MAX_POINTS], nv = 0;
   double prev = NAN;
   for (int k = 0; k < e->npoints; k++) {
     double err = e->points[k].max_rel_error;
     if (!isfinite(err)) continue;
     /* Stagnation at round-off: the error stopped falling. */
-    if (isfinite(prev) && prev < 1e-9 && err > prev / 1.3) break;
+    if (isfinite(prev) && prev < lim->stagnation && err > prev / 1.3) break;
     prev = err;
-    if (err < FIT_FLOOR) break;
+    if (err < lim->fit_floor) break;
     if (err > FIT_CEIL || !stable_point(e, e->points[k].h)) continue;
     idx[nv++] = k;
   }
@@ -334,13 +352,19 @@ int deco_study_method(deco_ctx *ctx, deco_study *st, const char *method, double 
   if (!(target > 0.0) || !isfinite(target))
     return DECO_RAISE(ctx, DECO_EINVAL, "the target must be a positive number (got %g)", target);
   snprintf(e->method, sizeof e->method, "%s", deco_stepper_type_name(type));
+  e->precision = st->precision;
   e->theory_order = deco_stepper_type_order(type);
   e->target = target;
   int rc = deco_stepper_type_stable_step(ctx, type, st->poles, st->n, &e->stable_step);
   if (rc != DECO_OK) return rc;
   if ((rc = sweep(ctx, st, type, mode, e)) != DECO_OK) return rc;
-  fit_order(e);
+  fit_order(st, e);
   return refine(ctx, st, type, e);
+}
+
+void deco_study_set_precision(deco_study *st, int precision) {
+  st->precision = precision == DECO_PRECISION_SINGLE ? DECO_PRECISION_SINGLE
+                                                     : DECO_PRECISION_DOUBLE;
 }
 
 int deco_study_methods(const char **names, int max) {

@@ -46,7 +46,7 @@ static int sample_step(deco_run *r, size_t *knext, double t, double tb, double h
   while (*knext < r->count) {
     double tk = deco_grid_time(*knext, r->count, o->t_end, o->dt_out);
     if (tk > tb) break;
-    const double *xs = r->xnew;
+    const deco_real *xs = r->xnew;
     if (tk < tb) {
       r->type->dense(r->st, (tk - t) / h, r->xs);
       xs = r->xs;
@@ -100,7 +100,7 @@ int deco_run_adaptive(deco_run *r) {
     double hnext = htry * step_factor(err, err_prev, rejects > 0);
     err_prev = fmax(err, ERR_PREV_MIN);
     if (land && hnext < h) hnext = h;
-    double *tmp = r->x;
+    deco_real *tmp = r->x;
     r->x = r->xnew;
     r->xnew = tmp;
     t = tb;

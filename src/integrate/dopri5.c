@@ -14,11 +14,11 @@
 
 typedef struct dopri5_state {
   deco_rk rk;
-  double *xnew;
+  deco_real *xnew;
   double rtol, atol;
   /* Dense output over the last accepted step (Hairer's CONT array):
    * x(t + theta h) = r0 + theta (r1 + (1 - theta) (r2 + theta (r3 + (1 - theta) r4))). */
-  double *r[5];
+  deco_real *r[5];
 } dopri5_state;
 
 static void dopri5_free(void *p) {
@@ -40,10 +40,10 @@ static void *dopri5_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   }
   st->rtol = s->rtol;
   st->atol = s->atol;
-  st->xnew = deco_alloc(ctx, s->n, sizeof(double));
+  st->xnew = deco_alloc(ctx, s->n, sizeof(deco_real));
   int ok = st->xnew != NULL;
   for (int i = 0; ok && i < 5; i++) {
-    st->r[i] = deco_alloc(ctx, s->n, sizeof(double));
+    st->r[i] = deco_alloc(ctx, s->n, sizeof(deco_real));
     ok = st->r[i] != NULL;
   }
   if (!ok) {
@@ -53,7 +53,8 @@ static void *dopri5_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   return st;
 }
 
-static int dopri5_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const double *x) {
+static int dopri5_reset(deco_ctx *ctx, void *p, deco_field *f, double t,
+                        const deco_real *x) {
   (void)ctx;
   (void)f;
   (void)t;
@@ -64,19 +65,19 @@ static int dopri5_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const d
 }
 
 static int dopri5_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
-                       double *x) {
+                       deco_real *x) {
   (void)ctx;
   dopri5_state *st = p;
   deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
-  memcpy(x, st->xnew, st->rk.n * sizeof(double));
+  memcpy(x, st->xnew, st->rk.n * sizeof(deco_real));
   deco_rk_fsal(&st->rk);
   return DECO_OK;
 }
 
 /* Hairer's RMS norm of the local error estimate h sum e_j k_j, each component
  * scaled by atol + rtol max(|x_i|, |xnew_i|) (HNW I, II.4, eq. (4.11)). */
-static double error_norm(const dopri5_state *st, double h, const double *x,
-                         const double *xnew) {
+static double error_norm(const dopri5_state *st, double h, const deco_real *x,
+                         const deco_real *xnew) {
   const deco_tableau *tab = st->rk.tab;
   size_t n = st->rk.n;
   double sum = 0.0;
@@ -93,7 +94,7 @@ static double error_norm(const dopri5_state *st, double h, const double *x,
 }
 
 static int dopri5_try(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
-                      const double *x, double *xnew, double *err) {
+                      const deco_real *x, deco_real *xnew, double *err) {
   (void)ctx;
   dopri5_state *st = p;
   deco_rk_stages(&st->rk, f, t, h, x, xnew);
@@ -103,30 +104,31 @@ static int dopri5_try(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
   return DECO_OK;
 }
 
-static void dopri5_accept(void *p, const double *x, const double *xnew, double h) {
+static void dopri5_accept(void *p, const deco_real *x, const deco_real *xnew, double h) {
   dopri5_state *st = p;
   const deco_tableau *tab = st->rk.tab;
   size_t n = st->rk.n;
-  double *const *k = st->rk.k;
+  deco_real *const *k = st->rk.k;
+  const deco_real hr = DECO_R(h);
   for (size_t i = 0; i < n; i++) {
-    double dx = xnew[i] - x[i];
-    double bspl = h * k[0][i] - dx;
-    double dk = 0.0;
+    deco_real dx = xnew[i] - x[i];
+    deco_real bspl = hr * k[0][i] - dx;
+    deco_real dk = 0;
     for (int j = 0; j < tab->s; j++)
-      if (tab->d[j] != 0.0) dk += tab->d[j] * k[j][i];
+      if (tab->d[j] != 0.0) dk += DECO_R(tab->d[j]) * k[j][i];
     st->r[0][i] = x[i];
     st->r[1][i] = dx;
     st->r[2][i] = bspl;
-    st->r[3][i] = dx - h * k[tab->s - 1][i] - bspl;
-    st->r[4][i] = h * dk;
+    st->r[3][i] = dx - hr * k[tab->s - 1][i] - bspl;
+    st->r[4][i] = hr * dk;
   }
   /* The last stage, f(t + h, xnew), is the next step's first. */
   deco_rk_fsal(&st->rk);
 }
 
-static void dopri5_dense(const void *p, double theta, double *xout) {
+static void dopri5_dense(const void *p, double theta_, deco_real *xout) {
   const dopri5_state *st = p;
-  double th1 = 1.0 - theta;
+  const deco_real theta = DECO_R(theta_), th1 = DECO_R(1.0 - theta_);
   for (size_t i = 0; i < st->rk.n; i++)
     xout[i] = st->r[0][i] +
               theta * (st->r[1][i] +

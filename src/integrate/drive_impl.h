@@ -20,9 +20,10 @@ typedef struct deco_run {
   void *st;      /* the stepper's state */
   size_t n;
   size_t count;  /* output samples */
-  double *x;     /* the state */
-  double *xnew;  /* adaptive: the attempted state */
-  double *xs;    /* adaptive: a state from dense output */
+  deco_real *x;     /* the state */
+  deco_real *xnew;  /* adaptive: the attempted state */
+  deco_real *xs;    /* adaptive: a state from dense output */
+  double *xd;       /* single precision: the sampled state as double */
   double *u;     /* the inputs passed to sample (at least one entry) */
   double *bp;    /* breakpoints in (0, t_end) */
   size_t nb, ib; /* their count, and the next one not yet reached */
@@ -31,13 +32,23 @@ typedef struct deco_run {
 /* Sample k at time t with state x: checks that x is finite (DECO_EDIVERGE
  * naming the block otherwise), calls the user's callback with u from the
  * right, then checks the interrupt flag. */
-int deco_run_sample(deco_run *r, size_t k, double t, const double *x);
+int deco_run_sample(deco_run *r, size_t k, double t, const deco_real *x);
 /* Raise DECO_EDIVERGE for the first non-finite entry of x, at time t. */
-int deco_run_diverged(deco_run *r, const double *x, double t);
+int deco_run_diverged(deco_run *r, const deco_real *x, double t);
 /* Index of the first non-finite entry of x, or n when all are finite. */
-size_t deco_run_first_nonfinite(const deco_run *r, const double *x);
+size_t deco_run_first_nonfinite(const deco_run *r, const deco_real *x);
 /* The adaptive walk: steps chosen by the error estimate, landing on
  * breakpoints and t_end, samples from dense output (control.c). */
 int deco_run_adaptive(deco_run *r);
+
+/* deco_drive for the stepper type of that name, in this file's precision;
+ * deco_drive (double build) hands single runs to deco_drive_by_name_s. */
+int deco_drive_by_name(deco_ctx *ctx, const char *method, const deco_system *sys,
+                       const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
+                       deco_sample_fn sample, void *user, deco_drive_stats *stats);
+int deco_drive_by_name_s(deco_ctx *ctx, const char *method, const deco_system *sys,
+                         const deco_env *env, const deco_rhs *rhs,
+                         const deco_drive_opts *opts, deco_sample_fn sample, void *user,
+                         deco_drive_stats *stats);
 
 #endif

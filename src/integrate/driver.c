@@ -36,13 +36,13 @@ static size_t steps_for(double L, double h, int *exact) {
   return c < 1.0 ? 1 : (size_t)c;
 }
 
-size_t deco_run_first_nonfinite(const deco_run *r, const double *x) {
+size_t deco_run_first_nonfinite(const deco_run *r, const deco_real *x) {
   for (size_t i = 0; i < r->n; i++)
     if (!isfinite(x[i])) return i;
   return r->n;
 }
 
-int deco_run_diverged(deco_run *r, const double *x, double t) {
+int deco_run_diverged(deco_run *r, const deco_real *x, double t) {
   size_t i = deco_run_first_nonfinite(r, x);
   const char *name = NULL;
   for (int g = 0; g < deco_system_ngroups(r->sys) && !name; g++) {
@@ -82,8 +82,15 @@ static int check_signals(deco_run *r, double t, const double *x) {
   return DECO_OK;
 }
 
-int deco_run_sample(deco_run *r, size_t k, double t, const double *x) {
-  if (deco_run_first_nonfinite(r, x) < r->n) return deco_run_diverged(r, x, t);
+int deco_run_sample(deco_run *r, size_t k, double t, const deco_real *xr) {
+  if (deco_run_first_nonfinite(r, xr) < r->n) return deco_run_diverged(r, xr, t);
+#ifdef DECO_SINGLE
+  /* Samples are doubles whatever the precision (float to double is exact). */
+  for (size_t i = 0; i < r->n; i++) r->xd[i] = (double)xr[i];
+  const double *x = r->xd;
+#else
+  const double *x = xr;
+#endif
   if (r->ninputs > 0) deco_env_eval(r->env, t, DECO_SIDE_RIGHT, r->u);
   int bad = check_signals(r, t, x);
   if (bad != DECO_OK) return bad;
@@ -160,8 +167,9 @@ static int run_fixed(deco_run *r) {
 
 static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
                       const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *o) {
-  if (!type || !sys || !rhs || !rhs->apply || !o)
-    return DECO_RAISE(ctx, DECO_EINVAL, "deco_drive: missing stepper, system, rhs or options");
+  if (!type || !sys || !rhs || !rhs->DECO_RHS_APPLY || !o)
+    return DECO_RAISE(ctx, DECO_EINVAL,
+                      "deco_drive: missing stepper, system, rhs (for this precision) or options");
   if (!type->alloc || !type->free || !type->reset || !type->step)
     return DECO_RAISE(ctx, DECO_EINVAL, "stepper %s lacks a required operation", type->name);
   if ((type->flags & DECO_STEPPER_ADAPTIVE) && (!type->try_step || !type->accept || !type->dense))
@@ -194,6 +202,7 @@ static void run_clear(deco_run *r) {
   deco_free(r->x);
   deco_free(r->xnew);
   deco_free(r->xs);
+  deco_free(r->xd);
   deco_free(r->u);
   deco_free(r->bp);
 }
@@ -203,13 +212,18 @@ static int run_setup(deco_run *r) {
   int ninputs = r->ninputs;
   if (deco_field_init(ctx, &r->field, r->rhs, r->env) != DECO_OK)
     return DECO_ENOMEM;
-  r->x = deco_alloc(ctx, r->n, sizeof(double));
-  r->xnew = deco_alloc(ctx, r->n, sizeof(double));
-  r->xs = deco_alloc(ctx, r->n, sizeof(double));
+  r->x = deco_alloc(ctx, r->n, sizeof(deco_real));
+  r->xnew = deco_alloc(ctx, r->n, sizeof(deco_real));
+  r->xs = deco_alloc(ctx, r->n, sizeof(deco_real));
   r->u = deco_alloc(ctx, ninputs > 0 ? (size_t)ninputs : 1, sizeof(double));
   if (!r->x || !r->xnew || !r->xs || !r->u) return DECO_ENOMEM;
+#ifdef DECO_SINGLE
+  r->xd = deco_alloc(ctx, r->n, sizeof(double));
+  if (!r->xd) return DECO_ENOMEM;
+#endif
   const double *x0 = deco_system_x0(r->sys);
-  if (x0 && r->n) memcpy(r->x, x0, r->n * sizeof(double));
+  if (x0)
+    for (size_t i = 0; i < r->n; i++) r->x[i] = DECO_R(x0[i]);
   if (ninputs > 0) {
     int status = deco_env_breakpoints(ctx, r->env, 0.0, r->opts->t_end, &r->bp, &r->nb);
     if (status != DECO_OK) return status;
@@ -224,9 +238,9 @@ static int run_setup(deco_run *r) {
   return DECO_OK;
 }
 
-int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
-               const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
-               deco_sample_fn sample, void *user, deco_drive_stats *stats) {
+static int drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
+                 const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
+                 deco_sample_fn sample, void *user, deco_drive_stats *stats) {
   deco_drive_stats local;
   if (!stats) stats = &local;
   memset(stats, 0, sizeof *stats);
@@ -257,3 +271,28 @@ int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *
   run_clear(&r);
   return status;
 }
+
+int deco_drive_by_name(deco_ctx *ctx, const char *method, const deco_system *sys,
+                       const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
+                       deco_sample_fn sample, void *user, deco_drive_stats *stats) {
+  const deco_stepper_type *type = deco_stepper_type_lookup(method);
+  if (!type) {
+    if (stats) memset(stats, 0, sizeof *stats);
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_drive: no method %s", method ? method : "(null)");
+  }
+  return drive(ctx, type, sys, env, rhs, opts, sample, user, stats);
+}
+
+#ifndef DECO_SINGLE
+int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
+               const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
+               deco_sample_fn sample, void *user, deco_drive_stats *stats) {
+  if (type && opts && opts->precision == DECO_PRECISION_SINGLE)
+    return deco_drive_by_name_s(ctx, type->name, sys, env, rhs, opts, sample, user, stats);
+  if (opts && opts->precision != DECO_PRECISION_DOUBLE) {
+    if (stats) memset(stats, 0, sizeof *stats);
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_drive: unknown precision %d", opts->precision);
+  }
+  return drive(ctx, type, sys, env, rhs, opts, sample, user, stats);
+}
+#endif

@@ -14,11 +14,16 @@ int deco_field_init(deco_ctx *ctx, deco_field *f, const deco_rhs *rhs, const dec
   memset(f, 0, sizeof *f);
   f->rhs = rhs;
   f->env = rhs->ninputs > 0 ? env : NULL;
-  f->zero = deco_alloc(ctx, rhs->n, sizeof(double));
+  f->zero = deco_alloc(ctx, rhs->n, sizeof(deco_real));
   if (!f->zero) return DECO_ENOMEM;
   if (rhs->ninputs > 0) {
     f->u = deco_alloc(ctx, (size_t)rhs->ninputs, sizeof(double));
-    if (!f->u) {
+#ifdef DECO_SINGLE
+    f->ur = f->u ? deco_alloc(ctx, (size_t)rhs->ninputs, sizeof(deco_real)) : NULL;
+#else
+    f->ur = f->u;
+#endif
+    if (!f->ur) {
       deco_field_clear(f);
       return DECO_ENOMEM;
     }
@@ -28,9 +33,11 @@ int deco_field_init(deco_ctx *ctx, deco_field *f, const deco_rhs *rhs, const dec
 
 void deco_field_clear(deco_field *f) {
   deco_free(f->zero);
+  if ((void *)f->ur != (void *)f->u) deco_free(f->ur);
   deco_free(f->u);
   f->zero = NULL;
   f->u = NULL;
+  f->ur = NULL;
 }
 
 void deco_field_set_step(deco_field *f, double ta, double tb) {
@@ -38,8 +45,10 @@ void deco_field_set_step(deco_field *f, double ta, double tb) {
   f->tb = tb;
 }
 
-/* u(tau) for the current step into f->u; returns the array to pass on. */
-static const double *inputs_at(deco_field *f, double tau) {
+/* u(tau) for the current step, in the kernel's type; returns the array to
+ * pass on.  A single-precision run rounds the signals' values to float here,
+ * once per evaluation: the signals themselves are always computed in double. */
+static const deco_real *inputs_at(deco_field *f, double tau) {
   if (!f->u) return NULL;
   int side = DECO_SIDE_RIGHT;
   if (tau >= f->tb) {
@@ -49,17 +58,20 @@ static const double *inputs_at(deco_field *f, double tau) {
     tau = f->ta;
   }
   deco_env_eval(f->env, tau, side, f->u);
-  return f->u;
+#ifdef DECO_SINGLE
+  for (int j = 0; j < f->rhs->ninputs; j++) f->ur[j] = DECO_R(f->u[j]);
+#endif
+  return f->ur;
 }
 
-void deco_field_eval(deco_field *f, double tau, const double *x, double *dx) {
-  const double *u = inputs_at(f, tau);
-  f->rhs->apply(f->rhs->self, x, u, dx);
+void deco_field_eval(deco_field *f, double tau, const deco_real *x, deco_real *dx) {
+  const deco_real *u = inputs_at(f, tau);
+  f->rhs->DECO_RHS_APPLY(f->rhs->self, x, u, dx);
   f->evals++;
 }
 
-void deco_field_forcing(deco_field *f, double tau, double *bu) {
-  const double *u = inputs_at(f, tau);
-  f->rhs->apply(f->rhs->self, f->zero, u, bu);
+void deco_field_forcing(deco_field *f, double tau, deco_real *bu) {
+  const deco_real *u = inputs_at(f, tau);
+  f->rhs->DECO_RHS_APPLY(f->rhs->self, f->zero, u, bu);
   f->evals++;
 }

@@ -23,8 +23,8 @@ typedef struct implicit_state {
   deco_hcache cache;
   double theta;
   size_t n;
-  double *f0; /* A x0 + B u(t0+) */
-  double *bu; /* B u(t1-) */
+  deco_real *f0; /* A x0 + B u(t0+) */
+  deco_real *bu; /* B u(t1-) */
 } implicit_state;
 
 static void implicit_free(void *p) {
@@ -55,8 +55,8 @@ static void *implicit_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   deco_hcache_init(&st->cache, nslots, s->h);
   deco_csr A = deco_system_A(s->sys);
   st->ls = ops->alloc(ctx, &A, nslots);
-  st->f0 = deco_alloc(ctx, s->n, sizeof(double));
-  st->bu = deco_alloc(ctx, s->n, sizeof(double));
+  st->f0 = deco_alloc(ctx, s->n, sizeof(deco_real));
+  st->bu = deco_alloc(ctx, s->n, sizeof(deco_real));
   if (!st->ls || !st->f0 || !st->bu) {
     implicit_free(st);
     return NULL;
@@ -64,7 +64,8 @@ static void *implicit_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   return st;
 }
 
-static int implicit_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const double *x) {
+static int implicit_reset(deco_ctx *ctx, void *p, deco_field *f, double t,
+                          const deco_real *x) {
   (void)ctx;
   (void)p;
   (void)f;
@@ -74,7 +75,7 @@ static int implicit_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const
 }
 
 static int implicit_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
-                         double *x) {
+                         deco_real *x) {
   implicit_state *st = p;
   int fresh = 0;
   int slot = deco_hcache_find(&st->cache, h, &fresh);
@@ -85,9 +86,9 @@ static int implicit_step(deco_ctx *ctx, void *p, deco_field *f, double t, double
       return status;
     }
   }
-  double w0 = (1.0 - st->theta) * h, w1 = st->theta * h;
+  const deco_real w0 = DECO_R((1.0 - st->theta) * h), w1 = DECO_R(st->theta * h);
   deco_field_forcing(f, t + h, st->bu);
-  if (w0 != 0.0) {
+  if (w0 != 0) {
     deco_field_eval(f, t, x, st->f0);
     for (size_t i = 0; i < st->n; i++) x[i] = x[i] + w0 * st->f0[i] + w1 * st->bu[i];
   } else {

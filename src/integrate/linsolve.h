@@ -5,6 +5,8 @@
 #ifndef DECOSIM_LINSOLVE_H
 #define DECOSIM_LINSOLVE_H
 
+#include "integrate/real.h"
+
 #include <stddef.h>
 #include "decosim/core.h"
 #include "decosim/model.h"
@@ -22,7 +24,7 @@ typedef struct deco_linsolve_ops {
   /* Factor I - c A into slot; DECO_ELAPACK when singular.  Does not allocate. */
   int (*factor)(deco_ctx *ctx, void *self, int slot, double c);
   /* b := (I - c A)^{-1} b with the slot's factorisation.  Does not allocate. */
-  void (*solve)(void *self, int slot, double *b);
+  void (*solve)(void *self, int slot, deco_real *b);
 } deco_linsolve_ops;
 
 extern const deco_linsolve_ops deco_linsolve_dense;

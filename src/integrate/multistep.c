@@ -19,8 +19,8 @@ typedef struct multistep_state {
   int k;      /* steps of the method */
   int run;    /* equally spaced derivatives held, newest in f[0] */
   double hprev;
-  double *f[3];
-  double *xnew;
+  deco_real *f[3];
+  deco_real *xnew;
 } multistep_state;
 
 static const double ab_beta[2][3] = {
@@ -47,8 +47,8 @@ static void *multistep_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   }
   st->k = (int)type->param;
   int ok = 1;
-  for (int i = 0; ok && i < st->k; i++) ok = (st->f[i] = deco_alloc(ctx, s->n, sizeof(double))) != NULL;
-  if (ok) ok = (st->xnew = deco_alloc(ctx, s->n, sizeof(double))) != NULL;
+  for (int i = 0; ok && i < st->k; i++) ok = (st->f[i] = deco_alloc(ctx, s->n, sizeof(deco_real))) != NULL;
+  if (ok) ok = (st->xnew = deco_alloc(ctx, s->n, sizeof(deco_real))) != NULL;
   if (!ok) {
     multistep_free(st);
     return NULL;
@@ -56,7 +56,8 @@ static void *multistep_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   return st;
 }
 
-static int multistep_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const double *x) {
+static int multistep_reset(deco_ctx *ctx, void *p, deco_field *f, double t,
+                           const deco_real *x) {
   (void)ctx;
   (void)f;
   (void)t;
@@ -68,30 +69,32 @@ static int multistep_reset(deco_ctx *ctx, void *p, deco_field *f, double t, cons
 }
 
 static int multistep_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
-                          double *x) {
+                          deco_real *x) {
   (void)ctx;
   multistep_state *st = p;
   size_t n = st->rk.n;
   if (h != st->hprev) st->run = 0;
   st->hprev = h;
   /* Rotate the history so that f[0] receives f_n. */
-  double *oldest = st->f[st->k - 1];
+  deco_real *oldest = st->f[st->k - 1];
   for (int i = st->k - 1; i > 0; i--) st->f[i] = st->f[i - 1];
   st->f[0] = oldest;
   deco_field_eval(f, t, x, st->f[0]);
   if (st->run < st->k) st->run++;
   if (st->run < st->k) {
-    memcpy(st->rk.k[0], st->f[0], n * sizeof(double));
+    memcpy(st->rk.k[0], st->f[0], n * sizeof(deco_real));
     st->rk.k1_valid = 1;
     deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
-    memcpy(x, st->xnew, n * sizeof(double));
+    memcpy(x, st->xnew, n * sizeof(deco_real));
     return DECO_OK;
   }
-  const double *beta = ab_beta[st->k - 2];
+  const double *beta_ = ab_beta[st->k - 2];
+  const deco_real beta[3] = {DECO_R(beta_[0]), DECO_R(beta_[1]), DECO_R(beta_[2])};
+  const deco_real hr = DECO_R(h);
   for (size_t i = 0; i < n; i++) {
-    double acc = beta[0] * st->f[0][i];
+    deco_real acc = beta[0] * st->f[0][i];
     for (int j = 1; j < st->k; j++) acc += beta[j] * st->f[j][i];
-    x[i] = x[i] + h * acc;
+    x[i] = x[i] + hr * acc;
   }
   return DECO_OK;
 }

@@ -1,5 +1,6 @@
 /* The stepper types, known at compile time and chosen by name at run time
- * (libsoundio's backend list, applied to integration methods). */
+ * (libsoundio's backend list, applied to integration methods).  Compiled
+ * once per precision (real.h): each build lists its own ops tables. */
 #include "integrate/stepper_impl.h"
 
 #include <string.h>

@@ -16,13 +16,13 @@ int deco_rk_init(deco_ctx *ctx, deco_rk *rk, const deco_tableau *tab, size_t n) 
   rk->tab = tab;
   rk->n = n;
   for (int i = 0; i < tab->s; i++) {
-    rk->k[i] = deco_alloc(ctx, n, sizeof(double));
+    rk->k[i] = deco_alloc(ctx, n, sizeof(deco_real));
     if (!rk->k[i]) {
       deco_rk_clear(rk);
       return DECO_ENOMEM;
     }
   }
-  rk->arg = deco_alloc(ctx, n, sizeof(double));
+  rk->arg = deco_alloc(ctx, n, sizeof(deco_real));
   if (!rk->arg) {
     deco_rk_clear(rk);
     return DECO_ENOMEM;
@@ -40,36 +40,37 @@ void deco_rk_clear(deco_rk *rk) {
 }
 
 /* out = x + h sum_j w[j] k[j] over the nonzero w[j], j < m. */
-static void combine(const deco_rk *rk, const double *x, double h, const double *w, int m,
-                    double *out) {
+static void combine(const deco_rk *rk, const deco_real *x, double h, const double *w, int m,
+                    deco_real *out) {
   size_t n = rk->n;
   int first = 1;
   for (int j = 0; j < m; j++) {
     if (w[j] == 0.0) continue;
-    const double *kj = rk->k[j];
+    const deco_real *kj = rk->k[j], wj = DECO_R(w[j]);
     if (first) {
-      for (size_t e = 0; e < n; e++) out[e] = w[j] * kj[e];
+      for (size_t e = 0; e < n; e++) out[e] = wj * kj[e];
       first = 0;
     } else {
-      for (size_t e = 0; e < n; e++) out[e] += w[j] * kj[e];
+      for (size_t e = 0; e < n; e++) out[e] += wj * kj[e];
     }
   }
   if (first) {
-    memcpy(out, x, n * sizeof(double));
+    memcpy(out, x, n * sizeof(deco_real));
     return;
   }
-  for (size_t e = 0; e < n; e++) out[e] = x[e] + h * out[e];
+  const deco_real hr = DECO_R(h);
+  for (size_t e = 0; e < n; e++) out[e] = x[e] + hr * out[e];
 }
 
-void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const double *x,
-                    double *xnew) {
+void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const deco_real *x,
+                    deco_real *xnew) {
   const deco_tableau *tab = rk->tab;
   int s = tab->s;
   if (!rk->k1_valid) deco_field_eval(f, t + tab->c[0] * h, x, rk->k[0]);
   rk->k1_valid = 0;
   for (int i = 1; i < s; i++) {
     /* An FSAL tableau's last stage argument is the new state itself. */
-    double *arg = (tab->fsal && i == s - 1) ? xnew : rk->arg;
+    deco_real *arg = (tab->fsal && i == s - 1) ? xnew : rk->arg;
     combine(rk, x, h, tab->a + (size_t)i * (size_t)s, i, arg);
     deco_field_eval(f, t + tab->c[i] * h, arg, rk->k[i]);
   }
@@ -79,7 +80,7 @@ void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const double
 void deco_rk_fsal(deco_rk *rk) {
   int s = rk->tab->s;
   if (!rk->tab->fsal) return;
-  double *tmp = rk->k[0];
+  deco_real *tmp = rk->k[0];
   rk->k[0] = rk->k[s - 1];
   rk->k[s - 1] = tmp;
   rk->k1_valid = 1;
@@ -89,7 +90,7 @@ void deco_rk_fsal(deco_rk *rk) {
 
 typedef struct explicit_state {
   deco_rk rk;
-  double *xnew;
+  deco_real *xnew;
 } explicit_state;
 
 static void explicit_free(void *p) {
@@ -108,7 +109,7 @@ static void *explicit_alloc(deco_ctx *ctx, const deco_stepper_type *type,
     deco_free(st);
     return NULL;
   }
-  st->xnew = deco_alloc(ctx, s->n, sizeof(double));
+  st->xnew = deco_alloc(ctx, s->n, sizeof(deco_real));
   if (!st->xnew) {
     explicit_free(st);
     return NULL;
@@ -116,7 +117,8 @@ static void *explicit_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   return st;
 }
 
-static int explicit_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const double *x) {
+static int explicit_reset(deco_ctx *ctx, void *p, deco_field *f, double t,
+                          const deco_real *x) {
   (void)ctx;
   (void)f;
   (void)t;
@@ -127,11 +129,11 @@ static int explicit_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const
 }
 
 static int explicit_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
-                         double *x) {
+                         deco_real *x) {
   (void)ctx;
   explicit_state *st = p;
   deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
-  memcpy(x, st->xnew, st->rk.n * sizeof(double));
+  memcpy(x, st->xnew, st->rk.n * sizeof(deco_real));
   deco_rk_fsal(&st->rk);
   return DECO_OK;
 }

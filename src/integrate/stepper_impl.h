@@ -4,6 +4,8 @@
 #ifndef DECOSIM_STEPPER_IMPL_H
 #define DECOSIM_STEPPER_IMPL_H
 
+#include "integrate/real.h"
+
 #include <stddef.h>
 #include "decosim/core.h"
 #include "decosim/integrate.h"
@@ -16,11 +18,13 @@
  * tau >= tb is clamped to tb and takes u from the LEFT; every other stage time
  * takes u from the RIGHT (so a stage at ta sees the value after a breakpoint
  * at ta).  u is NULL when the system has no inputs. */
+typedef struct deco_field deco_field;
 struct deco_field {
   const deco_rhs *rhs;
   const deco_env *env;
-  double *u;    /* ninputs entries, or NULL */
-  double *zero; /* n zeros: the state argument of a forcing-only product */
+  double *u;       /* ninputs entries, or NULL: the signals' values */
+  deco_real *ur;   /* the same in the kernel's type (an alias of u in double) */
+  deco_real *zero; /* n zeros: the state argument of a forcing-only product */
   double ta, tb;
   long evals;   /* rhs products made */
 };
@@ -31,6 +35,11 @@ int deco_field_init(deco_ctx *ctx, deco_field *f, const deco_rhs *rhs, const dec
 void deco_field_clear(deco_field *f);
 /* The step the next evaluations belong to. */
 void deco_field_set_step(deco_field *f, double ta, double tb);
+/* dx = A x + B u(tau) with u from the side inside the current step.  Does
+ * not allocate. */
+void deco_field_eval(deco_field *f, double tau, const deco_real *x, deco_real *dx);
+/* bu = B u(tau) (the forcing alone), for implicit and exact steppers. */
+void deco_field_forcing(deco_field *f, double tau, deco_real *bu);
 
 /* ---- Butcher tableaux (const data, tableau.c) ---- */
 
@@ -88,12 +97,12 @@ struct deco_stepper_type {
   double param;            /* implicit: theta; multistep: steps k */
   void *(*alloc)(deco_ctx *ctx, const deco_stepper_type *type, const deco_stepper_setup *s);
   void (*free)(void *st);
-  int (*reset)(deco_ctx *ctx, void *st, deco_field *f, double t, const double *x);
-  int (*step)(deco_ctx *ctx, void *st, deco_field *f, double t, double h, double *x);
+  int (*reset)(deco_ctx *ctx, void *st, deco_field *f, double t, const deco_real *x);
+  int (*step)(deco_ctx *ctx, void *st, deco_field *f, double t, double h, deco_real *x);
   int (*try_step)(deco_ctx *ctx, void *st, deco_field *f, double t, double h,
-                  const double *x, double *xnew, double *err);
-  void (*accept)(void *st, const double *x, const double *xnew, double h);
-  void (*dense)(const void *st, double theta, double *xout);
+                  const deco_real *x, deco_real *xnew, double *err);
+  void (*accept)(void *st, const deco_real *x, const deco_real *xnew, double h);
+  void (*dense)(const void *st, double theta, deco_real *xout);
 };
 
 extern const deco_stepper_type deco_stepper_euler;
@@ -114,8 +123,8 @@ extern const deco_stepper_type deco_stepper_exact;
 typedef struct deco_rk {
   const deco_tableau *tab;
   size_t n;
-  double *k[DECO_RK_MAX_STAGES];
-  double *arg;
+  deco_real *k[DECO_RK_MAX_STAGES];
+  deco_real *arg;
   int k1_valid;
 } deco_rk;
 
@@ -125,8 +134,8 @@ void deco_rk_clear(deco_rk *rk);
 /* All stages of one step of size h from (t, x); xnew (distinct from x) gets
  * x + h sum b_j k_j.  For an FSAL tableau k[s-1] = f(t + h, xnew).  Does not
  * allocate. */
-void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const double *x,
-                    double *xnew);
+void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const deco_real *x,
+                    deco_real *xnew);
 /* After an accepted step of an FSAL tableau: the last stage becomes the next
  * step's first. */
 void deco_rk_fsal(deco_rk *rk);

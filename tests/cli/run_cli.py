@@ -56,7 +56,8 @@ simulate t_end = 1
 
 RUN_FIELDS = ["model", "method", "h", "t_end", "dt_out", "precision", "backend", "workers",
               "coupling", "reference", "outputs", "steps", "rejected", "wall_s"]
-OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error"]
+OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error",
+                 "roundoff_error", "roundoff_share"]
 
 
 def check(name, cond, detail=""):
@@ -149,7 +150,7 @@ def test_later_features(r, lag):
     rc, out, err = r.run("run", lag, "--backend", "openmp")
     check("--backend openmp refused naming the capability", is_usage_error(rc, out, err) and
           "--backend openmp is not available yet: this build runs serial only" in err, err)
-    later = [["--backend", "mpi"], ["--precision", "single"], ["--coupling", "jacobi"],
+    later = [["--backend", "mpi"], ["--coupling", "jacobi"],
              ["--threads", "4"], ["--coupling-step", "0.1"], ["--plot", "x.png"],
              ["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--realtime"],
              ["--overrun", "skip"], ["--workers", "4"]]

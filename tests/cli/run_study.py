@@ -51,7 +51,8 @@ def run_error(decosim, model, method, h):
 
 def test_study_aircraft(decosim, src):
     model = os.path.join(src, "examples", "aircraft.deco")
-    rc, out, err = run(decosim, "study", model, "--json", "-", "--quiet")
+    rc, out, err = run(decosim, "study", model, "--json", "-", "--quiet", "--precision",
+                       "double")
     check("study aircraft exits 0", rc == 0, err)
     d = json.loads(out)
     check("study JSON has target 0.002", d["target"] == 0.002, str(d.get("target")))
@@ -86,14 +87,12 @@ def test_study_aircraft(decosim, src):
 def test_study_options(decosim, src):
     model = os.path.join(src, "examples", "aircraft.deco")
     rc, out, err = run(decosim, "study", model, "--methods", "rk4,euler", "--target", "1e-6",
+                       "--precision", "double",
                        "--json", "-", "--quiet")
     d = json.loads(out) if rc == 0 else {}
     check("--methods picks the methods in order",
           rc == 0 and [m["method"] for m in d["methods"]] == ["rk4", "euler"], err)
     check("--target is the JSON target", rc == 0 and d["target"] == 1e-6)
-    rc, out, err = run(decosim, "study", model, "--precision", "single")
-    check("--precision single refused", rc == 2 and "single" in err and
-          "double precision only" in err, err)
     rc, out, err = run(decosim, "study", model, "--methods", "exact")
     check("--methods exact refused", rc == 2 and "reference" in err, err)
     rc, out, err = run(decosim, "study", model, "--step", "0.1")

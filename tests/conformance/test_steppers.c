@@ -200,12 +200,15 @@ static int on_sample(void *user, size_t k, double t, const double *x, const doub
   return DECO_OK;
 }
 
+/* The precision the runs below use (tests of single precision set it). */
+static int g_precision = DECO_PRECISION_DOUBLE;
+
 /* The largest state error over the output grid of [0, t_end] with dt_out. */
 static double run_error(problem *p, const char *method, double h, double t_end, double dt_out,
                         void (*exact)(double, double, double *), double t0, double *maxabs) {
   const deco_stepper_type *type = deco_stepper_type_lookup(method);
   assert_non_null(type);
-  deco_drive_opts o = {t_end, dt_out, h, 1e-8, 1e-10, 1, NULL};
+  deco_drive_opts o = {t_end, dt_out, h, 1e-8, 1e-10, 1, NULL, g_precision};
   measure m = {exact, t0, deco_system_nstates(p->sys), 0.0, 0.0};
   deco_drive_stats stats;
   int status = deco_drive(p->ctx, type, p->sys, p->env, &p->rhs.rhs, &o, on_sample, &m, &stats);
@@ -273,6 +276,75 @@ static void test_order_delayed(void **state) {
     assert_true(fabs(r - nearbyint(r)) > 0.1);
   }
   check_orders(0.35);
+}
+
+/* Observed orders in single precision (DESIGN section 5: both precisions
+ * from one source).  The steps are coarser than in double, so that the
+ * truncation error at the finest step (about 1e-4 or more) stays far above
+ * float's round-off (the unit roundoff is 6e-8, and a few hundred steps
+ * accumulate 1e-6); the oscillator is sampled every 0.8 so that no step is
+ * cut by the grid.  The finest error must also be clearly above double's
+ * round-off but the run must really be float: each method's error at its
+ * finest step is compared with the same run in double, and for a
+ * high-order method (where truncation is smallest) the two must differ by
+ * more than double's round-off could explain. */
+typedef struct single_case {
+  const char *name;
+  int order;
+  double h;   /* the coarsest step; dt_out / h is a power of 2 */
+  double tol; /* on each observed order */
+  int ratios; /* observed orders checked: 2, or 1 for dopri5 (below) */
+} single_case;
+
+static void test_order_single(void **state) {
+  (void)state;
+  /* dopri5's asymptotic range on this oscillator starts near h = 0.1, where
+   * its error (1.7e-7) is already float's round-off: only the first halving
+   * of its coarsest steps is above it, and that one is still pre-asymptotic
+   * (5.4 in double as in single), hence the wider tolerance. */
+  static const single_case sc[] = {
+      {"euler", 1, 0.0125, 0.15, 2}, {"backward-euler", 1, 0.0125, 0.15, 2},
+      {"trapezoid", 2, 0.1, 0.15, 2}, {"heun", 2, 0.1, 0.15, 2},
+      {"rk4", 4, 0.2, 0.15, 2},       {"ab2", 2, 0.05, 0.15, 2},
+      {"ab3", 3, 0.1, 0.15, 2},       {"dopri5", 5, 0.4, 0.5, 1},
+  };
+  for (size_t c = 0; c < sizeof sc / sizeof sc[0]; c++) {
+    problem p = {deco_ctx_alloc(), NULL, NULL, {{0}, {0}, {0}}};
+    problem_make(&p, 2, osc_A, osc_B, osc_x0, deco_signal_step(p.ctx, 1.0, 0.0));
+    double e[3], ed;
+    g_precision = DECO_PRECISION_SINGLE;
+    for (int i = 0; i < 3; i++)
+      e[i] = run_error(&p, sc[c].name, sc[c].h / (double)(1 << i), 8.0, 0.8, osc_exact, 0.0,
+                       NULL);
+    g_precision = DECO_PRECISION_DOUBLE;
+    ed = run_error(&p, sc[c].name, sc[c].h / 4.0, 8.0, 0.8, osc_exact, 0.0, NULL);
+    double p1 = log2(e[0] / e[1]), p2 = log2(e[1] / e[2]);
+    print_message("single %-15s errors %.3e %.3e %.3e (double %.3e)  orders %.3f %.3f\n",
+                  sc[c].name, e[0], e[1], e[2], ed, p1, p2);
+    assert_close(p1, (double)sc[c].order, 0.0, sc[c].tol);
+    if (sc[c].ratios > 1) assert_close(p2, (double)sc[c].order, 0.0, sc[c].tol);
+    /* Float arithmetic, not double rounded at the end: the finest run
+     * differs from the same run in double by more than double's round-off. */
+    assert_true(fabs(e[2] - ed) > 1e-9);
+    problem_free(&p);
+    deco_ctx_free(p.ctx);
+  }
+}
+
+/* exact in single: e^{M h} rounded to float, products in float; the error
+ * is float round-off (above 1e-8, below 1e-5 of the state) and does not
+ * depend on the step the way truncation would. */
+static void test_exact_single(void **state) {
+  (void)state;
+  problem p = {deco_ctx_alloc(), NULL, NULL, {{0}, {0}, {0}}};
+  problem_make(&p, 2, osc_A, osc_B, osc_x0, deco_signal_step(p.ctx, 1.0, 0.35));
+  g_precision = DECO_PRECISION_SINGLE;
+  double e = run_error(&p, "exact", 0.1, 4.0, 0.2, osc_exact, 0.35, NULL);
+  g_precision = DECO_PRECISION_DOUBLE;
+  print_message("single exact error %.3e\n", e);
+  assert_true(e > 1e-9 && e < 1e-5);
+  problem_free(&p);
+  deco_ctx_free(p.ctx);
 }
 
 /* x' = u with a step at 0.35: a piecewise constant derivative that every
@@ -365,6 +437,8 @@ int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_order_smooth),
       cmocka_unit_test(test_order_delayed),
+      cmocka_unit_test(test_order_single),
+      cmocka_unit_test(test_exact_single),
       cmocka_unit_test(test_breakpoint_side),
       cmocka_unit_test(test_signal_kinds),
       cmocka_unit_test(test_stiff),

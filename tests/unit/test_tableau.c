@@ -193,7 +193,7 @@ static void lin_apply(void *self, const double *x, const double *u, double *dx) 
 static double dense_error(double h, double theta, double *at0, double *at1, double *x1) {
   deco_ctx *ctx = deco_ctx_alloc();
   double lambda = -1.3;
-  deco_rhs rhs = {&lambda, 1, 0, lin_apply};
+  deco_rhs rhs = {&lambda, 1, 0, lin_apply, NULL};
   deco_field f;
   assert_int_equal(deco_field_init(ctx, &f, &rhs, NULL), DECO_OK);
   deco_stepper_setup setup = {NULL, NULL, 1, h, 1e-6, 1e-9};
