@@ -48,4 +48,6 @@ FLAGS="$(sed -n 's/^CMAKE_C_FLAGS_RELEASE:STRING=//p' "$BUILD/CMakeCache.txt") -
   --hand-o2 "$WORK/peers/bin/hand_O2" --hand-o3n "$WORK/peers/bin/hand_O3n" \
   --source "$ROOT" --work "$WORK" --refs "$WORK/peers/ref" \
   --sizes "$(printf '%s' "$SIZES" | tr -s ' ' ',')" --reps "$REPS" --flags "$FLAGS" --out "$OUT"
+"$PY" "$ROOT/bench/target.py" --decosim "$BUILD/decosim" --n 100000 --reps "$REPS" \
+  --work "$WORK" --peers "$PEERS" --out "${OUT%.md}-target.md"
 echo "bench/run.sh: table written to $OUT"
