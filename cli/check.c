@@ -4,8 +4,11 @@
  * the stability they give, the zeros and poles of each transfer function, the
  * largest stable step of each method, the DC gain from each input to each
  * output, and the step metrics of each output driven by step inputs over
- * [0, t_end].  A model above the dense limit gets everything but the poles
- * and the stable steps (an iterative eigensolver is a later issue).
+ * [0, t_end].  Above the dense limit the poles are the extreme ones (largest
+ * magnitude and rightmost) by ARPACK (deco_analysis_poles_extreme), and the
+ * stability and the stable steps are estimated from them: a pole that is
+ * neither may limit a method's step more (the chain benchmark: rk4's limit is
+ * set by the fast pole nearest the axis, 1 % below the estimate).
  *
  * Loading follows run.c (same errors, same exit status: 2 for bad input);
  * a failure of the analysis itself (memory, LAPACK) exits 1. */
@@ -24,6 +27,8 @@
 
 #define MAX_METHODS 16
 #define POLES_SHOWN 40
+/* Extreme poles asked of ARPACK per set (largest magnitude, rightmost). */
+#define EXTREME_NEV 8
 
 /* The zeros and poles of one tf or zpk block. */
 typedef struct block_roots {
@@ -38,8 +43,11 @@ typedef struct check_state {
   deco_system *sys;
   size_t n;
   int p, m;
-  int dense;        /* the poles were computed */
-  deco_root *poles; /* n */
+  int dense;        /* the poles are all of them, by LAPACK */
+  int extreme;      /* the poles are the extreme ones, by ARPACK */
+  int complete;     /* ARPACK converged fully (1 for dense) */
+  deco_root *poles; /* npoles: n (dense) or at most 2 EXTREME_NEV + 2 */
+  size_t npoles;
   int stability;
   int nmethods;
   const deco_stepper_type *const *methods;
@@ -112,18 +120,29 @@ static int analyse_poles(check_state *c) {
   c->methods = deco_stepper_types(&c->nmethods);
   if (c->nmethods > MAX_METHODS)
     c->nmethods = MAX_METHODS;
-  if (c->n > DECO_DENSE_MAX)
-    return DECO_OK;
-  c->poles = deco_alloc(c->ctx, c->n + 1, sizeof *c->poles);
-  if (!c->poles)
-    return DECO_ENOMEM;
-  int rc = deco_analysis_poles(c->ctx, c->sys, c->poles);
-  if (rc != DECO_OK)
-    return rc;
-  c->dense = 1;
-  c->stability = deco_analysis_stability(c->poles, c->n);
+  int rc;
+  if (c->n > DECO_DENSE_MAX) {
+    c->poles = deco_alloc(c->ctx, 2 * EXTREME_NEV + 2, sizeof *c->poles);
+    if (!c->poles)
+      return DECO_ENOMEM;
+    rc = deco_analysis_poles_extreme(c->ctx, c->sys, EXTREME_NEV, c->poles, &c->npoles,
+                                     &c->complete);
+    if (rc != DECO_OK)
+      return rc;
+    c->extreme = 1;
+  } else {
+    c->poles = deco_alloc(c->ctx, c->n + 1, sizeof *c->poles);
+    if (!c->poles)
+      return DECO_ENOMEM;
+    rc = deco_analysis_poles(c->ctx, c->sys, c->poles);
+    if (rc != DECO_OK)
+      return rc;
+    c->dense = c->complete = 1;
+    c->npoles = c->n;
+  }
+  c->stability = deco_analysis_stability(c->poles, c->npoles);
   for (int k = 0; k < c->nmethods; k++) {
-    rc = deco_stepper_type_stable_step(c->ctx, c->methods[k], c->poles, c->n, &c->steps[k]);
+    rc = deco_stepper_type_stable_step(c->ctx, c->methods[k], c->poles, c->npoles, &c->steps[k]);
     if (rc == DECO_EUNSUPPORTED)
       c->steps[k] = NAN;
     else if (rc != DECO_OK)
@@ -240,16 +259,19 @@ static void print_roots(FILE *out, const deco_root *r, size_t n, size_t limit, c
 static void print_poles(FILE *out, const check_state *c) {
   fprintf(out, "model      %s\n", c->o->model);
   fprintf(out, "states     %zu\n", c->n);
-  if (!c->dense) {
-    fprintf(out,
-            "poles      skipped: %zu states is above the dense limit of %d (an iterative\n"
-            "           eigensolver, ARPACK, is not installed yet)\n",
-            c->n, DECO_DENSE_MAX);
-    return;
+  if (c->extreme) {
+    if (c->npoles)
+      fprintf(out, "stability  %s (from the rightmost poles found)\n",
+              deco_analysis_stability_name(c->stability));
+    else
+      fputs("stability  unknown (no extreme pole converged)\n", out);
+    fprintf(out, "poles      (extreme, by ARPACK: %zu of %zu%s)\n           ", c->npoles, c->n,
+            c->complete ? "" : "; not fully converged, accurate to a few digits");
+  } else {
+    fprintf(out, "stability  %s\n", deco_analysis_stability_name(c->stability));
+    fputs("poles      ", out);
   }
-  fprintf(out, "stability  %s\n", deco_analysis_stability_name(c->stability));
-  fputs("poles      ", out);
-  print_roots(out, c->poles, c->n, POLES_SHOWN, "\n           ");
+  print_roots(out, c->poles, c->npoles, POLES_SHOWN, "\n           ");
   fputc('\n', out);
 }
 
@@ -268,9 +290,11 @@ static void print_blocks(FILE *out, const check_state *c) {
 }
 
 static void print_steps(FILE *out, const check_state *c) {
-  if (!c->dense)
+  if (c->extreme && !c->npoles)
     return;
-  fputs("\nlargest stable step\n", out);
+  fputs(c->extreme ? "\nlargest stable step (estimated from the extreme poles)\n"
+                   : "\nlargest stable step\n",
+        out);
   for (int k = 0; k < c->nmethods; k++) {
     double h = c->steps[k];
     const char *name = deco_stepper_type_name(c->methods[k]);
@@ -394,7 +418,7 @@ static json_t *blocks_array(const check_state *c, int *ok) {
 }
 
 static json_t *steps_object(const check_state *c, int *ok) {
-  if (!c->dense)
+  if (c->extreme && !c->npoles)
     return json_null();
   json_t *o = json_object();
   if (!o)
@@ -450,10 +474,13 @@ static json_t *check_object(const check_state *c) {
   int ok = o != NULL;
   if (!ok)
     return NULL;
-  put(o, "poles", c->dense ? roots_array(c->poles, c->n, &ok) : json_null(), &ok);
-  put(o, "stability",
-      c->dense ? json_string(deco_analysis_stability_name(c->stability)) : json_null(), &ok);
-  put(o, "stable", c->dense ? json_boolean(c->stability == DECO_STABLE) : json_null(), &ok);
+  int known = c->dense || c->npoles > 0;
+  put(o, "poles", roots_array(c->poles, c->npoles, &ok), &ok);
+  put(o, "poles_complete", json_boolean(c->complete), &ok);
+  put(o, "poles_method", json_string(c->dense ? "dense" : "arpack"), &ok);
+  put(o, "stability", known ? json_string(deco_analysis_stability_name(c->stability)) : json_null(),
+      &ok);
+  put(o, "stable", known ? json_boolean(c->stability == DECO_STABLE) : json_null(), &ok);
   put(o, "blocks", blocks_array(c, &ok), &ok);
   put(o, "stable_step", steps_object(c, &ok), &ok);
   put(o, "outputs", outputs_array(c, &ok), &ok);

@@ -19,6 +19,8 @@
 #include <string.h>
 #include <sys/stat.h>
 
+#include "decosim/analysis.h"
+#include "decosim/integrate.h"
 #include "decosim/lang.h"
 #include "decosim/observe.h"
 
@@ -36,6 +38,9 @@ typedef struct run_state {
   int target_met;
   deco_study_entry choice; /* what the search found */
   int auto_method;         /* the method was chosen too */
+  int large;               /* above the dense limit: planned from the extreme poles */
+  double rho;              /* large: the spectral radius the taylor step came from */
+  int rho_bound;           /* large: rho is the row-sum bound, not from the poles */
 } run_state;
 
 /* The SIGINT flag the run polls (through deco_settings.interrupt). */
@@ -175,21 +180,55 @@ static int target_refused(const char *why) {
   return cli_usage_error("--target: %s", why);
 }
 
+/* A model above the dense limit has no exact reference to search against:
+ * method auto (or taylor) takes the taylor plan from the extreme poles
+ * (deco_plan_taylor), and the run's estimate says whether it met the
+ * target.  The fixed-step methods' search needs the exact reference. */
+static int choose_large(run_state *r) {
+  deco_settings *s = &r->m.settings;
+  if (strcmp(s->reference, "exact") == 0 || strcmp(s->reference, "none") == 0)
+    return target_refused("above the dense limit a target is checked against the estimate: "
+                          "use reference = estimate or the default");
+  if (!r->auto_method && strcmp(s->method, "taylor") != 0)
+    return target_refused("above the dense limit the step is chosen for method auto or taylor "
+                          "only (the search of the other methods needs the exact reference)");
+  double h = 0.0, rtol = 0.0;
+  if (deco_plan_taylor(r->ctx, r->sys, s->t_end, s->target, &h, &rtol, &r->rho,
+                       &r->rho_bound) != DECO_OK)
+    return report(r, 0, 1);
+  r->large = 1;
+  deco_study_entry *e = &r->choice;
+  memset(e, 0, sizeof *e);
+  snprintf(e->method, sizeof e->method, "taylor");
+  e->found = 1;
+  e->step_for_target = h;
+  e->rtol_for_target = rtol;
+  snprintf(s->method, sizeof s->method, "taylor");
+  s->h = h;
+  s->rtol = rtol;
+  return CLI_OK;
+}
+
 /* Replaces method auto and h by the search's choice. */
 static int choose_step(run_state *r) {
   deco_settings *s = &r->m.settings;
   if (!((s->given >> DECO_KEY_TARGET) & 1u)) return CLI_OK;
   r->has_target = 1;
+  if (strcmp(s->method, "exact") == 0)
+    return target_refused("method exact is the exact solution itself: it has no step to choose");
+  r->auto_method = strcmp(s->method, "auto") == 0;
+  size_t dim = deco_system_nstates(r->sys) + (size_t)deco_env_exo_dim(r->m.env);
+  if (dim > DECO_DENSE_MAX) return choose_large(r);
   if (strcmp(s->reference, "none") == 0 || strcmp(s->reference, "estimate") == 0)
     return target_refused("a target needs the exact reference (reference = exact or the "
                           "default), not an estimate or none");
-  if (strcmp(s->method, "exact") == 0)
-    return target_refused("method exact is the exact solution itself: it has no step to choose");
   deco_study *st = deco_study_alloc(r->ctx, r->sys, r->m.env, s);
   if (!st) return report(r, 0, 0);
-  r->auto_method = strcmp(s->method, "auto") == 0;
-  int rc = r->auto_method
-               ? deco_study_choose(r->ctx, st, s->target, &r->choice)
+  deco_study_set_precision(st, strcmp(s->precision, "single") == 0 ? DECO_PRECISION_SINGLE
+                                                                    : DECO_PRECISION_DOUBLE);
+  int rc = r->auto_method ? deco_study_choose(r->ctx, st, s->target, &r->choice)
+           : strcmp(s->method, "taylor") == 0
+               ? deco_study_taylor(r->ctx, st, s->target, &r->choice)
                : deco_study_method(r->ctx, st, s->method, s->target, DECO_STUDY_TO_TARGET,
                                    &r->choice);
   deco_study_free(st);
@@ -203,6 +242,7 @@ static int choose_step(run_state *r) {
   }
   snprintf(s->method, sizeof s->method, "%s", e->method);
   s->h = e->found ? e->step_for_target : e->best_h;
+  if (isfinite(e->rtol_for_target)) s->rtol = e->rtol_for_target;
   s->fixed_step = 1; /* dopri5 runs its tableau at the chosen step */
   if (!e->found)
     fprintf(stderr,
@@ -234,12 +274,23 @@ static double worst_error(const deco_result *res) {
 static void print_target(FILE *out, const run_state *r) {
   const deco_settings *s = &r->m.settings;
   const deco_study_entry *e = &r->choice;
-  fprintf(out, "\ntarget     %g: %s (max rel error %.3g, worst output)\n", s->target,
-          r->target_met ? "met" : "MISSED", worst_error(r->result));
-  fprintf(out, "chosen     %s%s, h = dt_out/%ld%s, from %d search runs\n", e->method,
-          r->auto_method ? " (method auto: fewest right-hand-side evaluations)" : "",
-          e->found ? e->m_for_target : (long)nearbyint(s->dt_out / s->h),
-          e->found && e->limited_by_dt_out ? " (the step is limited by dt_out)" : "", e->nruns);
+  fprintf(out, "\ntarget     %g: %s (max rel error %.3g, worst output%s)\n", s->target,
+          r->target_met ? "met" : "MISSED", worst_error(r->result),
+          r->large ? ", estimated" : "");
+  const char *why = r->auto_method ? " (method auto: fewest right-hand-side evaluations)" : "";
+  if (r->large)
+    fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius %g%s), rtol %g\n",
+            r->auto_method ? " (method auto, above the dense limit)" : "", s->h, r->rho,
+            r->rho_bound ? ", a row-sum bound" : " from the extreme poles", s->rtol);
+  else if (isfinite(e->rtol_for_target))
+    fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius), rtol %g, from %d search "
+                 "runs\n",
+            why, s->h, s->rtol, e->nruns);
+  else
+    fprintf(out, "chosen     %s%s, h = dt_out/%ld%s, from %d search runs\n", e->method, why,
+            e->found ? e->m_for_target : (long)nearbyint(s->dt_out / s->h),
+            e->found && e->limited_by_dt_out ? " (the step is limited by dt_out)" : "",
+            e->nruns);
 }
 
 /* Names the partial files a failed run leaves. */

@@ -145,6 +145,48 @@ int deco_analysis_dc_gain(deco_ctx *ctx, const deco_system *sys, double *G, int 
  * ...); NULL for DECO_DC_OK. */
 const char *deco_analysis_dc_note_text(int note);
 
+/* ---- Extreme poles of large systems (arpack.c) ----
+ *
+ * For systems above DECO_DENSE_MAX (DESIGN section 5): the eigenvalues of A
+ * at the edge of the spectrum, by the implicitly restarted Arnoldi method of
+ * ARPACK-NG (dnaupd), matrix-free with A's CSR product.  Not thread-safe:
+ * ARPACK keeps its state in Fortran SAVE variables (no state is kept here). */
+
+/* Extreme poles of sys (any size; meant for n > DECO_DENSE_MAX): up to nev
+ * eigenvalues of largest magnitude and up to nev of largest real part of A,
+ * by implicitly restarted Arnoldi (a run "LM" on A, then "LR" on A + sigma I,
+ * sigma twice the largest |Ritz value| of the first run, so that both
+ * stopping tests are relative to the spectral scale), merged with duplicates removed
+ * (a conjugate pair is two entries; a pair that straddles the count of nev is
+ * kept whole), in deco_analysis_eig's canonical order.  out has room for
+ * 2 * nev + 2 entries (caller's storage); *nout gets the count.
+ * Only converged Ritz values are returned: those whose Ritz estimate (the
+ * residual ||A x - theta x|| of the unit Ritz vector) is at most 1e-3 times
+ * the spectral scale; each such value is an exact eigenvalue of a matrix
+ * within that distance of A, so the spectral radius and the rightmost real
+ * part come out to a few digits even in a heavily clustered spectrum.
+ * *complete = 1 when both runs met ARPACK's own tolerance (1e-10 relative)
+ * for all nev values (then well separated eigenvalues are accurate to about
+ * 1e-10 times their condition number); 0 means fewer values, or values only
+ * to the looser test.  Basis size ncv = sqrt(2.5e9 / (100 n)) within
+ * [20, 40], and at least 2 nev + 1 (40 up to 15 600 states, 20 from 62 500).
+ * Bounded work: at most maxiter = 2.5e9 / (n ncv^2) restarts per run, clamped
+ * to [8, 300] (a restart costs about 4 n ncv^2 flops and ncv - nev products
+ * with A): on the chain benchmark (bench/gen_chain.py), where ARPACK's own
+ * tolerance is never met, about 1 s per run at N = 1000 (4000 states, 300
+ * restarts of 40 vectors) and 1.5 to 2 s at N = 1e5 (400 000 states, 15
+ * restarts of 20 vectors), nev = 8, on one busy core.
+ * Systems with n < 2 ncv states use the dense eigenvalues instead
+ * (deco_analysis_poles), all exact, *complete = 1; A = 0 gives min(nev, n)
+ * poles at 0, *complete = 1.
+ * Deterministic: ARPACK starts from a fixed pseudo-random vector.
+ * Allocates inside the call (about (ncv + 5) n doubles; freed before return).
+ * Errors: DECO_EINVAL (nev outside 1 .. 100000, NULL arguments),
+ * DECO_ENOMEM, DECO_ELAPACK (ARPACK error code in the message), DECO_EVALUE
+ * (non-finite A). */
+int deco_analysis_poles_extreme(deco_ctx *ctx, const deco_system *sys, int nev, deco_root *out,
+                                size_t *nout, int *complete);
+
 /* ---- Step information (stepinfo.c) ----
  *
  * DESIGN section 4's step metrics of each output over [0, t_end], from the

@@ -104,6 +104,9 @@ deco_loc deco_ctx_warning_loc(const deco_ctx *ctx, int i);
 const char *deco_ctx_warning_message(const deco_ctx *ctx, int i);
 /* Forget the error, its notes and the warnings. */
 void deco_ctx_clear(deco_ctx *ctx);
+/* Forget the error and its notes, keeping the warnings (a failure the
+ * caller has handled). */
+void deco_ctx_forget_error(deco_ctx *ctx);
 
 /* Allocation.  deco_alloc returns zeroed memory for n elements of size bytes,
  * checks n*size for overflow, and raises DECO_ENOMEM (returning NULL) on

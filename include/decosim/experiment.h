@@ -145,7 +145,8 @@ typedef struct deco_study_entry {
   double target;
   int found;             /* 1: a step meeting the target was found and run */
   double step_for_target; /* dt_out / m_for_target when found, else NaN */
-  long m_for_target;
+  long m_for_target;     /* 0 for taylor, whose step is not on the grid */
+  double rtol_for_target; /* taylor: the truncation tolerance chosen; else NaN */
   double error_at_step;  /* its error (from the run) */
   long rhs_evals_at_step; /* its cost: stages x steps (field evaluations) */
   int limited_by_dt_out; /* found with m = 1: the step may be larger than dt_out */
@@ -183,8 +184,25 @@ void deco_study_set_precision(deco_study *st, int precision);
 int deco_study_method(deco_ctx *ctx, deco_study *st, const char *method, double target,
                       int mode, deco_study_entry *e);
 
+/* taylor for a target: the step DECO_TAYLOR_RHO_H / rho (rho the largest
+ * |pole|; at most t_end), the tolerance target / 10, tightened by 100 up to
+ * three times while the run misses the target.  Fills e (m_for_target 0,
+ * rtol_for_target the tolerance).  Errors as deco_study_method. */
+int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_entry *e);
+
+/* The taylor plan for a model too large for the study (no exact
+ * reference): h = DECO_TAYLOR_RHO_H / rho with rho the spectral radius from
+ * the extreme poles (deco_analysis_poles_extreme; the largest absolute row
+ * sum of A, an upper bound, if they cannot be had), at most t_end, and
+ * rtol = target / 10.  *rho gets the radius used and *bound whether it is
+ * the row-sum bound.  The run's step-halving-style estimate (taylor at a
+ * tolerance 1000 times tighter) then says whether the target was met.
+ * Errors: DECO_EINVAL, DECO_ENOMEM. */
+int deco_plan_taylor(deco_ctx *ctx, const deco_system *sys, double t_end, double target,
+                     double *h, double *rtol, double *rho, int *bound);
+
 /* Method auto: studies every fixed-step method to the target (mode
- * DECO_STUDY_TO_TARGET) and fills e with the cheapest one that meets it
+ * DECO_STUDY_TO_TARGET), and taylor (deco_study_taylor), and fills e with the cheapest one that meets it
  * (fewest right-hand-side evaluations at its step; ties: the earlier method
  * in deco_study_methods' order).  When none meets it, e is the method whose
  * best error is smallest, with found = 0.  e->nruns counts the runs of every

@@ -33,6 +33,15 @@ typedef struct deco_rhs {
   /* The same products in single precision (float data, float sums), for
    * runs with precision single; NULL when the environment has none. */
   void (*apply_single)(void *self, const float *x, const float *u, float *dx);
+  /* Optional, fused for the taylor method (one pass over the rows instead
+   * of two): v_i = s (A y + B u)_i, ynext_i = v_i, acc_i += v_i, and
+   * norms[0] = max |ynext_i|, norms[1] = max |acc_i| (NaN propagates).  The
+   * same operations in the same order as apply followed by that loop, so the
+   * bits do not depend on whether it is given.  NULL: not fused. */
+  void (*taylor_term)(void *self, const double *y, const double *u, double s, double *ynext,
+                      double *acc, double *norms);
+  void (*taylor_term_single)(void *self, const float *y, const float *u, float s, float *ynext,
+                             float *acc, float *norms);
 } deco_rhs;
 
 /* The precision of a run's state and arithmetic (DESIGN section 5): both
@@ -49,17 +58,20 @@ enum deco_stepper_flags {
   DECO_STEPPER_IMPLICIT = 1u << 1,  /* needs a factorisation of I - c h A */
   DECO_STEPPER_MULTISTEP = 1u << 2, /* keeps a history; restarts with rk4 */
   DECO_STEPPER_ADAPTIVE = 1u << 3,  /* embedded error estimate and dense output */
-  DECO_STEPPER_EXACT = 1u << 4      /* e^{M h} of model plus exosystems */
+  DECO_STEPPER_EXACT = 1u << 4,     /* e^{M h} of model plus exosystems */
+  DECO_STEPPER_FREE = 1u << 5       /* steps not cut by the output grid: samples
+                                     * between step ends from its dense output */
 };
 
 /* Lookup by name ("euler", "backward-euler", "trapezoid", "heun", "rk4",
- * "ab2", "ab3", "dopri5", "exact"); NULL when unknown. */
+ * "ab2", "ab3", "dopri5", "exact", "taylor"); NULL when unknown. */
 const deco_stepper_type *deco_stepper_type_lookup(const char *name);
 /* All types, in the order above; *n gets the count. */
 const deco_stepper_type *const *deco_stepper_types(int *n);
 const char *deco_stepper_type_name(const deco_stepper_type *t);
 /* The classical order (1 euler, backward-euler; 2 trapezoid, heun, ab2;
- * 3 ab3; 4 rk4; 5 dopri5); 0 for exact, which has no truncation error. */
+ * 3 ab3; 4 rk4; 5 dopri5); 0 for exact, which has no truncation error, and
+ * for taylor, whose truncation is set by its tolerance, not by h. */
 int deco_stepper_type_order(const deco_stepper_type *t);
 unsigned deco_stepper_type_flags(const deco_stepper_type *t);
 /* For explicit RK types: the Butcher tableau (s stages; a s-by-s row-major,
@@ -67,6 +79,14 @@ unsigned deco_stepper_type_flags(const deco_stepper_type *t);
  * derives stability functions from it. */
 int deco_stepper_type_tableau(const deco_stepper_type *t, int *s, const double **a,
                               const double **b, const double **c);
+
+/* The step a taylor run takes for a spectral radius rho: DECO_TAYLOR_RHO_H /
+ * rho.  There the terms of the series grow to about e^8 / sqrt(16 pi), 400
+ * times the result, before they decay (under 3 digits lost to
+ * cancellation), and a step costs about 25 to 45 products; both larger and
+ * smaller steps cost more products per unit of time on the benchmark chain
+ * (docs/performance.md). */
+#define DECO_TAYLOR_RHO_H 8.0
 
 /* ---- The driver ---- */
 
@@ -80,6 +100,19 @@ typedef struct deco_drive_opts {
    * NULL: never.  Borrowed. */
   volatile sig_atomic_t *interrupt;
   int precision; /* enum deco_precision (0: double) */
+  /* Steppers with DECO_STEPPER_FREE (taylor): when not NULL, samples between
+   * step ends come to this callback as outputs only (cx = C x at t_k; the
+   * callback adds D u), which costs O(outputs) instead of O(states) a
+   * sample; samples at step ends still come to the state callback. */
+  int (*sample_outputs)(void *user, size_t k, double t, const double *cx, const double *u);
+  /* Fixed-step methods (not exact): steps of h are not cut by the output
+   * grid (only by breakpoints and t_end), and the samples between step ends
+   * come from the cubic Hermite interpolant of the states and derivatives at
+   * the two ends (Hairer, Norsett & Wanner, Solving ODEs I, II.6: third
+   * order, an O(h^4) error like rk4's own).  The derivative at a step's end
+   * is the next step's first stage, so explicit Runge-Kutta methods pay no
+   * extra evaluation (the others one a step). */
+  int free_steps;
 } deco_drive_opts;
 
 typedef struct deco_drive_stats {

@@ -118,11 +118,15 @@ const char *deco_ctx_warning_message(const deco_ctx *ctx, int i) {
 }
 
 void deco_ctx_clear(deco_ctx *ctx) {
+  deco_ctx_forget_error(ctx);
+  ctx->nwarnings = 0;
+}
+
+void deco_ctx_forget_error(deco_ctx *ctx) {
   ctx->status = DECO_OK;
   ctx->err.msg[0] = '\0';
   ctx->err.file[0] = '\0';
   ctx->nnotes = 0;
-  ctx->nwarnings = 0;
 }
 
 void deco_ctx_fail_after(deco_ctx *ctx, long n) {

@@ -12,12 +12,14 @@ typedef struct serial {
 
 #define CSR_REAL double
 #define CSR_NAME apply
+#define CSR_TERM taylor_term
 #define CSR_AV A.val
 #define CSR_BV B.val
 #include "csr_kernel.h"
 
 #define CSR_REAL float
 #define CSR_NAME apply_single
+#define CSR_TERM taylor_term_single
 #define CSR_AV avf
 #define CSR_BV bvf
 #include "csr_kernel.h"
@@ -54,6 +56,8 @@ static void *serial_alloc(deco_ctx *ctx, const deco_system *sys) {
     return NULL;
   }
   s->rhs.apply_single = apply_single;
+  s->rhs.taylor_term = taylor_term;
+  s->rhs.taylor_term_single = taylor_term_single;
   return s;
 }
 static const deco_rhs *serial_rhs(const void *self) { return &((const serial *)self)->rhs; }

@@ -133,13 +133,9 @@ static int check_growth(run *r, double t, const double *x) {
                     deco_system_group_name(r->sys, worst), t, lim);
 }
 
-static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
-  run *r = user;
-  if (r->gpeak) {
-    int rc = check_growth(r, t, x);
-    if (rc) return rc;
-  }
-  outputs(r, x, u);
+/* Sample k (its outputs in r->y): to the sinks, against the reference and
+ * the double run, and kept when asked. */
+static int take(run *r, size_t k, double t) {
   for (int s = 0; s < r->nsinks; s++) {
     int rc = deco_sink_write(r->ctx, r->sinks[s], t, r->y);
     if (rc) return rc;
@@ -162,6 +158,30 @@ static int on_sample(void *user, size_t k, double t, const double *x, const doub
   if (r->keep) memcpy(r->keep + k * (size_t)r->p, r->y, (size_t)r->p * sizeof(double));
   memcpy(r->last, r->y, (size_t)r->p * sizeof(double));
   return DECO_OK;
+}
+
+static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
+  run *r = user;
+  if (r->gpeak) {
+    int rc = check_growth(r, t, x);
+    if (rc) return rc;
+  }
+  outputs(r, x, u);
+  return take(r, k, t);
+}
+
+/* A sample between the steps of a free-stepping method: cx = C x(t) from
+ * its dense output (the growth test needs states: it is made at the step
+ * ends, which are samples with states). */
+static int on_sample_outputs(void *user, size_t k, double t, const double *cx,
+                             const double *u) {
+  run *r = user;
+  for (int i = 0; i < r->p; i++) {
+    double acc = cx[i];
+    for (size_t j = r->D.rowptr[i]; j < r->D.rowptr[i + 1]; j++) acc += r->D.val[j] * u[r->D.col[j]];
+    r->y[i] = acc;
+  }
+  return take(r, k, t);
 }
 
 void deco_result_free(deco_result *r) {
@@ -206,6 +226,7 @@ static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *e
   o.fixed_step = s->fixed_step;
   o.interrupt = s->interrupt;
   o.precision = precision;
+  if (deco_stepper_type_flags(type) & DECO_STEPPER_FREE) o.sample_outputs = on_sample_outputs;
   return deco_drive(ctx, type, sys, env, deco_backend_rhs(backend), &o, on_sample, r, stats);
 }
 
@@ -267,7 +288,15 @@ static int choose_reference(deco_ctx *ctx, const deco_system *sys, const deco_en
 static int estimate_reference(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                               const deco_settings *s, const deco_stepper_type *type,
                               const deco_backend *backend, run *r) {
-  int adaptive = (deco_stepper_type_flags(type) & DECO_STEPPER_ADAPTIVE) && !s->fixed_step;
+  unsigned fl = deco_stepper_type_flags(type);
+  if (fl & DECO_STEPPER_FREE) {
+    /* taylor: the same steps with a tolerance 1000 times tighter, whose
+     * truncation is negligible beside the run's. */
+    r->ref_scale = 1.0;
+    return kept_run(ctx, sys, env, s, type, s->h, s->rtol * 1e-3, s->atol, backend, r,
+                    (double *)r->yref);
+  }
+  int adaptive = (fl & DECO_STEPPER_ADAPTIVE) && !s->fixed_step;
   int rc = kept_run(ctx, sys, env, s, type, adaptive ? s->h : 0.5 * s->h,
                     adaptive ? s->rtol / 32.0 : s->rtol, adaptive ? s->atol / 32.0 : s->atol,
                     backend, r, (double *)r->yref);
@@ -483,6 +512,43 @@ fail:
   deco_backend_free(backend);
   deco_result_free(res);
   return NULL;
+}
+
+int deco_plan_taylor(deco_ctx *ctx, const deco_system *sys, double t_end, double target,
+                     double *h, double *rtol, double *rho, int *bound) {
+  if (!sys || !h || !rtol || !rho || !bound || !(t_end > 0.0) || !(target > 0.0))
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_plan_taylor: bad arguments");
+  enum { NEV = 6 };
+  deco_root ev[2 * NEV + 2];
+  size_t nev = 0;
+  int complete = 0;
+  double r = 0.0;
+  *bound = 0;
+  if (deco_analysis_poles_extreme(ctx, sys, NEV, ev, &nev, &complete) == DECO_OK && nev > 0) {
+    for (size_t i = 0; i < nev; i++) r = fmax(r, hypot(ev[i].re, ev[i].im));
+  } else {
+    /* The largest absolute row sum of A bounds every |eigenvalue|. */
+    int status = deco_ctx_status(ctx);
+    if (status == DECO_ENOMEM) return status;
+    if (status != DECO_OK) {
+      deco_ctx_warn(ctx, DECO_NOLOC,
+                    "the extreme poles could not be computed (%s): the taylor step comes from "
+                    "the largest row sum of A, a bound on the spectral radius",
+                    deco_ctx_message(ctx));
+      deco_ctx_forget_error(ctx);
+    }
+    deco_csr A = deco_system_A(sys);
+    for (int i = 0; i < A.rows; i++) {
+      double sum = 0.0;
+      for (size_t k = A.rowptr[i]; k < A.rowptr[i + 1]; k++) sum += fabs(A.val[k]);
+      r = fmax(r, sum);
+    }
+    *bound = 1;
+  }
+  *rho = r;
+  *h = r > 0.0 ? fmin(DECO_TAYLOR_RHO_H / r, t_end) : t_end;
+  *rtol = 0.1 * target;
+  return DECO_OK;
 }
 
 const char *deco_result_method(const deco_result *r) { return r->method; }

@@ -167,16 +167,17 @@ static int on_sample(void *user, size_t k, double t, const double *x, const doub
   return DECO_OK;
 }
 
-/* One run at h = dt_out / m: *err gets the worst relative error over the
- * outputs, NaN when the run diverged (which is not a failure here). */
-static int run_once(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, long m,
-                    double *err, long *evals) {
+/* One run of type at step h (rtol for taylor, ignored at fixed steps):
+ * *err gets the worst relative error over the outputs, NaN when the run
+ * diverged (which is not a failure here). */
+static int run_at(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, double h,
+                  double rtol, double *err, long *evals) {
   deco_drive_opts o;
   memset(&o, 0, sizeof o);
   o.t_end = st->t_end;
   o.dt_out = st->dt_out;
-  o.h = st->dt_out / (double)m;
-  o.rtol = 1e-6;
+  o.h = h;
+  o.rtol = rtol;
   o.atol = 1e-9;
   o.fixed_step = 1;
   o.interrupt = st->interrupt;
@@ -197,6 +198,12 @@ static int run_once(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type
     if (st->peak[i] > 0.0 && st->err[i] / st->peak[i] > worst) worst = st->err[i] / st->peak[i];
   *err = worst;
   return DECO_OK;
+}
+
+/* One run at h = dt_out / m. */
+static int run_once(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, long m,
+                    double *err, long *evals) {
+  return run_at(ctx, st, type, st->dt_out / (double)m, 1e-6, err, evals);
 }
 
 /* The first m of the sweep: from the largest stable step (or t_end / 10 when
@@ -345,7 +352,12 @@ int deco_study_method(deco_ctx *ctx, deco_study *st, const char *method, double 
   const deco_stepper_type *type = deco_stepper_type_lookup(method);
   memset(e, 0, sizeof *e);
   e->order = e->step_for_target = e->error_at_step = e->best_h = e->best_error = NAN;
+  e->rtol_for_target = NAN;
   if (!type) return DECO_RAISE(ctx, DECO_EINVAL, "unknown method '%s'", method);
+  if (deco_stepper_type_flags(type) & DECO_STEPPER_FREE)
+    return DECO_RAISE(ctx, DECO_EINVAL,
+                      "method %s has no step error to study: its tolerance sets its error",
+                      method);
   if (deco_stepper_type_flags(type) & DECO_STEPPER_EXACT)
     return DECO_RAISE(ctx, DECO_EINVAL, "method %s is the reference: it has no step error",
                       method);
@@ -367,11 +379,52 @@ void deco_study_set_precision(deco_study *st, int precision) {
                                                      : DECO_PRECISION_DOUBLE;
 }
 
+int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_entry *e) {
+  memset(e, 0, sizeof *e);
+  e->order = e->step_for_target = e->error_at_step = e->best_h = e->best_error = NAN;
+  e->rtol_for_target = NAN;
+  if (!(target > 0.0) || !isfinite(target))
+    return DECO_RAISE(ctx, DECO_EINVAL, "the target must be a positive number (got %g)", target);
+  snprintf(e->method, sizeof e->method, "taylor");
+  e->precision = st->precision;
+  e->target = target;
+  e->stable_step = INFINITY;
+  double rho = 0.0;
+  for (size_t i = 0; i < st->n; i++) rho = fmax(rho, hypot(st->poles[i].re, st->poles[i].im));
+  double h = rho > 0.0 ? fmin(DECO_TAYLOR_RHO_H / rho, st->t_end) : st->t_end;
+  double rtol = 0.1 * target;
+  for (int k = 0; k < 4; k++, rtol *= 0.01) {
+    double err = NAN;
+    long evals = 0;
+    int rc = run_at(ctx, st, deco_stepper_type_lookup("taylor"), h, rtol, &err, &evals);
+    if (rc != DECO_OK) return rc;
+    e->nruns++;
+    deco_study_point *pt = &e->points[e->npoints++];
+    pt->h = h;
+    pt->m = 0;
+    pt->max_rel_error = err;
+    pt->rhs_evals = evals;
+    if (isfinite(err) && (!isfinite(e->best_error) || err < e->best_error)) {
+      e->best_error = err;
+      e->best_h = h;
+    }
+    if (isfinite(err) && err <= target) {
+      e->found = 1;
+      e->step_for_target = h;
+      e->rtol_for_target = rtol;
+      e->error_at_step = err;
+      e->rhs_evals_at_step = evals;
+      break;
+    }
+  }
+  return DECO_OK;
+}
+
 int deco_study_methods(const char **names, int max) {
   int n = 0, count = 0;
   const deco_stepper_type *const *all = deco_stepper_types(&n);
   for (int i = 0; i < n && count < max; i++)
-    if (!(deco_stepper_type_flags(all[i]) & DECO_STEPPER_EXACT))
+    if (!(deco_stepper_type_flags(all[i]) & (DECO_STEPPER_EXACT | DECO_STEPPER_FREE)))
       names[count++] = deco_stepper_type_name(all[i]);
   return count;
 }
@@ -393,6 +446,11 @@ int deco_study_choose(deco_ctx *ctx, deco_study *st, double target, deco_study_e
     if (better) *e = cur;
     have = 1;
   }
+  /* taylor too: its cost is its products, like the others' evaluations. */
+  int rc = deco_study_taylor(ctx, st, target, &cur);
+  if (rc != DECO_OK) return rc;
+  runs += cur.nruns;
+  if (cur.found && (!e->found || cur.rhs_evals_at_step < e->rhs_evals_at_step)) *e = cur;
   if (!have) return DECO_RAISE(ctx, DECO_EINVAL, "no method to choose from");
   e->nruns = runs;
   return DECO_OK;

@@ -138,4 +138,4 @@ static void dopri5_dense(const void *p, double theta_, deco_real *xout) {
 const deco_stepper_type deco_stepper_dopri5 = {
     "dopri5", 5, DECO_STEPPER_EXPLICIT | DECO_STEPPER_ADAPTIVE, &deco_tableau_dopri5, 0.0,
     dopri5_alloc, dopri5_free, dopri5_reset, dopri5_step, dopri5_try, dopri5_accept,
-    dopri5_dense};
+    dopri5_dense, NULL, NULL};

@@ -165,6 +165,75 @@ static int run_fixed(deco_run *r) {
   return status;
 }
 
+/* An output-only sample (FREE steppers between step ends): cx = C x(t). */
+static int sample_outputs(deco_run *r, size_t k, double t, const double *cx) {
+  int p = deco_system_noutputs(r->sys);
+  for (int i = 0; i < p; i++)
+    if (!isfinite(cx[i]))
+      return DECO_RAISE(r->ctx, DECO_EDIVERGE, "output %s is not finite at t = %.9g",
+                        deco_system_output_name(r->sys, i), t);
+  if (r->ninputs > 0) deco_env_eval(r->env, t, DECO_SIDE_RIGHT, r->u);
+  int status = r->opts->sample_outputs(r->user, k, t, cx, r->u);
+  if (status < 0) return status;
+  if (r->opts->interrupt && *r->opts->interrupt)
+    return DECO_RAISE(r->ctx, DECO_EINTERRUPT, "interrupted at t = %.9g", t);
+  return DECO_OK;
+}
+
+/* After a step [t, tn]: the output times in (t, tn) from the stepper's dense
+ * output (outputs only when the caller takes them), and tn itself, if it is
+ * an output time, from the state. */
+static int sample_free(deco_run *r, size_t *knext, double t, double tn) {
+  const deco_drive_opts *o = r->opts;
+  while (*knext < r->count) {
+    double tk = deco_grid_time(*knext, r->count, o->t_end, o->dt_out);
+    if (tk > tn) break;
+    int status;
+    if (tk == tn) {
+      status = deco_run_sample(r, *knext, tk, r->x);
+    } else if (o->sample_outputs) {
+      r->type->dense_outputs(r->st, (tk - t) / (tn - t), r->cx);
+      status = sample_outputs(r, *knext, tk, r->cx);
+    } else {
+      r->type->dense(r->st, (tk - t) / (tn - t), r->xs);
+      status = deco_run_sample(r, *knext, tk, r->xs);
+    }
+    if (status != DECO_OK) return status;
+    (*knext)++;
+  }
+  return DECO_OK;
+}
+
+/* The free walk (DECO_STEPPER_FREE): each stretch between stops (the
+ * breakpoints and t_end) is cut into m = ceil(L / h) equal steps (an integer
+ * ratio within 1e-9 taken as it is) ending at a + j L / m, the last exactly
+ * at the stop; output times inside a step come from dense output. */
+static int run_free(deco_run *r) {
+  const deco_drive_opts *o = r->opts;
+  size_t knext = 1;
+  double a = 0.0;
+  r->stats->h_used = o->h;
+  int status = reset(r, 0.0);
+  if (status == DECO_OK) status = deco_run_sample(r, 0, 0.0, r->x);
+  for (size_t ib = 0; status == DECO_OK && ib <= r->nb; ib++) {
+    double b = ib < r->nb ? r->bp[ib] : o->t_end;
+    if (!(b > a)) continue;
+    size_t m = steps_for(b - a, o->h, NULL);
+    double hh = (b - a) / (double)m, t = a;
+    for (size_t j = 1; status == DECO_OK && j <= m; j++) {
+      double tn = j == m ? b : a + (double)j * hh;
+      deco_field_set_step(&r->field, t, tn);
+      status = r->type->step(r->ctx, r->st, &r->field, t, tn - t, r->x);
+      r->stats->steps++;
+      if (status == DECO_OK) status = sample_free(r, &knext, t, tn);
+      t = tn;
+    }
+    if (status == DECO_OK && ib < r->nb) status = reset(r, b);
+    a = b;
+  }
+  return status;
+}
+
 static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
                       const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *o) {
   if (!type || !sys || !rhs || !rhs->DECO_RHS_APPLY || !o)
@@ -174,6 +243,8 @@ static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_s
     return DECO_RAISE(ctx, DECO_EINVAL, "stepper %s lacks a required operation", type->name);
   if ((type->flags & DECO_STEPPER_ADAPTIVE) && (!type->try_step || !type->accept || !type->dense))
     return DECO_RAISE(ctx, DECO_EINVAL, "adaptive stepper %s lacks an operation", type->name);
+  if ((type->flags & DECO_STEPPER_FREE) && (!type->dense || !type->dense_outputs))
+    return DECO_RAISE(ctx, DECO_EINVAL, "stepper %s lacks dense output", type->name);
   if (!(o->t_end > 0.0 && isfinite(o->t_end)))
     return DECO_RAISE(ctx, DECO_EINVAL, "t_end must be positive and finite, not %g", o->t_end);
   if (!(o->dt_out > 0.0 && isfinite(o->dt_out)))
@@ -203,6 +274,7 @@ static void run_clear(deco_run *r) {
   deco_free(r->xnew);
   deco_free(r->xs);
   deco_free(r->xd);
+  deco_free(r->cx);
   deco_free(r->u);
   deco_free(r->bp);
 }
@@ -216,7 +288,9 @@ static int run_setup(deco_run *r) {
   r->xnew = deco_alloc(ctx, r->n, sizeof(deco_real));
   r->xs = deco_alloc(ctx, r->n, sizeof(deco_real));
   r->u = deco_alloc(ctx, ninputs > 0 ? (size_t)ninputs : 1, sizeof(double));
-  if (!r->x || !r->xnew || !r->xs || !r->u) return DECO_ENOMEM;
+  int p = deco_system_noutputs(r->sys);
+  r->cx = deco_alloc(ctx, p > 0 ? (size_t)p : 1, sizeof(double));
+  if (!r->x || !r->xnew || !r->xs || !r->u || !r->cx) return DECO_ENOMEM;
 #ifdef DECO_SINGLE
   r->xd = deco_alloc(ctx, r->n, sizeof(double));
   if (!r->xd) return DECO_ENOMEM;
@@ -228,8 +302,9 @@ static int run_setup(deco_run *r) {
     int status = deco_env_breakpoints(ctx, r->env, 0.0, r->opts->t_end, &r->bp, &r->nb);
     if (status != DECO_OK) return status;
   }
-  deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol};
-  if (!(r->type->flags & DECO_STEPPER_ADAPTIVE) || r->opts->fixed_step) {
+  deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol,
+                          r->opts->sample_outputs == NULL};
+  if (!(r->type->flags & (DECO_STEPPER_ADAPTIVE | DECO_STEPPER_FREE)) || r->opts->fixed_step) {
     int exact = 0;
     s.h = r->opts->dt_out / (double)steps_for(r->opts->dt_out, r->opts->h, &exact);
   }
@@ -264,6 +339,8 @@ static int drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system
   if (status == DECO_OK) {
     if ((type->flags & DECO_STEPPER_ADAPTIVE) && !opts->fixed_step)
       status = deco_run_adaptive(&r);
+    else if (type->flags & DECO_STEPPER_FREE)
+      status = run_free(&r);
     else
       status = run_fixed(&r);
   }

@@ -118,4 +118,4 @@ static int exact_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
 
 const deco_stepper_type deco_stepper_exact = {
     "exact", 0, DECO_STEPPER_EXACT, NULL, 0.0, exact_alloc, exact_free, exact_reset,
-    exact_step, NULL, NULL, NULL};
+    exact_step, NULL, NULL, NULL, NULL, NULL};

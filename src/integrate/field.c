@@ -75,3 +75,29 @@ void deco_field_forcing(deco_field *f, double tau, deco_real *bu) {
   f->rhs->DECO_RHS_APPLY(f->rhs->self, f->zero, u, bu);
   f->evals++;
 }
+
+void deco_field_apply(deco_field *f, const deco_real *x, const deco_real *u, deco_real *dx) {
+  f->rhs->DECO_RHS_APPLY(f->rhs->self, x, u, dx);
+  f->evals++;
+}
+
+void deco_field_taylor_term(deco_field *f, const deco_real *y, const deco_real *u, deco_real s,
+                            deco_real *ynext, deco_real *acc, deco_real *norms) {
+  f->evals++;
+  if (f->rhs->DECO_RHS_TAYLOR) {
+    f->rhs->DECO_RHS_TAYLOR(f->rhs->self, y, u, s, ynext, acc, norms);
+    return;
+  }
+  f->rhs->DECO_RHS_APPLY(f->rhs->self, y, u, ynext);
+  deco_real ymax = 0, amax = 0;
+  for (size_t i = 0; i < f->rhs->n; i++) {
+    deco_real v = s * ynext[i], a = acc[i] + v;
+    ynext[i] = v;
+    acc[i] = a;
+    deco_real va = v < 0 ? -v : v, aa = a < 0 ? -a : a;
+    if (!(va <= ymax)) ymax = va;
+    if (!(aa <= amax)) amax = aa;
+  }
+  norms[0] = ymax;
+  norms[1] = amax;
+}

@@ -100,7 +100,7 @@ static int implicit_step(deco_ctx *ctx, void *p, deco_field *f, double t, double
 
 const deco_stepper_type deco_stepper_backward_euler = {
     "backward-euler", 1, DECO_STEPPER_IMPLICIT, NULL, 1.0, implicit_alloc, implicit_free,
-    implicit_reset, implicit_step, NULL, NULL, NULL};
+    implicit_reset, implicit_step, NULL, NULL, NULL, NULL, NULL};
 const deco_stepper_type deco_stepper_trapezoid = {
     "trapezoid", 2, DECO_STEPPER_IMPLICIT, NULL, 0.5, implicit_alloc, implicit_free,
-    implicit_reset, implicit_step, NULL, NULL, NULL};
+    implicit_reset, implicit_step, NULL, NULL, NULL, NULL, NULL};

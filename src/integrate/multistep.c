@@ -101,7 +101,7 @@ static int multistep_step(deco_ctx *ctx, void *p, deco_field *f, double t, doubl
 
 const deco_stepper_type deco_stepper_ab2 = {
     "ab2", 2, DECO_STEPPER_MULTISTEP, NULL, 2.0, multistep_alloc, multistep_free,
-    multistep_reset, multistep_step, NULL, NULL, NULL};
+    multistep_reset, multistep_step, NULL, NULL, NULL, NULL, NULL};
 const deco_stepper_type deco_stepper_ab3 = {
     "ab3", 3, DECO_STEPPER_MULTISTEP, NULL, 3.0, multistep_alloc, multistep_free,
-    multistep_reset, multistep_step, NULL, NULL, NULL};
+    multistep_reset, multistep_step, NULL, NULL, NULL, NULL, NULL};

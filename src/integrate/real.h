@@ -30,6 +30,8 @@ typedef float deco_real;
 #define deco_field_set_step deco_field_set_step_s
 #define deco_field_eval deco_field_eval_s
 #define deco_field_forcing deco_field_forcing_s
+#define deco_field_apply deco_field_apply_s
+#define deco_field_taylor_term deco_field_taylor_term_s
 #define deco_rk deco_rk_s
 #define deco_rk_init deco_rk_init_s
 #define deco_rk_clear deco_rk_clear_s
@@ -62,10 +64,12 @@ typedef float deco_real;
 #define deco_run_adaptive deco_run_adaptive_s
 #define deco_drive_by_name deco_drive_by_name_s
 #define DECO_RHS_APPLY apply_single
+#define DECO_RHS_TAYLOR taylor_term_single
 #define DECO_REAL_EPS 1.1920928955078125e-07 /* FLT_EPSILON */
 #else
 typedef double deco_real;
 #define DECO_RHS_APPLY apply
+#define DECO_RHS_TAYLOR taylor_term
 #define DECO_REAL_EPS 2.220446049250313e-16 /* DBL_EPSILON */
 #endif
 

@@ -138,12 +138,19 @@ static int explicit_step(deco_ctx *ctx, void *p, deco_field *f, double t, double
   return DECO_OK;
 }
 
+/* The driver's derivative at the step's end is the next first stage. */
+static void explicit_first_stage(void *p, const deco_real *f) {
+  explicit_state *st = p;
+  memcpy(st->rk.k[0], f, st->rk.n * sizeof(deco_real));
+  st->rk.k1_valid = 1;
+}
+
 const deco_stepper_type deco_stepper_euler = {
     "euler", 1, DECO_STEPPER_EXPLICIT, &deco_tableau_euler, 0.0, explicit_alloc,
-    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL};
+    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL, NULL, explicit_first_stage};
 const deco_stepper_type deco_stepper_heun = {
     "heun", 2, DECO_STEPPER_EXPLICIT, &deco_tableau_heun, 0.0, explicit_alloc,
-    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL};
+    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL, NULL, explicit_first_stage};
 const deco_stepper_type deco_stepper_rk4 = {
     "rk4", 4, DECO_STEPPER_EXPLICIT, &deco_tableau_rk4, 0.0, explicit_alloc,
-    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL};
+    explicit_free, explicit_reset, explicit_step, NULL, NULL, NULL, NULL, explicit_first_stage};

@@ -322,7 +322,10 @@ static int region_of(deco_ctx *ctx, const deco_stepper_type *t, method_region *m
     mr->s = rk_poly(t, mr->r);
     return DECO_OK;
   }
-  if ((fl & DECO_STEPPER_EXACT) || ((fl & DECO_STEPPER_IMPLICIT) && t->param >= 0.5)) {
+  /* exact and taylor: no stability limit (taylor's step is limited by the
+   * convergence of its series, DECO_TAYLOR_RHO_H). */
+  if ((fl & (DECO_STEPPER_EXACT | DECO_STEPPER_FREE)) ||
+      ((fl & DECO_STEPPER_IMPLICIT) && t->param >= 0.5)) {
     mr->kind = 0;
     return DECO_OK;
   }

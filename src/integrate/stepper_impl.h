@@ -40,6 +40,15 @@ void deco_field_set_step(deco_field *f, double ta, double tb);
 void deco_field_eval(deco_field *f, double tau, const deco_real *x, deco_real *dx);
 /* bu = B u(tau) (the forcing alone), for implicit and exact steppers. */
 void deco_field_forcing(deco_field *f, double tau, deco_real *bu);
+/* dx = A x + B u for a given u (ninputs entries in the kernel's type; NULL:
+ * 0), without the signals: the Taylor stepper passes its scaled input
+ * derivatives there. */
+void deco_field_apply(deco_field *f, const deco_real *x, const deco_real *u, deco_real *dx);
+/* One Taylor term (integrate.h, deco_rhs.taylor_term): ynext = s (A y + B u),
+ * acc += ynext, norms = {max |ynext|, max |acc|}; fused when the rhs offers
+ * it, else apply and a loop with the same operations in the same order. */
+void deco_field_taylor_term(deco_field *f, const deco_real *y, const deco_real *u, deco_real s,
+                            deco_real *ynext, deco_real *acc, deco_real *norms);
 
 /* ---- Butcher tableaux (const data, tableau.c) ---- */
 
@@ -74,6 +83,7 @@ typedef struct deco_stepper_setup {
   size_t n;
   double h;
   double rtol, atol;
+  int full_dense; /* FREE steppers: dense() will be called (keep full states) */
 } deco_stepper_setup;
 
 /* The ops table.  Required for every type: alloc, free, reset, step.
@@ -88,7 +98,12 @@ typedef struct deco_stepper_setup {
  * try_step: attempt a step into xnew and return the scaled error norm in
  *   *err (accept when <= 1; may be inf or NaN).  x is left alone.
  * accept: the attempt was accepted; prepare dense output over [t, t + h].
- * dense: the state at t + theta h of the last accepted step (0 <= theta <= 1). */
+ * dense: the state at t + theta h of the last accepted step (0 <= theta <= 1);
+ *   for FREE types, of the last step.
+ * dense_outputs (FREE types): C x(t + theta h) of the last step, p entries.
+ * first_stage (optional): f = f(t, x) at the start of the next step, which
+ *   the driver computed for its Hermite interpolant; the stepper may take it
+ *   as its first stage instead of evaluating it again. */
 struct deco_stepper_type {
   const char *name;
   int order;
@@ -103,6 +118,8 @@ struct deco_stepper_type {
                   const deco_real *x, deco_real *xnew, double *err);
   void (*accept)(void *st, const deco_real *x, const deco_real *xnew, double h);
   void (*dense)(const void *st, double theta, deco_real *xout);
+  void (*dense_outputs)(const void *st, double theta, double *cx);
+  void (*first_stage)(void *st, const deco_real *f);
 };
 
 extern const deco_stepper_type deco_stepper_euler;
@@ -114,6 +131,10 @@ extern const deco_stepper_type deco_stepper_ab2;
 extern const deco_stepper_type deco_stepper_ab3;
 extern const deco_stepper_type deco_stepper_dopri5;
 extern const deco_stepper_type deco_stepper_exact;
+extern const deco_stepper_type deco_stepper_taylor;
+
+/* The most terms a Taylor step may take before it gives up. */
+#define DECO_TAYLOR_MAX_TERMS 120
 
 /* ---- The explicit Runge-Kutta engine (rk.c) ---- */
 

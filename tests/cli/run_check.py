@@ -64,12 +64,13 @@ output y = osc
 simulate t_end = 5000, h = 1, dt_out = 1, method = euler, reference = none
 """
 
-CHECK_FIELDS = ["poles", "stability", "stable", "blocks", "stable_step", "outputs"]
+CHECK_FIELDS = ["poles", "poles_complete", "poles_method", "stability", "stable", "blocks",
+                "stable_step", "outputs"]
 OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info"]
 STEP_FIELDS = ["steady_state", "rise_time", "settling_time", "overshoot_pct", "peak",
                "peak_time"]
 METHODS = ["euler", "backward-euler", "trapezoid", "heun", "rk4", "ab2", "ab3", "dopri5",
-           "exact"]
+           "exact", "taylor"]
 
 
 def check(name, cond, detail=""):
@@ -127,6 +128,8 @@ def check_json(r, aircraft, ref):
         return None
     check("the human tables go to stderr", "largest stable step" in err, err)
     check("check JSON has exactly DESIGN's fields", list(doc) == CHECK_FIELDS, str(list(doc)))
+    check("aircraft poles are the dense ones, complete",
+          doc.get("poles_method") == "dense" and doc.get("poles_complete") is True)
     poles = [complex(p["re"], p["im"]) for p in doc["poles"]]
     check("16 poles", len(poles) == 16, str(len(poles)))
     for p in ref["pole"]:
@@ -146,7 +149,7 @@ def check_json(r, aircraft, ref):
     check("the brief's values: euler 0.0108199, heun 0.09539, rk4 0.36715",
           close(steps["euler"], 0.0108199, 0, 5e-8) and close(steps["heun"], 0.09539, 0, 5e-6)
           and close(steps["rk4"], 0.36715, 0, 5e-6), str(steps))
-    for m in ["backward-euler", "trapezoid", "exact"]:
+    for m in ["backward-euler", "trapezoid", "exact", "taylor"]:
         check("stable_step %s is null (no limit)" % m, m in steps and steps[m] is None)
     a0 = 4.09291
     gains = {"dV_fuel": ("fuel", 5 * 25.32 / a0),

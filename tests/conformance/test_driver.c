@@ -153,7 +153,7 @@ static int drive(problem *p, const char *method, deco_drive_opts *o, record *rec
 }
 
 static deco_drive_opts opts(double t_end, double dt_out, double h) {
-  deco_drive_opts o = {t_end, dt_out, h, 1e-6, 1e-9, 0, NULL, DECO_PRECISION_DOUBLE};
+  deco_drive_opts o = {t_end, dt_out, h, 1e-6, 1e-9, 0, NULL, DECO_PRECISION_DOUBLE, NULL, 0};
   return o;
 }
 

@@ -208,7 +208,10 @@ static double run_error(problem *p, const char *method, double h, double t_end, 
                         void (*exact)(double, double, double *), double t0, double *maxabs) {
   const deco_stepper_type *type = deco_stepper_type_lookup(method);
   assert_non_null(type);
-  deco_drive_opts o = {t_end, dt_out, h, 1e-8, 1e-10, 1, NULL, g_precision};
+  /* taylor's tolerance is its truncation: at 1e-16 it is exact up to
+   * round-off, and it is held to that like exact. */
+  double rtol = strcmp(method, "taylor") == 0 ? 1e-16 : 1e-8;
+  deco_drive_opts o = {t_end, dt_out, h, rtol, 1e-10, 1, NULL, g_precision, NULL, 0};
   measure m = {exact, t0, deco_system_nstates(p->sys), 0.0, 0.0};
   deco_drive_stats stats;
   int status = deco_drive(p->ctx, type, p->sys, p->env, &p->rhs.rhs, &o, on_sample, &m, &stats);
@@ -231,6 +234,7 @@ static const method_case cases[] = {
     {"euler", 1, 0.004},    {"backward-euler", 1, 0.004}, {"trapezoid", 2, 0.02},
     {"heun", 2, 0.02},      {"rk4", 4, 0.2 / 3},              {"ab2", 2, 0.02},
     {"ab3", 3, 0.02},       {"dopri5", 5, 0.1},           {"exact", 0, 0.1},
+    {"taylor", 0, 0.5},
 };
 #define NCASES (sizeof cases / sizeof cases[0])
 
@@ -374,9 +378,9 @@ static void test_signal_kinds(void **state) {
   for (int kind = 0; kind < 4; kind++) {
     static void (*const exact[4])(double, double, double *) = {lag_ramp, lag_sine, lag_pulse,
                                                                  lag_table};
-    static const char *const methods[3] = {"exact", "rk4", "dopri5"};
-    static const double h0[3] = {0.1, 0.2 / 3.0, 0.1};
-    for (int mth = 0; mth < 3; mth++) {
+    static const char *const methods[4] = {"exact", "rk4", "dopri5", "taylor"};
+    static const double h0[4] = {0.1, 0.2 / 3.0, 0.1, 0.5};
+    for (int mth = 0; mth < 4; mth++) {
       problem p = {deco_ctx_alloc(), NULL, NULL, {{0}, {0}, {0}}};
       deco_signal *sig = kind == 0   ? deco_signal_ramp(p.ctx, 1.0, 0.4)
                          : kind == 1 ? deco_signal_sine(p.ctx, 1.0, 0.5, SINE_PHI)
@@ -387,7 +391,7 @@ static void test_signal_kinds(void **state) {
       for (int i = 0; i < 3; i++)
         e[i] = run_error(&p, methods[mth], h0[mth] / (double)(1 << i), 5.0, 0.2, exact[kind],
                          kind == 0 ? 0.4 : 0.2, NULL);
-      if (mth == 0) {
+      if (mth == 0 || mth == 3) {
         for (int i = 0; i < 3; i++) assert_close(e[i], 0.0, 0.0, 1e-13);
       } else {
         double order = mth == 1 ? 4.0 : 5.0;

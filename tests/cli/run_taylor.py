@@ -1,0 +1,191 @@
+#!/usr/bin/python3
+"""The taylor method and --target above the dense limit (issue 3 item 6).
+
+References independent of decosim: the mpmath values of tests/golden/*.ref
+(aircraft, signals, table_input) at their reference times, which lie inside
+taylor's steps (so they test its dense output too), and bench/chain_ref.py, the
+modal solution of the benchmark chain (checked by run_chain_ref.py against a
+dense expm, mpmath and the peers' reference).
+
+Usage: run_taylor.py --decosim PATH --source SRCDIR
+"""
+import argparse
+import csv
+import glob
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+
+FAILURES = []
+PY = sys.executable
+
+
+def check(name, cond, detail=""):
+    if cond:
+        print("ok   " + name)
+    else:
+        print("FAIL " + name + (": " + detail if detail else ""))
+        FAILURES.append(name)
+
+
+def run(decosim, *args, timeout=300):
+    p = subprocess.run([decosim] + list(args), capture_output=True, text=True,
+                       timeout=timeout)
+    return p.returncode, p.stdout, p.stderr
+
+
+def read_csv(path):
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return [[float(v) for v in r] for r in rows[1:]]
+
+
+def read_ref(path):
+    scale, exact = None, []
+    with open(path) as f:
+        for line in f:
+            w = line.split()
+            if w and w[0] == "scale":
+                scale = [float(v) for v in w[1:]]
+            elif w and w[0] == "exact":
+                exact.append((float(w[1]), [float(v) for v in w[2:]]))
+    return scale, exact
+
+
+def worst_at_refs(rows, scale, exact):
+    by_t = {round(r[0], 9): r[1:] for r in rows}
+    return max(abs(g - v) / s for t, vals in exact
+               for g, v, s in zip(by_t[round(t, 9)], vals, scale))
+
+
+def test_round_off(decosim, src, tmp):
+    """rtol at round-off: taylor is exact up to round-off, between steps too."""
+    for name, h in [("aircraft", "1"), ("signals", "0.7"), ("table_input", "0.9"),
+                    ("feedback", "0.5")]:
+        model = os.path.join(src, "examples", name + ".deco")
+        ref = os.path.join(src, "tests", "golden", name + ".ref")
+        out = os.path.join(tmp, name + "_taylor.csv")
+        rc, js, err = run(decosim, "run", model, "--method", "taylor", "--step", h,
+                          "--rtol", "1e-16", "-o", out, "--json", "-", "--quiet")
+        check("%s taylor h=%s runs" % (name, h), rc == 0, err)
+        if rc != 0:
+            continue
+        d = json.loads(js)
+        scale, exact = read_ref(ref)
+        e = worst_at_refs(read_csv(out), scale, exact)
+        check("%s taylor within 1e-13 of mpmath at the reference times (%.3g)" % (name, e),
+              e <= 1e-13)
+        # Far fewer steps than samples: the grid does not cut the steps.
+        check("%s taylor took %d steps for %d samples" % (name, d["steps"],
+                                                          len(read_csv(out))),
+              d["steps"] * 4 < len(read_csv(out)))
+
+
+def test_tolerance(decosim, src):
+    """A looser rtol gives a larger error, still below it (relative)."""
+    model = os.path.join(src, "examples", "aircraft.deco")
+    errs = []
+    for rtol in ["1e-4", "1e-8", "1e-12"]:
+        rc, js, err = run(decosim, "run", model, "--method", "taylor", "--step", "1",
+                          "--rtol", rtol, "--json", "-", "--quiet")
+        d = json.loads(js) if rc == 0 else None
+        e = max(o["max_rel_error"] for o in d["outputs"]) if d else float("inf")
+        errs.append(e)
+        check("aircraft taylor rtol %s: error %.3g below rtol" % (rtol, e), e <= float(rtol))
+    check("errors fall with rtol %s" % errs, errs[0] > errs[1] > errs[2])
+
+
+def test_too_large_step(decosim, src):
+    model = os.path.join(src, "examples", "aircraft.deco")
+    rc, out, err = run(decosim, "run", model, "--method", "taylor", "--step", "25",
+                       "--rtol", "1e-16")
+    check("taylor with h rho = 200 fails with exit 1 naming the cause",
+          rc == 1 and "taylor" in err and ("not converged" in err or "not finite" in err),
+          "rc=%d %s" % (rc, err))
+
+
+def test_single(decosim, src):
+    model = os.path.join(src, "examples", "aircraft.deco")
+    rc, js, err = run(decosim, "run", model, "--method", "taylor", "--step", "1",
+                      "--precision", "single", "--json", "-", "--quiet")
+    d = json.loads(js) if rc == 0 else None
+    e = max(o["max_rel_error"] for o in d["outputs"]) if d else float("inf")
+    check("taylor in single: float round-off (%.3g)" % e, 1e-9 < e < 1e-4)
+
+
+def test_auto_small(decosim, src):
+    """auto compares taylor with the fixed-step methods and meets the target."""
+    model = os.path.join(src, "examples", "aircraft.deco")
+    rc, out, err = run(decosim, "run", model, "--method", "auto", "--target", "1e-8",
+                       "--json", "-", "--quiet")
+    d = json.loads(out) if rc == 0 else {}
+    e = max(o["max_rel_error"] for o in d["outputs"]) if d else None
+    check("aircraft auto --target 1e-8 met (%s, %s)" % (d.get("method"), e),
+          rc == 0 and d.get("target_met") is True and e <= 1e-8, err)
+    rc, out, err = run(decosim, "run", model, "--method", "taylor", "--target", "1e-9",
+                       "--json", "-", "--quiet")
+    d = json.loads(out) if rc == 0 else {}
+    e = max(o["max_rel_error"] for o in d["outputs"]) if d else None
+    check("aircraft taylor --target 1e-9 met (%s)" % e,
+          rc == 0 and d.get("target_met") is True and d.get("method") == "taylor" and
+          e <= 1e-9, err)
+
+
+def test_large_target(decosim, src, tmp):
+    """The chain of 1000 blocks (4000 states, above the dense limit of 2000)."""
+    N = 1000
+    subprocess.run([PY, os.path.join(src, "bench", "gen_chain.py"), str(N), tmp], check=True)
+    model = os.path.join(tmp, "chain_%d.deco" % N)
+    ref = os.path.join(tmp, "ref.csv")
+    subprocess.run([PY, os.path.join(src, "bench", "chain_ref.py"), str(N), ref], check=True)
+    yref = read_csv(ref)
+    peak = [max(abs(r[i]) for r in yref) for i in range(1, 4)]
+    for target in ["1e-6", "1e-10"]:
+        out = os.path.join(tmp, "chain_%s.csv" % target)
+        rc, js, err = run(decosim, "run", model, "--method", "auto", "--target", target,
+                          "-o", out, "--json", "-", "--quiet")
+        check("chain %d --target %s exits 0" % (N, target), rc == 0, err)
+        if rc != 0:
+            continue
+        d = json.loads(js)
+        check("chain --target %s: taylor, estimate reference, target met" % target,
+              d["method"] == "taylor" and d["reference"] == "estimate" and
+              d["target_met"] is True, str({k: d[k] for k in ("method", "reference")}))
+        y = read_csv(out)
+        true_rel = max(max(abs(a[i] - b[i]) for a, b in zip(y, yref)) / peak[i - 1]
+                       for i in range(1, 4))
+        est = max(o["max_rel_error"] for o in d["outputs"])
+        check("chain --target %s: true max rel error %.3g <= target (estimate %.3g)" %
+              (target, true_rel, est), true_rel <= float(target))
+        check("chain --target %s: %d steps for 1001 samples" % (target, d["steps"]),
+              d["steps"] < 100)
+    rc, out, err = run(decosim, "run", model, "--method", "rk4", "--target", "1e-6")
+    check("chain --target with rk4 above the dense limit is refused, saying why",
+          rc == 2 and "auto or taylor" in err, err)
+    rc, out, err = run(decosim, "check", model, "--json", "-")
+    check("check on the chain exits 0", rc == 0, err)
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--decosim", required=True)
+    ap.add_argument("--source", required=True)
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        test_round_off(a.decosim, a.source, tmp)
+        test_tolerance(a.decosim, a.source)
+        test_too_large_step(a.decosim, a.source)
+        test_single(a.decosim, a.source)
+        test_auto_small(a.decosim, a.source)
+        test_large_target(a.decosim, a.source, tmp)
+    if FAILURES:
+        print("%d failure(s)" % len(FAILURES))
+        sys.exit(1)
+    print("all passed")
+
+
+if __name__ == "__main__":
+    main()
