@@ -244,6 +244,8 @@ static int choose_step(run_state *r) {
   s->h = e->found ? e->step_for_target : e->best_h;
   if (isfinite(e->rtol_for_target)) s->rtol = e->rtol_for_target;
   s->fixed_step = 1; /* dopri5 runs its tableau at the chosen step */
+  /* A step above dt_out: free steps, samples from the Hermite interpolant. */
+  s->free_steps = e->found && e->m_for_target == 0 && !isfinite(e->rtol_for_target);
   if (!e->found)
     fprintf(stderr,
             "decosim: warning: no step dt_out/m of %s meets the target %g (the smallest error "
@@ -286,6 +288,10 @@ static void print_target(FILE *out, const run_state *r) {
     fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius), rtol %g, from %d search "
                  "runs\n",
             why, s->h, s->rtol, e->nruns);
+  else if (s->free_steps)
+    fprintf(out, "chosen     %s%s, h = %g (above dt_out: samples from the cubic Hermite "
+                 "interpolant), from %d search runs\n",
+            e->method, why, s->h, e->nruns);
   else
     fprintf(out, "chosen     %s%s, h = dt_out/%ld%s, from %d search runs\n", e->method, why,
             e->found ? e->m_for_target : (long)nearbyint(s->dt_out / s->h),

@@ -41,6 +41,10 @@ typedef struct deco_settings {
   char coupling[DECO_WORD_MAX];  /* "stage" | "jacobi" */
   char reference[DECO_WORD_MAX]; /* "exact" | "estimate" | "none" | "" */
   int fixed_step;
+  /* Steps not cut by the output grid, samples between them from the cubic
+   * Hermite interpolant (deco_drive_opts.free_steps): what a --target run
+   * whose chosen step exceeds dt_out uses.  Not a model key. */
+  int free_steps;
   /* Set to nonzero (e.g. by a SIGINT handler) to stop the run at the next
    * sample with DECO_EINTERRUPT; NULL: never.  Borrowed. */
   volatile sig_atomic_t *interrupt;
@@ -115,7 +119,12 @@ double deco_result_roundoff_error(const deco_result *r, int i);
  * running it.  In double (the default) or single precision
  * (deco_study_set_precision); the reference is the exact one either way. */
 
-#define DECO_STUDY_MAX_POINTS 10
+/* Points of a sweep on the output grid (h = dt_out / m), and in all: a
+ * search for a target first tries up to DECO_STUDY_FREE_POINTS free steps
+ * above dt_out (samples from the Hermite interpolant). */
+#define DECO_STUDY_GRID_POINTS 10
+#define DECO_STUDY_FREE_POINTS 6
+#define DECO_STUDY_MAX_POINTS (DECO_STUDY_GRID_POINTS + DECO_STUDY_FREE_POINTS)
 /* The default target: 0.2 % global relative accuracy, what engineering
  * applications need (the seed paper, section 2.2). */
 #define DECO_STUDY_DEFAULT_TARGET 0.002

@@ -224,6 +224,7 @@ static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *e
   o.rtol = rtol;
   o.atol = atol;
   o.fixed_step = s->fixed_step;
+  o.free_steps = s->free_steps;
   o.interrupt = s->interrupt;
   o.precision = precision;
   if (deco_stepper_type_flags(type) & DECO_STEPPER_FREE) o.sample_outputs = on_sample_outputs;
@@ -336,7 +337,7 @@ static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_s
   deco_free(poles);
   if (rc != DECO_OK) return rc;
   /* A span shorter than dt_out is one output interval of length t_end. */
-  double h = effective_step(fmin(s->dt_out, s->t_end), s->h);
+  double h = s->free_steps ? fmin(s->h, s->t_end) : effective_step(fmin(s->dt_out, s->t_end), s->h);
   if (h > si->limit * (1.0 + 1e-12)) {
     char lim[96];
     if (si->limit == 0.0) snprintf(lim, sizeof lim, "no positive step is stable");

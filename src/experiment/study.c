@@ -10,12 +10,13 @@
  * adjusts them to the grid; the sweep starts at m0 = ceil(dt_out / h0), h0
  * the method's largest stable step (or t_end / 10 for a method without a
  * limit) capped at dt_out, and doubles m until the error reaches round-off,
- * the work passes DECO_STUDY_MAX_WORK state-steps, or DECO_STUDY_MAX_POINTS
+ * the work passes DECO_STUDY_MAX_WORK state-steps, or DECO_STUDY_GRID_POINTS
  * points are done.
  *
  * The order is the least-squares slope of log(err) on log(h) over the
- * asymptotic points: finite, inside the stable region, between FIT_FLOOR and
- * FIT_CEIL, before the error stagnates at round-off, and, starting from the
+ * asymptotic points: finite, inside the stable region, between the
+ * precision's fit floor (prec_limits) and FIT_CEIL, before the error
+ * stagnates at round-off, and, starting from the
  * two smallest such steps, every larger step whose local slope stays within
  * SLOPE_TOL of theirs (larger steps are pre-asymptotic: Hairer, Norsett &
  * Wanner, Solving ODEs I, section II.4, the error constant dominates only as
@@ -23,7 +24,13 @@
  *
  * The step for a target is bracketed by the sweep (the largest tested step
  * meeting it and the next larger one, which does not) and refined by
- * bisection on m; every step reported was run and met the target. */
+ * bisection on m; every step reported was run and met the target.  The
+ * search for a target (DECO_STUDY_TO_TARGET) first tries steps above dt_out
+ * as free steps (the driver's Hermite interpolant gives the samples between
+ * them, and their error counts like any sample's), from the largest stable
+ * step (or t_end / 10) halving down to dt_out; a bracket there is refined by
+ * bisection in log h.  So the output grid no longer limits the step a
+ * --target run takes (DESIGN section 5). */
 #include "decosim/experiment.h"
 #include "decosim/analysis.h"
 #include "decosim/exec.h"
@@ -171,7 +178,7 @@ static int on_sample(void *user, size_t k, double t, const double *x, const doub
  * *err gets the worst relative error over the outputs, NaN when the run
  * diverged (which is not a failure here). */
 static int run_at(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, double h,
-                  double rtol, double *err, long *evals) {
+                  double rtol, int free_steps, double *err, long *evals) {
   deco_drive_opts o;
   memset(&o, 0, sizeof o);
   o.t_end = st->t_end;
@@ -180,6 +187,7 @@ static int run_at(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, 
   o.rtol = rtol;
   o.atol = 1e-9;
   o.fixed_step = 1;
+  o.free_steps = free_steps;
   o.interrupt = st->interrupt;
   o.precision = st->precision;
   for (int i = 0; i < st->p; i++) st->err[i] = 0.0;
@@ -203,7 +211,7 @@ static int run_at(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, 
 /* One run at h = dt_out / m. */
 static int run_once(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, long m,
                     double *err, long *evals) {
-  return run_at(ctx, st, type, st->dt_out / (double)m, 1e-6, err, evals);
+  return run_at(ctx, st, type, st->dt_out / (double)m, 1e-6, 0, err, evals);
 }
 
 /* The first m of the sweep: from the largest stable step (or t_end / 10 when
@@ -222,10 +230,44 @@ static int stable_point(const deco_study_entry *e, double h) {
   return !(h > e->stable_step * (1.0 + 1e-12));
 }
 
+/* Points above dt_out (the search for a target only): free steps (the
+ * output grid does not cut them; samples from the Hermite interpolant) from
+ * the largest stable step, or t_end / 10, halving while above dt_out.
+ * Returns 1 when one met the target (the sweep stops there). */
+static int sweep_free(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
+                      deco_study_entry *e, int *rc) {
+  double lim = e->stable_step;
+  double h = isfinite(lim) && lim > 0.0 ? lim * (1.0 - 1e-9) : st->t_end / 10.0;
+  h = fmin(h, st->t_end / 10.0);
+  *rc = DECO_OK;
+  for (; h > st->dt_out * (1.0 + 1e-9) && e->npoints < DECO_STUDY_FREE_POINTS; h *= 0.5) {
+    deco_study_point *pt = &e->points[e->npoints];
+    pt->h = h;
+    pt->m = 0;
+    pt->in_fit = 0;
+    *rc = run_at(ctx, st, type, h, 1e-6, 1, &pt->max_rel_error, &pt->rhs_evals);
+    if (*rc != DECO_OK) return 0;
+    e->npoints++;
+    e->nruns++;
+    double err = pt->max_rel_error;
+    if (isfinite(err) && (!isfinite(e->best_error) || err < e->best_error)) {
+      e->best_error = err;
+      e->best_h = h;
+    }
+    if (isfinite(err) && err <= e->target) return 1;
+  }
+  return 0;
+}
+
 static int sweep(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, int mode,
                  deco_study_entry *e) {
+  if (mode == DECO_STUDY_TO_TARGET) {
+    int rc;
+    if (sweep_free(ctx, st, type, e, &rc)) return DECO_OK;
+    if (rc != DECO_OK) return rc;
+  }
   long m = first_m(st, e->stable_step);
-  for (int k = 0; k < DECO_STUDY_MAX_POINTS; k++, m *= 2) {
+  for (int k = 0; k < DECO_STUDY_GRID_POINTS && e->npoints < DECO_STUDY_MAX_POINTS; k++, m *= 2) {
     double h = st->dt_out / (double)m;
     if (k > 0 && (double)st->n * st->t_end / h > DECO_STUDY_MAX_WORK) break;
     deco_study_point *pt = &e->points[e->npoints];
@@ -319,8 +361,8 @@ static int bracket(const deco_study *st, const deco_study_entry *e, long *lo, lo
 
 /* Bisection on m in (lo, hi]: the smallest m whose run meets the target,
  * assuming the error grows with the step (each answer is a run that met it). */
-static int refine(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
-                  deco_study_entry *e) {
+static int refine_grid(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
+                       deco_study_entry *e) {
   long lo = 0, hi = 0, evals = 0;
   double err = NAN;
   if (!bracket(st, e, &lo, &hi, &err, &evals)) return DECO_OK;
@@ -345,6 +387,51 @@ static int refine(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
   e->rhs_evals_at_step = evals;
   e->limited_by_dt_out = hi == 1;
   return DECO_OK;
+}
+
+/* Bisection in log h between a free step that fails (lo_h, larger) and one
+ * that meets the target (hi_h), six halvings of the ratio (each answer a
+ * run that met it, with free steps). */
+static int refine_free(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
+                       deco_study_entry *e, double lo_h, double hi_h, double err, long evals) {
+  for (int it = 0; it < 6 && isfinite(lo_h) && lo_h > hi_h * 1.01; it++) {
+    double mid = sqrt(lo_h * hi_h), em;
+    long ev = 0;
+    int rc = run_at(ctx, st, type, mid, 1e-6, 1, &em, &ev);
+    if (rc != DECO_OK) return rc;
+    e->nruns++;
+    if (em <= e->target) {
+      hi_h = mid;
+      err = em;
+      evals = ev;
+    } else {
+      lo_h = mid;
+    }
+  }
+  e->found = 1;
+  e->m_for_target = 0;
+  e->step_for_target = hi_h;
+  e->error_at_step = err;
+  e->rhs_evals_at_step = evals;
+  e->limited_by_dt_out = 0;
+  return DECO_OK;
+}
+
+/* Bisection on m in (lo, hi]: the smallest m whose run meets the target,
+ * assuming the error grows with the step (each answer is a run that met it).
+ * A bracket above dt_out (free steps) is refined in h instead. */
+static int refine(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
+                  deco_study_entry *e) {
+  for (int k = 0; k < e->npoints; k++) {
+    const deco_study_point *pt = &e->points[k];
+    if (!(pt->max_rel_error <= e->target) || !stable_point(e, pt->h)) continue;
+    if (pt->m == 0 || (k > 0 && e->points[k - 1].m == 0)) {
+      double lo_h = k > 0 ? e->points[k - 1].h : e->stable_step;
+      return refine_free(ctx, st, type, e, lo_h, pt->h, pt->max_rel_error, pt->rhs_evals);
+    }
+    break;
+  }
+  return refine_grid(ctx, st, type, e);
 }
 
 int deco_study_method(deco_ctx *ctx, deco_study *st, const char *method, double target,
@@ -396,7 +483,7 @@ int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_e
   for (int k = 0; k < 4; k++, rtol *= 0.01) {
     double err = NAN;
     long evals = 0;
-    int rc = run_at(ctx, st, deco_stepper_type_lookup("taylor"), h, rtol, &err, &evals);
+    int rc = run_at(ctx, st, deco_stepper_type_lookup("taylor"), h, rtol, 0, &err, &evals);
     if (rc != DECO_OK) return rc;
     e->nruns++;
     deco_study_point *pt = &e->points[e->npoints++];

@@ -25,6 +25,7 @@ typedef struct deco_run {
   deco_real *xs;    /* adaptive: a state from dense output */
   double *xd;       /* single precision: the sampled state as double */
   double *cx;       /* FREE steppers: C x at a sample between step ends */
+  deco_real *hx, *hf, *hfn; /* free steps: x and f at a step's start, f at its end */
   double *u;     /* the inputs passed to sample (at least one entry) */
   double *bp;    /* breakpoints in (0, t_end) */
   size_t nb, ib; /* their count, and the next one not yet reached */

@@ -180,22 +180,36 @@ static int sample_outputs(deco_run *r, size_t k, double t, const double *cx) {
   return DECO_OK;
 }
 
-/* After a step [t, tn]: the output times in (t, tn) from the stepper's dense
- * output (outputs only when the caller takes them), and tn itself, if it is
- * an output time, from the state. */
+/* The cubic Hermite interpolant on [t, tn] (h = tn - t) at theta from the
+ * states and derivatives at both ends (HNW I, II.6, (6.7)). */
+static void hermite(deco_run *r, double theta, double h, deco_real *out) {
+  const double t2 = theta * theta, t3 = t2 * theta;
+  const deco_real h00 = DECO_R(2.0 * t3 - 3.0 * t2 + 1.0), h10 = DECO_R((t3 - 2.0 * t2 + theta) * h),
+                  h01 = DECO_R(3.0 * t2 - 2.0 * t3), h11 = DECO_R((t3 - t2) * h);
+  for (size_t i = 0; i < r->n; i++)
+    out[i] = h00 * r->hx[i] + h10 * r->hf[i] + h01 * r->x[i] + h11 * r->hfn[i];
+}
+
+/* After a step [t, tn]: the output times in (t, tn) from dense output (the
+ * stepper's own for FREE types, outputs only when the caller takes them;
+ * the Hermite interpolant for the others), and tn itself, if it is an
+ * output time, from the state. */
 static int sample_free(deco_run *r, size_t *knext, double t, double tn) {
   const deco_drive_opts *o = r->opts;
+  const int own = (r->type->flags & DECO_STEPPER_FREE) != 0;
   while (*knext < r->count) {
     double tk = deco_grid_time(*knext, r->count, o->t_end, o->dt_out);
     if (tk > tn) break;
     int status;
+    double theta = (tk - t) / (tn - t);
     if (tk == tn) {
       status = deco_run_sample(r, *knext, tk, r->x);
-    } else if (o->sample_outputs) {
-      r->type->dense_outputs(r->st, (tk - t) / (tn - t), r->cx);
+    } else if (own && o->sample_outputs) {
+      r->type->dense_outputs(r->st, theta, r->cx);
       status = sample_outputs(r, *knext, tk, r->cx);
     } else {
-      r->type->dense(r->st, (tk - t) / (tn - t), r->xs);
+      if (own) r->type->dense(r->st, theta, r->xs);
+      else hermite(r, theta, tn - t, r->xs);
       status = deco_run_sample(r, *knext, tk, r->xs);
     }
     if (status != DECO_OK) return status;
@@ -204,12 +218,24 @@ static int sample_free(deco_run *r, size_t *knext, double t, double tn) {
   return DECO_OK;
 }
 
-/* The free walk (DECO_STEPPER_FREE): each stretch between stops (the
- * breakpoints and t_end) is cut into m = ceil(L / h) equal steps (an integer
- * ratio within 1e-9 taken as it is) ending at a + j L / m, the last exactly
- * at the stop; output times inside a step come from dense output. */
+/* f(t, x) at the start of [t, tb] (from the right) into f. */
+static void derivative(deco_run *r, double t, double tb, deco_real *f) {
+  deco_field_set_step(&r->field, t, tb);
+  deco_field_eval(&r->field, t, r->x, f);
+}
+
+/* The free walk (DECO_STEPPER_FREE types, and fixed-step methods with
+ * opts->free_steps): each stretch between stops (the breakpoints and t_end)
+ * is cut into m = ceil(L / h) equal steps (an integer ratio within 1e-9
+ * taken as it is) ending at a + j L / m, the last exactly at the stop;
+ * output times inside a step come from dense output.  For the Hermite
+ * interpolant the derivative at each step's end is taken from the left (the
+ * step's own signal piece); inside a stretch it is also the next step's
+ * first stage (no breakpoint between), and after a breakpoint it is taken
+ * anew from the right. */
 static int run_free(deco_run *r) {
   const deco_drive_opts *o = r->opts;
+  const int herm = !(r->type->flags & DECO_STEPPER_FREE);
   size_t knext = 1;
   double a = 0.0;
   r->stats->h_used = o->h;
@@ -220,12 +246,28 @@ static int run_free(deco_run *r) {
     if (!(b > a)) continue;
     size_t m = steps_for(b - a, o->h, NULL);
     double hh = (b - a) / (double)m, t = a;
+    if (herm) derivative(r, a, a + hh, r->hf);
     for (size_t j = 1; status == DECO_OK && j <= m; j++) {
       double tn = j == m ? b : a + (double)j * hh;
+      if (herm) {
+        memcpy(r->hx, r->x, r->n * sizeof(deco_real));
+        if (r->type->first_stage) r->type->first_stage(r->st, r->hf);
+      }
+      /* The nominal size, as advance() passes it (multistep history and
+       * the caches of the implicit steppers key on it). */
+      double len = tn - t, hs = fabs(len - hh) <= RATIO_TOL * hh ? hh : len;
       deco_field_set_step(&r->field, t, tn);
-      status = r->type->step(r->ctx, r->st, &r->field, t, tn - t, r->x);
+      status = r->type->step(r->ctx, r->st, &r->field, t, hs, r->x);
       r->stats->steps++;
+      if (status == DECO_OK && herm) {
+        deco_field_eval(&r->field, tn, r->x, r->hfn);
+      }
       if (status == DECO_OK) status = sample_free(r, &knext, t, tn);
+      if (herm) {
+        deco_real *tmp = r->hf;
+        r->hf = r->hfn;
+        r->hfn = tmp;
+      }
       t = tn;
     }
     if (status == DECO_OK && ib < r->nb) status = reset(r, b);
@@ -245,6 +287,11 @@ static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_s
     return DECO_RAISE(ctx, DECO_EINVAL, "adaptive stepper %s lacks an operation", type->name);
   if ((type->flags & DECO_STEPPER_FREE) && (!type->dense || !type->dense_outputs))
     return DECO_RAISE(ctx, DECO_EINVAL, "stepper %s lacks dense output", type->name);
+  if (o->free_steps && (type->flags & DECO_STEPPER_EXACT))
+    return DECO_RAISE(ctx, DECO_EINVAL,
+                      "free steps interpolate between steps: not for %s, which is exact only "
+                      "at its step ends",
+                      type->name);
   if (!(o->t_end > 0.0 && isfinite(o->t_end)))
     return DECO_RAISE(ctx, DECO_EINVAL, "t_end must be positive and finite, not %g", o->t_end);
   if (!(o->dt_out > 0.0 && isfinite(o->dt_out)))
@@ -267,6 +314,15 @@ static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_s
   return DECO_OK;
 }
 
+/* Whether the run takes the free walk (DECO_STEPPER_FREE types always, the
+ * other non-adaptive ones with opts->free_steps). */
+static int free_walk(const deco_run *r) {
+  unsigned fl = r->type->flags;
+  if (fl & DECO_STEPPER_FREE) return 1;
+  if ((fl & DECO_STEPPER_ADAPTIVE) && !r->opts->fixed_step) return 0;
+  return r->opts->free_steps != 0;
+}
+
 static void run_clear(deco_run *r) {
   if (r->st) r->type->free(r->st);
   deco_field_clear(&r->field);
@@ -275,6 +331,9 @@ static void run_clear(deco_run *r) {
   deco_free(r->xs);
   deco_free(r->xd);
   deco_free(r->cx);
+  deco_free(r->hx);
+  deco_free(r->hf);
+  deco_free(r->hfn);
   deco_free(r->u);
   deco_free(r->bp);
 }
@@ -291,6 +350,12 @@ static int run_setup(deco_run *r) {
   int p = deco_system_noutputs(r->sys);
   r->cx = deco_alloc(ctx, p > 0 ? (size_t)p : 1, sizeof(double));
   if (!r->x || !r->xnew || !r->xs || !r->u || !r->cx) return DECO_ENOMEM;
+  if (free_walk(r) && !(r->type->flags & DECO_STEPPER_FREE)) {
+    r->hx = deco_alloc(ctx, r->n, sizeof(deco_real));
+    r->hf = deco_alloc(ctx, r->n, sizeof(deco_real));
+    r->hfn = deco_alloc(ctx, r->n, sizeof(deco_real));
+    if (!r->hx || !r->hf || !r->hfn) return DECO_ENOMEM;
+  }
 #ifdef DECO_SINGLE
   r->xd = deco_alloc(ctx, r->n, sizeof(double));
   if (!r->xd) return DECO_ENOMEM;
@@ -304,7 +369,7 @@ static int run_setup(deco_run *r) {
   }
   deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol,
                           r->opts->sample_outputs == NULL};
-  if (!(r->type->flags & (DECO_STEPPER_ADAPTIVE | DECO_STEPPER_FREE)) || r->opts->fixed_step) {
+  if (!free_walk(r) && (!(r->type->flags & DECO_STEPPER_ADAPTIVE) || r->opts->fixed_step)) {
     int exact = 0;
     s.h = r->opts->dt_out / (double)steps_for(r->opts->dt_out, r->opts->h, &exact);
   }
@@ -339,7 +404,7 @@ static int drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system
   if (status == DECO_OK) {
     if ((type->flags & DECO_STEPPER_ADAPTIVE) && !opts->fixed_step)
       status = deco_run_adaptive(&r);
-    else if (type->flags & DECO_STEPPER_FREE)
+    else if (free_walk(&r))
       status = run_free(&r);
     else
       status = run_fixed(&r);

@@ -1,5 +1,6 @@
 #!/usr/bin/python3
-"""The taylor method and --target above the dense limit (issue 3 item 6).
+"""The taylor method, free steps of --target runs, and --target above the dense
+limit (issue 3 item 6).
 
 References independent of decosim: the mpmath values of tests/golden/*.ref
 (aircraft, signals, table_input) at their reference times, which lie inside
@@ -134,6 +135,26 @@ def test_auto_small(decosim, src):
           e <= 1e-9, err)
 
 
+def test_free_target(decosim, src, tmp):
+    """--target with a fixed-step method may take steps above dt_out: the samples
+    between them come from the Hermite interpolant, and they meet the target
+    against mpmath too (the reference times 0.5, 2.5, ... lie between steps)."""
+    model = os.path.join(src, "examples", "aircraft.deco")
+    scale, exact = read_ref(os.path.join(src, "tests", "golden", "aircraft.ref"))
+    for method, target in [("rk4", 2e-3), ("rk4", 1e-5), ("heun", 2e-3), ("ab3", 2e-3)]:
+        out = os.path.join(tmp, "free_%s.csv" % method)
+        rc, js, err = run(decosim, "run", model, "--method", method, "--target", repr(target),
+                          "-o", out, "--json", "-", "--quiet")
+        d = json.loads(js) if rc == 0 else {}
+        check("aircraft %s --target %g met with h %s > dt_out %s" % (
+            method, target, d.get("h"), d.get("dt_out")),
+            rc == 0 and d["target_met"] is True and d["h"] > d["dt_out"], err)
+        if rc == 0:
+            e = worst_at_refs(read_csv(out), scale, exact)
+            check("aircraft %s --target %g: %.3g of scale against mpmath" % (method, target, e),
+                  e <= target)
+
+
 def test_large_target(decosim, src, tmp):
     """The chain of 1000 blocks (4000 states, above the dense limit of 2000)."""
     N = 1000
@@ -180,6 +201,7 @@ def main():
         test_too_large_step(a.decosim, a.source)
         test_single(a.decosim, a.source)
         test_auto_small(a.decosim, a.source)
+        test_free_target(a.decosim, a.source, tmp)
         test_large_target(a.decosim, a.source, tmp)
     if FAILURES:
         print("%d failure(s)" % len(FAILURES))

@@ -200,8 +200,10 @@ static int on_sample(void *user, size_t k, double t, const double *x, const doub
   return DECO_OK;
 }
 
-/* The precision the runs below use (tests of single precision set it). */
+/* The precision the runs below use (tests of single precision set it), and
+ * whether they take free steps (the Hermite interpolant between steps). */
 static int g_precision = DECO_PRECISION_DOUBLE;
+static int g_free = 0;
 
 /* The largest state error over the output grid of [0, t_end] with dt_out. */
 static double run_error(problem *p, const char *method, double h, double t_end, double dt_out,
@@ -211,7 +213,7 @@ static double run_error(problem *p, const char *method, double h, double t_end, 
   /* taylor's tolerance is its truncation: at 1e-16 it is exact up to
    * round-off, and it is held to that like exact. */
   double rtol = strcmp(method, "taylor") == 0 ? 1e-16 : 1e-8;
-  deco_drive_opts o = {t_end, dt_out, h, rtol, 1e-10, 1, NULL, g_precision, NULL, 0};
+  deco_drive_opts o = {t_end, dt_out, h, rtol, 1e-10, 1, NULL, g_precision, NULL, g_free};
   measure m = {exact, t0, deco_system_nstates(p->sys), 0.0, 0.0};
   deco_drive_stats stats;
   int status = deco_drive(p->ctx, type, p->sys, p->env, &p->rhs.rhs, &o, on_sample, &m, &stats);
@@ -335,6 +337,38 @@ static void test_order_single(void **state) {
   }
 }
 
+/* Free steps (deco_drive_opts.free_steps): steps of h > dt_out, not cut by
+ * the output grid, landing on the breakpoint at 0.3 (between two samples of
+ * the grid of 0.007; the stretches 0.3 and 3.6 are whole multiples of every
+ * h, so that each halving halves every step), and most samples from the
+ * cubic Hermite interpolant, whose
+ * error is O(h^4): every method keeps its order up to 4, measured over all
+ * samples against the closed form; dopri5 drops to the interpolant's 4. */
+static void test_free_steps(void **state) {
+  (void)state;
+  static const single_case fc[] = {
+      {"euler", 1, 0.01, 0.1, 2}, {"heun", 2, 0.075, 0.1, 2}, {"trapezoid", 2, 0.075, 0.1, 2},
+      {"rk4", 4, 0.3, 0.15, 2},   {"ab3", 3, 0.02, 0.1, 2}, {"dopri5", 4, 0.3, 0.35, 2},
+  };
+  for (size_t c = 0; c < sizeof fc / sizeof fc[0]; c++) {
+    problem p = {deco_ctx_alloc(), NULL, NULL, {{0}, {0}, {0}}};
+    problem_make(&p, 2, osc_A, osc_B, osc_x0, deco_signal_step(p.ctx, 1.0, 0.3));
+    double e[3];
+    g_free = 1;
+    for (int i = 0; i < 3; i++)
+      e[i] = run_error(&p, fc[c].name, fc[c].h / (double)(1 << i), 3.9, 0.007, osc_exact, 0.3,
+                       NULL);
+    g_free = 0;
+    double p1 = log2(e[0] / e[1]), p2 = log2(e[1] / e[2]);
+    print_message("free %-10s errors %.3e %.3e %.3e  orders %.3f %.3f\n", fc[c].name, e[0], e[1],
+                  e[2], p1, p2);
+    assert_close(p1, (double)fc[c].order, 0.0, fc[c].tol);
+    assert_close(p2, (double)fc[c].order, 0.0, fc[c].tol);
+    problem_free(&p);
+    deco_ctx_free(p.ctx);
+  }
+}
+
 /* exact in single: e^{M h} rounded to float, products in float; the error
  * is float round-off (above 1e-8, below 1e-5 of the state) and does not
  * depend on the step the way truncation would. */
@@ -443,6 +477,7 @@ int main(void) {
       cmocka_unit_test(test_order_delayed),
       cmocka_unit_test(test_order_single),
       cmocka_unit_test(test_exact_single),
+      cmocka_unit_test(test_free_steps),
       cmocka_unit_test(test_breakpoint_side),
       cmocka_unit_test(test_signal_kinds),
       cmocka_unit_test(test_stiff),
