@@ -323,16 +323,31 @@ static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_s
   size_t n = deco_system_nstates(sys);
   si->known = 0;
   si->method = deco_stepper_type_name(type);
-  if (!(fl & (DECO_STEPPER_EXPLICIT | DECO_STEPPER_MULTISTEP)) || n > DECO_DENSE_MAX)
-    return DECO_OK;
+  if (!(fl & (DECO_STEPPER_EXPLICIT | DECO_STEPPER_MULTISTEP))) return DECO_OK;
   if ((fl & DECO_STEPPER_ADAPTIVE) && !s->fixed_step) return DECO_OK;
-  deco_root *poles = deco_alloc(ctx, n + 1, sizeof *poles);
+  /* Above the dense limit: the extreme poles (ARPACK), an estimate of the
+   * limit (the limiting pole may be neither the largest nor the rightmost:
+   * docs/numerics.md); if they cannot be had, no warning. */
+  int large = n > DECO_DENSE_MAX;
+  enum { NEV = 6 };
+  size_t np = large ? 2 * NEV + 2 : n;
+  deco_root *poles = deco_alloc(ctx, np + 1, sizeof *poles);
   if (!poles) return DECO_ENOMEM;
-  int rc = deco_analysis_poles(ctx, sys, poles);
-  if (rc == DECO_OK) rc = deco_stepper_type_stable_step(ctx, type, poles, n, &si->limit);
+  int complete = 0, rc;
+  if (large) {
+    rc = deco_analysis_poles_extreme(ctx, sys, NEV, poles, &np, &complete);
+    if (rc != DECO_OK && rc != DECO_ENOMEM) {
+      deco_ctx_forget_error(ctx);
+      deco_free(poles);
+      return DECO_OK;
+    }
+  } else {
+    rc = deco_analysis_poles(ctx, sys, poles);
+  }
+  if (rc == DECO_OK) rc = deco_stepper_type_stable_step(ctx, type, poles, np, &si->limit);
   if (rc == DECO_OK) {
     si->known = 1;
-    si->stability = deco_analysis_stability(poles, n);
+    si->stability = deco_analysis_stability(poles, np);
   }
   deco_free(poles);
   if (rc != DECO_OK) return rc;
@@ -343,9 +358,9 @@ static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_s
     if (si->limit == 0.0) snprintf(lim, sizeof lim, "no positive step is stable");
     else snprintf(lim, sizeof lim, "largest stable step %.6g s", si->limit);
     deco_ctx_warn(ctx, DECO_NOLOC,
-                  "h = %g is outside %s's stability region for this model (%s): the run will "
+                  "h = %g is outside %s's stability region for this model (%s%s): the run will "
                   "diverge",
-                  h, si->method, lim);
+                  h, si->method, lim, large ? ", estimated from the extreme poles" : "");
   }
   return DECO_OK;
 }

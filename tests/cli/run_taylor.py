@@ -188,6 +188,15 @@ def test_large_target(decosim, src, tmp):
           rc == 2 and "auto or taylor" in err, err)
     rc, out, err = run(decosim, "check", model, "--json", "-")
     check("check on the chain exits 0", rc == 0, err)
+    # The warning before a run, from the extreme poles: rk4's limit on the chain
+    # is 0.36506 (run_check_large.py computes it from the modal poles).
+    rc, out, err = run(decosim, "run", model, "--method", "rk4", "--step", "0.4", "--dt-out",
+                       "0.4", "--reference", "none", "--quiet")
+    check("chain rk4 h = 0.4 warns before the run (extreme poles)",
+          "outside rk4's stability region" in err and "extreme poles" in err, err)
+    rc, out, err = run(decosim, "run", model, "--method", "rk4", "--step", "0.25", "--dt-out",
+                       "0.25", "--reference", "none", "--quiet")
+    check("chain rk4 h = 0.25 does not warn", rc == 0 and "stability region" not in err, err)
 
 
 def main():
