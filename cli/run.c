@@ -41,6 +41,8 @@ typedef struct run_state {
   int large;               /* above the dense limit: planned from the extreme poles */
   double rho;              /* large: the spectral radius the taylor step came from */
   int rho_bound;           /* large: rho is the row-sum bound, not from the poles */
+  int pilot;               /* large, a named method: the step came from a pilot run */
+  double pilot_error;      /* its estimated error over the pilot span */
 } run_state;
 
 /* The SIGINT flag the run polls (through deco_settings.interrupt). */
@@ -189,14 +191,31 @@ static int choose_large(run_state *r) {
   if (strcmp(s->reference, "exact") == 0 || strcmp(s->reference, "none") == 0)
     return target_refused("above the dense limit a target is checked against the estimate: "
                           "use reference = estimate or the default");
-  if (!r->auto_method && strcmp(s->method, "taylor") != 0)
-    return target_refused("above the dense limit the step is chosen for method auto or taylor "
-                          "only (the search of the other methods needs the exact reference)");
+  r->large = 1;
+  if (!r->auto_method && strcmp(s->method, "taylor") != 0) {
+    /* A named fixed-step method: the pilot run with step halving. */
+    double h = 0.0, e = 0.0;
+    int free_steps = 0;
+    if (deco_plan_pilot(r->ctx, r->sys, r->m.env, s, s->target, &h, &free_steps, &e) != DECO_OK)
+      return report(r, 0, 1);
+    r->pilot = 1;
+    r->pilot_error = e;
+    deco_study_entry *c = &r->choice;
+    memset(c, 0, sizeof *c);
+    snprintf(c->method, sizeof c->method, "%s", s->method);
+    c->found = 1;
+    c->step_for_target = h;
+    c->rtol_for_target = NAN;
+    c->nruns = 2;
+    s->h = h;
+    s->fixed_step = 1;
+    s->free_steps = free_steps;
+    return CLI_OK;
+  }
   double h = 0.0, rtol = 0.0;
   if (deco_plan_taylor(r->ctx, r->sys, s->t_end, s->target, &h, &rtol, &r->rho,
                        &r->rho_bound) != DECO_OK)
     return report(r, 0, 1);
-  r->large = 1;
   deco_study_entry *e = &r->choice;
   memset(e, 0, sizeof *e);
   snprintf(e->method, sizeof e->method, "taylor");
@@ -280,7 +299,12 @@ static void print_target(FILE *out, const run_state *r) {
           r->target_met ? "met" : "MISSED", worst_error(r->result),
           r->large ? ", estimated" : "");
   const char *why = r->auto_method ? " (method auto: fewest right-hand-side evaluations)" : "";
-  if (r->large)
+  if (r->pilot)
+    fprintf(out, "chosen     %s, h = %g%s, from a pilot run over the first eighth of the span "
+                 "(estimated error %.3g, taken to grow linearly)\n",
+            s->method, s->h, s->free_steps ? " (above dt_out: Hermite samples)" : "",
+            r->pilot_error);
+  else if (r->large)
     fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius %g%s), rtol %g\n",
             r->auto_method ? " (method auto, above the dense limit)" : "", s->h, r->rho,
             r->rho_bound ? ", a row-sum bound" : " from the extreme poles", s->rtol);

@@ -107,6 +107,9 @@ void deco_ctx_clear(deco_ctx *ctx);
 /* Forget the error and its notes, keeping the warnings (a failure the
  * caller has handled). */
 void deco_ctx_forget_error(deco_ctx *ctx);
+/* Keep only the first keep warnings (those of a trial run a caller repeats,
+ * such as a pilot, are dropped so that they are said once). */
+void deco_ctx_drop_warnings(deco_ctx *ctx, int keep);
 
 /* Allocation.  deco_alloc returns zeroed memory for n elements of size bytes,
  * checks n*size for overflow, and raises DECO_ENOMEM (returning NULL) on

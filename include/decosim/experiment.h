@@ -210,6 +210,19 @@ int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_e
 int deco_plan_taylor(deco_ctx *ctx, const deco_system *sys, double t_end, double target,
                      double *h, double *rtol, double *rho, int *bound);
 
+/* The step of a fixed-step method for a target on a model too large for
+ * the study: h0 = min(dt_out, half the stable step from the extreme poles,
+ * t_end / 10); a pilot run of the method at h0 over the first eighth of the
+ * span (at least 20 steps) with the step-halving estimate gives its error e;
+ * taken to grow linearly to t_end, h = h0 (target / 2 / e_full)^(1/order),
+ * at most 0.9 of the stable step and t_end / 10.  *free_steps says whether h
+ * exceeds dt_out (the run then takes free steps).  The run's own estimate
+ * says whether the target was met.  Errors: DECO_EINVAL (exact, taylor),
+ * those of deco_experiment_run. */
+int deco_plan_pilot(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                    const deco_settings *s, double target, double *h, int *free_steps,
+                    double *pilot_error);
+
 /* Method auto: studies every fixed-step method to the target (mode
  * DECO_STUDY_TO_TARGET), and taylor (deco_study_taylor), and fills e with the cheapest one that meets it
  * (fewest right-hand-side evaluations at its step; ties: the earlier method

@@ -122,6 +122,10 @@ void deco_ctx_clear(deco_ctx *ctx) {
   ctx->nwarnings = 0;
 }
 
+void deco_ctx_drop_warnings(deco_ctx *ctx, int keep) {
+  if (keep >= 0 && keep < ctx->nwarnings) ctx->nwarnings = keep;
+}
+
 void deco_ctx_forget_error(deco_ctx *ctx) {
   ctx->status = DECO_OK;
   ctx->err.msg[0] = '\0';

@@ -567,6 +567,53 @@ int deco_plan_taylor(deco_ctx *ctx, const deco_system *sys, double t_end, double
   return DECO_OK;
 }
 
+int deco_plan_pilot(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                    const deco_settings *s, double target, double *h, int *free_steps,
+                    double *pilot_error) {
+  const deco_stepper_type *type = deco_stepper_type_lookup(s->method);
+  if (!type || !h || !free_steps || !pilot_error || !(target > 0.0))
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_plan_pilot: bad arguments");
+  unsigned fl = deco_stepper_type_flags(type);
+  if (fl & (DECO_STEPPER_EXACT | DECO_STEPPER_FREE))
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_plan_pilot: %s has no step to choose", s->method);
+  /* The stable step from the extreme poles (as the warning before a run). */
+  deco_settings q = *s;
+  q.fixed_step = 1;
+  q.free_steps = 0;
+  stab_info si;
+  int rc = analyse_stability(ctx, sys, &q, type, &si);
+  if (rc != DECO_OK) return rc;
+  double lim = si.known && isfinite(si.limit) && si.limit > 0.0 ? si.limit : INFINITY;
+  double h0 = fmin(fmin(s->dt_out, 0.5 * lim), s->t_end / 10.0);
+  /* The pilot: the first eighth of the span (at least 20 steps), with the
+   * step-halving estimate. */
+  q.t_end = fmin(s->t_end, fmax(s->t_end / 8.0, 20.0 * h0));
+  q.dt_out = fmin(s->dt_out, q.t_end);
+  q.h = h0;
+  snprintf(q.reference, sizeof q.reference, "estimate");
+  int nw = deco_ctx_nwarnings(ctx);
+  deco_result *res = deco_experiment_run(ctx, sys, env, &q, NULL, 0);
+  if (!res) return deco_ctx_status(ctx);
+  double e = 0.0;
+  for (int i = 0; i < deco_result_noutputs(res); i++) {
+    double ei = deco_result_max_rel_error(res, i);
+    if (isfinite(ei) && ei > e) e = ei;
+  }
+  deco_result_free(res);
+  deco_ctx_drop_warnings(ctx, nw); /* the run itself will say them */
+  /* Errors grow at most linearly over the span for a stable model (the
+   * phase error of an oscillation); the step scales as the order's root,
+   * with a factor 2 of margin. */
+  double efull = e * s->t_end / q.t_end;
+  int p = deco_stepper_type_order(type);
+  double hn = efull > 0.0 ? h0 * pow(0.5 * target / efull, 1.0 / (double)p) : s->t_end / 10.0;
+  hn = fmin(fmin(hn, 0.9 * lim), s->t_end / 10.0);
+  *pilot_error = e;
+  *h = hn;
+  *free_steps = hn > s->dt_out * (1.0 + 1e-9);
+  return DECO_OK;
+}
+
 const char *deco_result_method(const deco_result *r) { return r->method; }
 double deco_result_h(const deco_result *r) { return r->h; }
 int deco_result_h_adjusted(const deco_result *r) { return r->h_adjusted; }

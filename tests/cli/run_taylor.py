@@ -183,9 +183,23 @@ def test_large_target(decosim, src, tmp):
               (target, true_rel, est), true_rel <= float(target))
         check("chain --target %s: %d steps for 1001 samples" % (target, d["steps"]),
               d["steps"] < 100)
-    rc, out, err = run(decosim, "run", model, "--method", "rk4", "--target", "1e-6")
-    check("chain --target with rk4 above the dense limit is refused, saying why",
-          rc == 2 and "auto or taylor" in err, err)
+    # A named fixed-step method: its step from a pilot run with step halving.
+    out = os.path.join(tmp, "chain_rk4.csv")
+    rc, js, err = run(decosim, "run", model, "--method", "rk4", "--target", "1e-6", "-o", out,
+                      "--json", "-", "--quiet")
+    d = json.loads(js) if rc == 0 else {}
+    check("chain rk4 --target 1e-6 (pilot) exits 0 with target met",
+          rc == 0 and d.get("method") == "rk4" and d.get("target_met") is True, err)
+    if rc == 0:
+        y = read_csv(out)
+        true_rel = max(max(abs(a[i] - b[i]) for a, b in zip(y, yref)) / peak[i - 1]
+                       for i in range(1, 4))
+        check("chain rk4 --target 1e-6: true max rel error %.3g <= 1e-6" % true_rel,
+              true_rel <= 1e-6)
+    rc, out, err = run(decosim, "run", model, "--method", "rk4", "--target", "1e-6",
+                       "--reference", "exact")
+    check("chain --target with reference exact above the dense limit is refused",
+          rc == 2 and "estimate" in err, err)
     rc, out, err = run(decosim, "check", model, "--json", "-")
     check("check on the chain exits 0", rc == 0, err)
     # The warning before a run, from the extreme poles: rk4's limit on the chain
