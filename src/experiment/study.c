@@ -230,6 +230,23 @@ static int stable_point(const deco_study_entry *e, double h) {
   return !(h > e->stable_step * (1.0 + 1e-12));
 }
 
+/* Completes the point just run (its error and cost are filled in) at step
+ * h (m on the grid, 0 free), counts the run, keeps the best; returns its
+ * error. */
+static double add_point(deco_study_entry *e, double h, long m) {
+  deco_study_point *pt = &e->points[e->npoints++];
+  pt->h = h;
+  pt->m = m;
+  pt->in_fit = 0;
+  e->nruns++;
+  double err = pt->max_rel_error;
+  if (isfinite(err) && (!isfinite(e->best_error) || err < e->best_error)) {
+    e->best_error = err;
+    e->best_h = h;
+  }
+  return err;
+}
+
 /* Points above dt_out (the search for a target only): free steps (the
  * output grid does not cut them; samples from the Hermite interpolant) from
  * the largest stable step, or t_end / 10, halving while above dt_out.
@@ -242,18 +259,9 @@ static int sweep_free(deco_ctx *ctx, deco_study *st, const deco_stepper_type *ty
   *rc = DECO_OK;
   for (; h > st->dt_out * (1.0 + 1e-9) && e->npoints < DECO_STUDY_FREE_POINTS; h *= 0.5) {
     deco_study_point *pt = &e->points[e->npoints];
-    pt->h = h;
-    pt->m = 0;
-    pt->in_fit = 0;
     *rc = run_at(ctx, st, type, h, 1e-6, 1, &pt->max_rel_error, &pt->rhs_evals);
     if (*rc != DECO_OK) return 0;
-    e->npoints++;
-    e->nruns++;
-    double err = pt->max_rel_error;
-    if (isfinite(err) && (!isfinite(e->best_error) || err < e->best_error)) {
-      e->best_error = err;
-      e->best_h = h;
-    }
+    double err = add_point(e, h, 0);
     if (isfinite(err) && err <= e->target) return 1;
   }
   return 0;
@@ -271,18 +279,9 @@ static int sweep(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, i
     double h = st->dt_out / (double)m;
     if (k > 0 && (double)st->n * st->t_end / h > DECO_STUDY_MAX_WORK) break;
     deco_study_point *pt = &e->points[e->npoints];
-    pt->h = h;
-    pt->m = m;
-    pt->in_fit = 0;
     int rc = run_once(ctx, st, type, m, &pt->max_rel_error, &pt->rhs_evals);
     if (rc != DECO_OK) return rc;
-    e->npoints++;
-    e->nruns++;
-    double err = pt->max_rel_error;
-    if (isfinite(err) && (!isfinite(e->best_error) || err < e->best_error)) {
-      e->best_error = err;
-      e->best_h = h;
-    }
+    double err = add_point(e, h, m);
     if (isfinite(err) && err <= limits_of(st)->roundoff) break;
     if (mode == DECO_STUDY_TO_TARGET && isfinite(err) && err <= e->target && stable_point(e, h))
       break;
@@ -359,6 +358,16 @@ static int bracket(const deco_study *st, const deco_study_entry *e, long *lo, lo
   return 0;
 }
 
+/* Records the step found for the target: m on the grid (0: a free step). */
+static void set_found(deco_study_entry *e, long m, double h, double err, long evals) {
+  e->found = 1;
+  e->m_for_target = m;
+  e->step_for_target = h;
+  e->error_at_step = err;
+  e->rhs_evals_at_step = evals;
+  e->limited_by_dt_out = m == 1;
+}
+
 /* Bisection on m in (lo, hi]: the smallest m whose run meets the target,
  * assuming the error grows with the step (each answer is a run that met it). */
 static int refine_grid(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type,
@@ -380,12 +389,7 @@ static int refine_grid(deco_ctx *ctx, deco_study *st, const deco_stepper_type *t
       lo = mid;
     }
   }
-  e->found = 1;
-  e->m_for_target = hi;
-  e->step_for_target = st->dt_out / (double)hi;
-  e->error_at_step = err;
-  e->rhs_evals_at_step = evals;
-  e->limited_by_dt_out = hi == 1;
+  set_found(e, hi, st->dt_out / (double)hi, err, evals);
   return DECO_OK;
 }
 
@@ -408,12 +412,7 @@ static int refine_free(deco_ctx *ctx, deco_study *st, const deco_stepper_type *t
       lo_h = mid;
     }
   }
-  e->found = 1;
-  e->m_for_target = 0;
-  e->step_for_target = hi_h;
-  e->error_at_step = err;
-  e->rhs_evals_at_step = evals;
-  e->limited_by_dt_out = 0;
+  set_found(e, 0, hi_h, err, evals);
   return DECO_OK;
 }
 
@@ -481,26 +480,14 @@ int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_e
   double h = rho > 0.0 ? fmin(DECO_TAYLOR_RHO_H / rho, st->t_end) : st->t_end;
   double rtol = 0.1 * target;
   for (int k = 0; k < 4; k++, rtol *= 0.01) {
-    double err = NAN;
-    long evals = 0;
-    int rc = run_at(ctx, st, deco_stepper_type_lookup("taylor"), h, rtol, 0, &err, &evals);
+    deco_study_point *pt = &e->points[e->npoints];
+    int rc = run_at(ctx, st, deco_stepper_type_lookup("taylor"), h, rtol, 0, &pt->max_rel_error,
+                    &pt->rhs_evals);
     if (rc != DECO_OK) return rc;
-    e->nruns++;
-    deco_study_point *pt = &e->points[e->npoints++];
-    pt->h = h;
-    pt->m = 0;
-    pt->max_rel_error = err;
-    pt->rhs_evals = evals;
-    if (isfinite(err) && (!isfinite(e->best_error) || err < e->best_error)) {
-      e->best_error = err;
-      e->best_h = h;
-    }
+    double err = add_point(e, h, 0);
     if (isfinite(err) && err <= target) {
-      e->found = 1;
-      e->step_for_target = h;
+      set_found(e, 0, h, err, pt->rhs_evals);
       e->rtol_for_target = rtol;
-      e->error_at_step = err;
-      e->rhs_evals_at_step = evals;
       break;
     }
   }

@@ -28,17 +28,10 @@ import numpy as np
 import scipy.io
 from scipy.linalg import expm
 
-FAILURES = []
+from clitest import check, finish
+
 PY = sys.executable
 TOL = 1e-14
-
-
-def check(name, cond, detail=""):
-    if cond:
-        print("ok   " + name)
-    else:
-        print("FAIL " + name + (": " + detail if detail else ""))
-        FAILURES.append(name)
 
 
 def read_csv(path):
@@ -179,10 +172,7 @@ def main():
         Y1000 = test_independent(cr, a.source, work)
         test_peers(cr, Y1000)
         test_decosim(a.decosim, a.source, work)
-    if FAILURES:
-        print("%d failure(s)" % len(FAILURES))
-        sys.exit(1)
-    print("all passed")
+    finish()
 
 
 if __name__ == "__main__":

@@ -20,7 +20,8 @@ import subprocess
 import sys
 import tempfile
 
-FAILURES = []
+from clitest import FAILURES, check
+
 
 LAG = """input u = step(1)
 block lag = tf(1 / (s + 1), in = u)
@@ -71,14 +72,6 @@ STEP_FIELDS = ["steady_state", "rise_time", "settling_time", "overshoot_pct", "p
                "peak_time"]
 METHODS = ["euler", "backward-euler", "trapezoid", "heun", "rk4", "ab2", "ab3", "dopri5",
            "exact", "taylor"]
-
-
-def check(name, cond, detail=""):
-    if cond:
-        print("ok   " + name)
-    else:
-        print("FAIL " + name + (": " + detail if detail else ""))
-        FAILURES.append(name)
 
 
 def close(a, b, rtol, atol=0.0):

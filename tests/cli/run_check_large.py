@@ -35,20 +35,11 @@ import tempfile
 
 import numpy as np
 
+from clitest import check, finish
+
 N = 1000
 EPS = 0.05
 A_LAST = [-4.09291, -28.6585, -62.7975, -1.1338]  # gen_chain.py's -a0 .. -a3
-
-FAILURES = []
-
-
-def check(name, cond, detail=""):
-    if cond:
-        print("ok   " + name)
-    else:
-        print("FAIL " + name + (": " + detail if detail else ""))
-        FAILURES.append(name)
-
 
 def closed_form_poles():
     a0 = np.zeros((4, 4))
@@ -101,7 +92,7 @@ def main():
         doc = json.loads(p.stdout)
     except ValueError as e:
         check("check --json - gives JSON", False, "%s: %r" % (e, p.stdout[:200]))
-        return finish()
+        finish()
     err = p.stderr
     check("the table names ARPACK and the count",
           "poles      (extreme, by ARPACK: %d of %d" % (len(doc["poles"]), 4 * N) in err, err)
@@ -117,7 +108,7 @@ def main():
     got = np.array([complex(q["re"], q["im"]) for q in doc["poles"]])
     check("between 2 and 2 * 8 + 2 poles", 2 <= len(got) <= 18, str(len(got)))
     if len(got) == 0:
-        return finish()
+        finish()
     dist = np.array([np.abs(exact - g).min() for g in got])
     print("     largest distance to a closed-form pole: %.3g (rho %.6g)" % (dist.max(), rho))
     check("every pole is a closed-form pole to 1e-3 rho", dist.max() <= 1e-3 * rho,
@@ -141,16 +132,8 @@ def main():
           h is not None and abs(h - lm_h) <= 1e-3 * lm_h, str(h))
     check("rk4 step above the true limit by less than 1.1 % (a missed pole limits it)",
           h is not None and true_h <= h <= 1.011 * true_h, "%r vs %r" % (h, true_h))
-    return finish()
-
-
-def finish():
-    if FAILURES:
-        print("%d check(s) failed: %s" % (len(FAILURES), ", ".join(FAILURES)))
-        return 1
-    print("all checks passed")
-    return 0
+    finish()
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

@@ -23,7 +23,8 @@ import sys
 import tempfile
 import time
 
-FAILURES = []
+from clitest import FAILURES, check
+
 
 LAG = """# First-order lag driven by a unit step: y(t) = 1 - exp(-t).
 input u = step(1)
@@ -58,14 +59,6 @@ RUN_FIELDS = ["model", "method", "h", "t_end", "dt_out", "precision", "backend",
               "coupling", "reference", "outputs", "steps", "rejected", "wall_s"]
 OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error",
                  "roundoff_error", "roundoff_share"]
-
-
-def check(name, cond, detail=""):
-    if cond:
-        print("ok   " + name)
-    else:
-        print("FAIL " + name + (": " + detail if detail else ""))
-        FAILURES.append(name)
 
 
 class Runner:

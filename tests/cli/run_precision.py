@@ -13,60 +13,16 @@ the classical orders.
 Usage: run_precision.py --decosim PATH --source SRCDIR
 """
 import argparse
-import csv
 import json
 import os
-import subprocess
 import sys
 import tempfile
 
-FAILURES = []
+from clitest import check, finish, read_csv, read_ref, run, worst_at_refs
+
 EPS_SINGLE = 2.0 ** -24
 THEORY = {"euler": 1, "backward-euler": 1, "trapezoid": 2, "heun": 2, "rk4": 4, "ab2": 2,
           "ab3": 3, "dopri5": 5}
-
-
-def check(name, cond, detail=""):
-    if cond:
-        print("ok   " + name)
-    else:
-        print("FAIL " + name + (": " + detail if detail else ""))
-        FAILURES.append(name)
-
-
-def run(decosim, *args):
-    p = subprocess.run([decosim] + list(args), capture_output=True, text=True, timeout=300)
-    return p.returncode, p.stdout, p.stderr
-
-
-def read_ref(path):
-    """scale and the exact rows (t, values) of a golden .ref file."""
-    scale, exact = None, []
-    with open(path) as f:
-        for line in f:
-            w = line.split()
-            if w and w[0] == "scale":
-                scale = [float(v) for v in w[1:]]
-            elif w and w[0] == "exact":
-                exact.append((float(w[1]), [float(v) for v in w[2:]]))
-    return scale, exact
-
-
-def read_csv(path):
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    return [[float(v) for v in r] for r in rows[1:]]
-
-
-def rel_error_at_refs(rows, scale, exact):
-    """Worst |y - y_ref| / scale over the reference times (on the grid)."""
-    by_t = {round(r[0], 9): r[1:] for r in rows}
-    worst = 0.0
-    for t, vals in exact:
-        got = by_t[round(t, 9)]
-        for g, v, s in zip(got, vals, scale):
-            worst = max(worst, abs(g - v) / s)
-    return worst
 
 
 def test_single_against_mpmath(decosim, src, tmp):
@@ -85,7 +41,7 @@ def test_single_against_mpmath(decosim, src, tmp):
                 return
             d = json.loads(js)
             check("%s %s: JSON precision %s" % (name, method, prec), d["precision"] == prec)
-            errs[prec] = (rel_error_at_refs(read_csv(out), scale, exact), d, out)
+            errs[prec] = (worst_at_refs(read_csv(out), scale, exact), d, out)
         e1, d1, csv1 = errs["single"]
         e2, d2, csv2 = errs["double"]
         # Truncation is tiny at these steps, so single's error is its round-off:
@@ -187,10 +143,7 @@ def main():
         test_summary_columns(a.decosim, a.source)
         test_simulate_line(a.decosim, tmp)
         test_study_single(a.decosim, a.source)
-    if FAILURES:
-        print("%d failure(s)" % len(FAILURES))
-        sys.exit(1)
-    print("all passed")
+    finish()
 
 
 if __name__ == "__main__":

@@ -18,22 +18,10 @@ import re
 import subprocess
 import sys
 
-FAILURES = []
+from clitest import FAILURES, check, run
+
 THEORY = {"euler": 1, "backward-euler": 1, "trapezoid": 2, "heun": 2, "rk4": 4, "ab2": 2,
           "ab3": 3, "dopri5": 5}
-
-
-def check(name, cond, detail=""):
-    if cond:
-        print("ok   " + name)
-    else:
-        print("FAIL " + name + (": " + detail if detail else ""))
-        FAILURES.append(name)
-
-
-def run(decosim, *args):
-    p = subprocess.run([decosim] + list(args), capture_output=True, text=True, timeout=300)
-    return p.returncode, p.stdout, p.stderr
 
 
 def worst(run_json):

@@ -11,55 +11,15 @@ dense expm, mpmath and the peers' reference).
 Usage: run_taylor.py --decosim PATH --source SRCDIR
 """
 import argparse
-import csv
-import glob
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
 
-FAILURES = []
+from clitest import check, finish, read_csv, read_ref, run, worst_at_refs
+
 PY = sys.executable
-
-
-def check(name, cond, detail=""):
-    if cond:
-        print("ok   " + name)
-    else:
-        print("FAIL " + name + (": " + detail if detail else ""))
-        FAILURES.append(name)
-
-
-def run(decosim, *args, timeout=300):
-    p = subprocess.run([decosim] + list(args), capture_output=True, text=True,
-                       timeout=timeout)
-    return p.returncode, p.stdout, p.stderr
-
-
-def read_csv(path):
-    with open(path, newline="") as f:
-        rows = list(csv.reader(f))
-    return [[float(v) for v in r] for r in rows[1:]]
-
-
-def read_ref(path):
-    scale, exact = None, []
-    with open(path) as f:
-        for line in f:
-            w = line.split()
-            if w and w[0] == "scale":
-                scale = [float(v) for v in w[1:]]
-            elif w and w[0] == "exact":
-                exact.append((float(w[1]), [float(v) for v in w[2:]]))
-    return scale, exact
-
-
-def worst_at_refs(rows, scale, exact):
-    by_t = {round(r[0], 9): r[1:] for r in rows}
-    return max(abs(g - v) / s for t, vals in exact
-               for g, v, s in zip(by_t[round(t, 9)], vals, scale))
 
 
 def test_round_off(decosim, src, tmp):
@@ -226,10 +186,7 @@ def main():
         test_auto_small(a.decosim, a.source)
         test_free_target(a.decosim, a.source, tmp)
         test_large_target(a.decosim, a.source, tmp)
-    if FAILURES:
-        print("%d failure(s)" % len(FAILURES))
-        sys.exit(1)
-    print("all passed")
+    finish()
 
 
 if __name__ == "__main__":

@@ -1,0 +1,61 @@
+"""What the script tests of tests/cli share: the check log, running the command,
+and reading its CSV and the golden references (tests/golden/*.ref, mpmath).
+
+A test script imports it (it sits beside them), calls check() for every
+assertion and finish() at the end, which exits 1 when a check failed."""
+import csv
+import subprocess
+import sys
+
+FAILURES = []
+
+
+def check(name, cond, detail=""):
+    """Print and remember one assertion."""
+    if cond:
+        print("ok   " + name)
+    else:
+        print("FAIL " + name + (": " + detail if detail else ""))
+        FAILURES.append(name)
+
+
+def finish():
+    if FAILURES:
+        print("%d failure(s): %s" % (len(FAILURES), ", ".join(FAILURES)))
+        sys.exit(1)
+    print("all passed")
+
+
+def run(decosim, *args, timeout=300):
+    """(exit status, stdout, stderr) of `decosim ARGS`."""
+    p = subprocess.run([decosim] + list(args), capture_output=True, text=True,
+                       timeout=timeout)
+    return p.returncode, p.stdout, p.stderr
+
+
+def read_csv(path):
+    """The rows of a decosim CSV as lists of floats (the header left out)."""
+    with open(path, newline="") as f:
+        rows = list(csv.reader(f))
+    return [[float(v) for v in r] for r in rows[1:]]
+
+
+def read_ref(path):
+    """(scale, [(t, values)]) of a golden .ref file: each output's peak and
+    the exact rows at the reference times."""
+    scale, exact = None, []
+    with open(path) as f:
+        for line in f:
+            w = line.split()
+            if w and w[0] == "scale":
+                scale = [float(v) for v in w[1:]]
+            elif w and w[0] == "exact":
+                exact.append((float(w[1]), [float(v) for v in w[2:]]))
+    return scale, exact
+
+
+def worst_at_refs(rows, scale, exact):
+    """The largest |y - y_ref| / scale over the reference times (on the grid)."""
+    by_t = {round(r[0], 9): r[1:] for r in rows}
+    return max(abs(g - v) / s for t, vals in exact
+               for g, v, s in zip(by_t[round(t, 9)], vals, scale))
