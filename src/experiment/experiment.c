@@ -276,10 +276,15 @@ static int choose_reference(deco_ctx *ctx, const deco_system *sys, const deco_en
                          "reference = exact needs a dense exponential of %zu states; the limit is "
                          "%d (use reference = estimate)",
                          dim, DECO_DENSE_MAX);
+  unsigned fl = deco_stepper_type_flags(type);
   deco_ctx_warn(ctx, DECO_NOLOC,
                 "the model has %zu states, too many for a dense exponential (limit %d): the error "
-                "is a step-halving estimate, not the exact solution",
-                dim, DECO_DENSE_MAX);
+                "is an estimate (%s), not the exact solution",
+                dim, DECO_DENSE_MAX,
+                fl & DECO_STEPPER_FREE ? "the same steps at a tolerance 1000 times tighter"
+                : (fl & DECO_STEPPER_ADAPTIVE) && !s->fixed_step
+                    ? "a run at tolerances 32 times tighter"
+                    : "step halving");
   return DECO_REF_ESTIMATE;
 }
 
