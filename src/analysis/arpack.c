@@ -263,7 +263,7 @@ static int run(deco_ctx *ctx, arnoldi *w, const char *which, double shift, doubl
 }
 
 static int extreme_arnoldi(deco_ctx *ctx, const deco_system *sys, int nev, int ncv, deco_root *out,
-                           size_t *nout, int *complete) {
+                           size_t *nout, int *complete, int want_lr) {
   arnoldi w;
   int rc = arnoldi_init(ctx, &w, sys, nev, ncv);
   if (rc != DECO_OK)
@@ -278,8 +278,10 @@ static int extreme_arnoldi(deco_ctx *ctx, const deco_system *sys, int nev, int n
   int nlm = 0, nlr = 0, full_lm = 0, full_lr = 0;
   double scale = -1.0;
   rc = run(ctx, &w, "LM", 0.0, &scale, lm, &nlm, &full_lm);
-  if (rc == DECO_OK)
+  if (rc == DECO_OK && want_lr)
     rc = run(ctx, &w, "LR", 2.0 * scale, &scale, lr, &nlr, &full_lr);
+  else
+    full_lr = 1;
   if (rc == DECO_OK) {
     nlm = keep_wanted(lm, nlm, nev, 1);
     nlr = keep_wanted(lr, nlr, nev, 0);
@@ -291,8 +293,8 @@ static int extreme_arnoldi(deco_ctx *ctx, const deco_system *sys, int nev, int n
   return rc;
 }
 
-int deco_analysis_poles_extreme(deco_ctx *ctx, const deco_system *sys, int nev, deco_root *out,
-                                size_t *nout, int *complete) {
+static int extreme(deco_ctx *ctx, const deco_system *sys, int nev, deco_root *out, size_t *nout,
+                   int *complete, int want_lr) {
   if (!sys || !out || !nout || !complete)
     return DECO_RAISE(ctx, DECO_EINVAL, "extreme poles: missing system or result");
   if (nev < 1 || nev > 100000)
@@ -330,5 +332,29 @@ int deco_analysis_poles_extreme(deco_ctx *ctx, const deco_system *sys, int nev, 
     ncv = n;
   if (nev > ncv - 2)
     nev = ncv - 2;
-  return extreme_arnoldi(ctx, sys, nev, ncv, out, nout, complete);
+  return extreme_arnoldi(ctx, sys, nev, ncv, out, nout, complete, want_lr);
+}
+
+int deco_analysis_poles_extreme(deco_ctx *ctx, const deco_system *sys, int nev, deco_root *out,
+                                size_t *nout, int *complete) {
+  return extreme(ctx, sys, nev, out, nout, complete, 1);
+}
+
+int deco_analysis_spectral_radius(deco_ctx *ctx, const deco_system *sys, double *rho,
+                                  int *complete) {
+  enum { NEV = 4 };
+  deco_root out[2 * NEV + 2];
+  size_t nout = 0;
+  int full = 0;
+  if (!rho || !complete)
+    return DECO_RAISE(ctx, DECO_EINVAL, "spectral radius: missing result");
+  int rc = extreme(ctx, sys, NEV, out, &nout, &full, 0);
+  if (rc != DECO_OK) return rc;
+  double r = 0.0;
+  for (size_t i = 0; i < nout; i++) r = fmax(r, hypot(out[i].re, out[i].im));
+  *rho = r;
+  *complete = full;
+  return nout > 0 || deco_system_nstates(sys) == 0
+             ? DECO_OK
+             : DECO_RAISE(ctx, DECO_ELAPACK, "spectral radius: no Ritz value converged");
 }

@@ -539,15 +539,10 @@ int deco_plan_taylor(deco_ctx *ctx, const deco_system *sys, double t_end, double
                      double *h, double *rtol, double *rho, int *bound) {
   if (!sys || !h || !rtol || !rho || !bound || !(t_end > 0.0) || !(target > 0.0))
     return DECO_RAISE(ctx, DECO_EINVAL, "deco_plan_taylor: bad arguments");
-  enum { NEV = 6 };
-  deco_root ev[2 * NEV + 2];
-  size_t nev = 0;
   int complete = 0;
   double r = 0.0;
   *bound = 0;
-  if (deco_analysis_poles_extreme(ctx, sys, NEV, ev, &nev, &complete) == DECO_OK && nev > 0) {
-    for (size_t i = 0; i < nev; i++) r = fmax(r, hypot(ev[i].re, ev[i].im));
-  } else {
+  if (deco_analysis_spectral_radius(ctx, sys, &r, &complete) != DECO_OK) {
     /* The largest absolute row sum of A bounds every |eigenvalue|. */
     int status = deco_ctx_status(ctx);
     if (status == DECO_ENOMEM) return status;

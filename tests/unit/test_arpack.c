@@ -125,6 +125,22 @@ static void test_closed_form(void **state) {
   deco_ctx_free(ctx);
 }
 
+/* The spectral radius alone (the largest-magnitude run): the last pair's
+ * |lambda| in closed form. */
+static void test_spectral_radius(void **state) {
+  (void)state;
+  deco_ctx *ctx = deco_ctx_alloc();
+  deco_system *sys = big_system(ctx, real_ev(0));
+  double rho = 0.0;
+  int complete = -1;
+  assert_int_equal(deco_analysis_spectral_radius(ctx, sys, &rho, &complete), DECO_OK);
+  assert_int_equal(complete, 1);
+  assert_close(rho, hypot(pair_ev(NPAIR - 1).re, pair_ev(NPAIR - 1).im), 1e-8, 0.0);
+  assert_int_equal(deco_analysis_spectral_radius(ctx, sys, NULL, &complete), DECO_EINVAL);
+  deco_system_free(sys);
+  deco_ctx_free(ctx);
+}
+
 /* A pole at 0 (an integrator) and one at +0.05: the rightmost run works on
  * A + sigma I, so 0 converges like any other eigenvalue. */
 static void test_marginal_and_unstable(void **state) {
@@ -332,7 +348,8 @@ static void test_failures(void **state) {
 
 int main(void) {
   const struct CMUnitTest tests[] = {
-      cmocka_unit_test(test_closed_form),     cmocka_unit_test(test_marginal_and_unstable),
+      cmocka_unit_test(test_closed_form),     cmocka_unit_test(test_spectral_radius),
+      cmocka_unit_test(test_marginal_and_unstable),
       cmocka_unit_test(test_medium_vs_dense), cmocka_unit_test(test_small_dense_path),
       cmocka_unit_test(test_scalar_matrices), cmocka_unit_test(test_failures),
   };
