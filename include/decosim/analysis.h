@@ -186,7 +186,7 @@ const char *deco_analysis_dc_note_text(int note);
  * (non-finite A). */
 int deco_analysis_poles_extreme(deco_ctx *ctx, const deco_system *sys, int nev, deco_root *out,
                                 size_t *nout, int *complete);
-/* The largest |pole| of sys alone (the largest-magnitude run above, for 4
+/* The largest |pole| of sys alone (the largest-magnitude run above, for 6
  * poles, without the rightmost one: about half the work), into *rho;
  * *complete as above.  DECO_ELAPACK when no Ritz value converged; other
  * errors as deco_analysis_poles_extreme. */

@@ -342,7 +342,7 @@ int deco_analysis_poles_extreme(deco_ctx *ctx, const deco_system *sys, int nev, 
 
 int deco_analysis_spectral_radius(deco_ctx *ctx, const deco_system *sys, double *rho,
                                   int *complete) {
-  enum { NEV = 4 };
+  enum { NEV = 6 };
   deco_root out[2 * NEV + 2];
   size_t nout = 0;
   int full = 0;
