@@ -307,7 +307,8 @@ static void print_target(FILE *out, const run_state *r) {
   else if (r->large)
     fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius %g%s), rtol %g\n",
             r->auto_method ? " (method auto, above the dense limit)" : "", s->h, r->rho,
-            r->rho_bound ? ", a row-sum bound" : " from the extreme poles", s->rtol);
+            r->rho_bound ? ", a row-sum bound" : ", from the extreme poles and a power iteration",
+            s->rtol);
   else if (isfinite(e->rtol_for_target))
     fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius), rtol %g, from %d search "
                  "runs\n",
