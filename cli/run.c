@@ -42,6 +42,7 @@ typedef struct run_state {
   double rho;              /* large: the spectral radius the taylor step came from */
   int rho_bound;           /* large: rho is the row-sum bound, not from the poles */
   int pilot;               /* large, a named method: the step came from a pilot run */
+  int cheb;                /* large: chebyshev planned from the spectrum's segment */
   double pilot_error;      /* its estimated error over the pilot span */
 } run_state;
 
@@ -192,7 +193,8 @@ static int choose_large(run_state *r) {
     return target_refused("above the dense limit a target is checked against the estimate: "
                           "use reference = estimate or the default");
   r->large = 1;
-  if (!r->auto_method && strcmp(s->method, "taylor") != 0) {
+  if (!r->auto_method && strcmp(s->method, "taylor") != 0 &&
+      strcmp(s->method, "chebyshev") != 0) {
     /* A named fixed-step method: the pilot run with step halving. */
     double h = 0.0, e = 0.0;
     int free_steps = 0;
@@ -213,16 +215,28 @@ static int choose_large(run_state *r) {
     return CLI_OK;
   }
   double h = 0.0, rtol = 0.0;
-  if (deco_plan_taylor(r->ctx, r->sys, s->t_end, s->target, &h, &rtol, &r->rho,
+  const char *method = "taylor";
+  if (strcmp(s->method, "taylor") != 0) {
+    /* auto or chebyshev: chebyshev when the extreme poles say the spectrum
+     * is oscillatory (beta h products a step against taylor's e rho h). */
+    int cheb = 0;
+    if (deco_plan_chebyshev(r->ctx, r->sys, r->m.env, s->t_end, s->target, &h, &rtol,
+                            &s->spectrum_center, &s->spectrum_halfwidth, &cheb) != DECO_OK)
+      return report(r, 0, 1);
+    if (cheb || strcmp(s->method, "chebyshev") == 0) method = "chebyshev";
+  }
+  if (strcmp(method, "taylor") == 0 &&
+      deco_plan_taylor(r->ctx, r->sys, s->t_end, s->target, &h, &rtol, &r->rho,
                        &r->rho_bound) != DECO_OK)
     return report(r, 0, 1);
+  r->cheb = strcmp(method, "chebyshev") == 0;
   deco_study_entry *e = &r->choice;
   memset(e, 0, sizeof *e);
-  snprintf(e->method, sizeof e->method, "taylor");
+  snprintf(e->method, sizeof e->method, "%s", method);
   e->found = 1;
   e->step_for_target = h;
   e->rtol_for_target = rtol;
-  snprintf(s->method, sizeof s->method, "taylor");
+  snprintf(s->method, sizeof s->method, "%s", method);
   s->h = h;
   s->rtol = rtol;
   return CLI_OK;
@@ -245,11 +259,11 @@ static int choose_step(run_state *r) {
   if (!st) return report(r, 0, 0);
   deco_study_set_precision(st, strcmp(s->precision, "single") == 0 ? DECO_PRECISION_SINGLE
                                                                     : DECO_PRECISION_DOUBLE);
+  int series = strcmp(s->method, "taylor") == 0 || strcmp(s->method, "chebyshev") == 0;
   int rc = r->auto_method ? deco_study_choose(r->ctx, st, s->target, &r->choice)
-           : strcmp(s->method, "taylor") == 0
-               ? deco_study_taylor(r->ctx, st, s->target, &r->choice)
-               : deco_study_method(r->ctx, st, s->method, s->target, DECO_STUDY_TO_TARGET,
-                                   &r->choice);
+           : series ? deco_study_series(r->ctx, st, s->method, s->target, &r->choice)
+                    : deco_study_method(r->ctx, st, s->method, s->target, DECO_STUDY_TO_TARGET,
+                                        &r->choice);
   deco_study_free(st);
   if (rc != DECO_OK) return report(r, 0, 1);
   const deco_study_entry *e = &r->choice;
@@ -304,15 +318,23 @@ static void print_target(FILE *out, const run_state *r) {
                  "(estimated error %.3g, taken to grow linearly)\n",
             s->method, s->h, s->free_steps ? " (above dt_out: Hermite samples)" : "",
             r->pilot_error);
+  else if (r->large && r->cheb)
+    fprintf(out, "chosen     chebyshev%s, h = %g (100 / the imaginary half-width %g of the "
+                 "extreme poles, centre %g), rtol %g\n",
+            r->auto_method ? " (method auto, above the dense limit: an oscillatory spectrum)"
+                           : "",
+            s->h, s->spectrum_halfwidth, s->spectrum_center, s->rtol);
   else if (r->large)
     fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius %g%s), rtol %g\n",
             r->auto_method ? " (method auto, above the dense limit)" : "", s->h, r->rho,
             r->rho_bound ? ", a row-sum bound" : ", from the extreme poles and a power iteration",
             s->rtol);
   else if (isfinite(e->rtol_for_target))
-    fprintf(out, "chosen     taylor%s, h = %g (8 / spectral radius), rtol %g, from %d search "
-                 "runs\n",
-            why, s->h, s->rtol, e->nruns);
+    fprintf(out, "chosen     %s%s, h = %g (%s), rtol %g, from %d search runs\n", e->method, why,
+            s->h,
+            strcmp(e->method, "chebyshev") == 0 ? "100 / the spectrum's imaginary half-width"
+                                                : "8 / spectral radius",
+            s->rtol, e->nruns);
   else if (s->free_steps)
     fprintf(out, "chosen     %s%s, h = %g (above dt_out: samples from the cubic Hermite "
                  "interpolant), from %d search runs\n",

@@ -193,6 +193,17 @@ int deco_analysis_poles_extreme(deco_ctx *ctx, const deco_system *sys, int nev, 
 int deco_analysis_spectral_radius(deco_ctx *ctx, const deco_system *sys, double *rho,
                                   int *complete);
 
+/* ---- The spectrum's segment for chebyshev (enclosure.c) ---- */
+
+/* *center = the midpoint of the real parts and *spread half their range,
+ * *halfwidth = the largest |imaginary part| (at least *spread; 1 when both
+ * are 0), over the poles of sys (all up to DECO_DENSE_MAX states, the
+ * extreme ones by ARPACK above) and the eigenvalues of env's exosystems
+ * (env may be NULL).  Allocates inside the call.  Errors as
+ * deco_analysis_poles and deco_analysis_poles_extreme. */
+int deco_analysis_enclosure(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                            double *center, double *halfwidth, double *spread);
+
 /* ---- Step information (stepinfo.c) ----
  *
  * DESIGN section 4's step metrics of each output over [0, t_end], from the

@@ -45,6 +45,9 @@ typedef struct deco_settings {
    * Hermite interpolant (deco_drive_opts.free_steps): what a --target run
    * whose chosen step exceeds dt_out uses.  Not a model key. */
   int free_steps;
+  /* chebyshev's segment (deco_analysis_enclosure); halfwidth 0: the
+   * experiment computes it.  Not model keys. */
+  double spectrum_center, spectrum_halfwidth;
   /* Set to nonzero (e.g. by a SIGINT handler) to stop the run at the next
    * sample with DECO_EINTERRUPT; NULL: never.  Borrowed. */
   volatile sig_atomic_t *interrupt;
@@ -193,11 +196,14 @@ void deco_study_set_precision(deco_study *st, int precision);
 int deco_study_method(deco_ctx *ctx, deco_study *st, const char *method, double target,
                       int mode, deco_study_entry *e);
 
-/* taylor for a target: the step DECO_TAYLOR_RHO_H / rho (rho the largest
- * |pole|; at most t_end), the tolerance target / 10, tightened by 100 up to
+/* A series method (taylor or chebyshev) for a target: taylor's step is
+ * DECO_TAYLOR_RHO_H / rho (rho the largest |pole|), chebyshev's
+ * DECO_CHEB_MAX_ARG / beta (beta the half-width of deco_analysis_enclosure),
+ * both at most t_end; the tolerance target / 10, tightened by 100 up to
  * three times while the run misses the target.  Fills e (m_for_target 0,
  * rtol_for_target the tolerance).  Errors as deco_study_method. */
-int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_entry *e);
+int deco_study_series(deco_ctx *ctx, deco_study *st, const char *method, double target,
+                      deco_study_entry *e);
 
 /* The taylor plan for a model too large for the study (no exact
  * reference): h = DECO_TAYLOR_RHO_H / rho with rho the spectral radius from
@@ -209,6 +215,16 @@ int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_e
  * Errors: DECO_EINVAL, DECO_ENOMEM. */
 int deco_plan_taylor(deco_ctx *ctx, const deco_system *sys, double t_end, double target,
                      double *h, double *rtol, double *rho, int *bound);
+
+/* The chebyshev plan for a model too large for the study: the segment of
+ * deco_analysis_enclosure (*center, *halfwidth), h = DECO_CHEB_MAX_ARG /
+ * halfwidth (at most t_end), rtol = target / 10, and *oscillatory = 1 when
+ * the imaginary half-width is at least 4 times the real half-spread (then
+ * chebyshev takes about beta t products where taylor takes e rho t; method
+ * auto takes it).  Errors as deco_analysis_enclosure. */
+int deco_plan_chebyshev(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                        double t_end, double target, double *h, double *rtol, double *center,
+                        double *halfwidth, int *oscillatory);
 
 /* The step of a fixed-step method for a target on a model too large for
  * the study: h0 = min(dt_out, half the stable step from the extreme poles,
@@ -224,7 +240,8 @@ int deco_plan_pilot(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                     double *pilot_error);
 
 /* Method auto: studies every fixed-step method to the target (mode
- * DECO_STUDY_TO_TARGET), and taylor (deco_study_taylor), and fills e with the cheapest one that meets it
+ * DECO_STUDY_TO_TARGET), and taylor and chebyshev (deco_study_series), and
+ * fills e with the cheapest one that meets it
  * (fewest right-hand-side evaluations at its step; ties: the earlier method
  * in deco_study_methods' order).  When none meets it, e is the method whose
  * best error is smallest, with found = 0.  e->nruns counts the runs of every

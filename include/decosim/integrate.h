@@ -42,6 +42,14 @@ typedef struct deco_rhs {
                       double *acc, double *norms);
   void (*taylor_term_single)(void *self, const float *y, const float *u, float s, float *ynext,
                              float *acc, float *norms);
+  /* Optional, fused for chebyshev: v_i = 2 ((A p + B u)_i - c p_i) ib + pm_i,
+   * pn_i = v_i, acc_i += a v_i, norms[0] = max |v_i|, norms[1] = max |acc_i|
+   * (NaN propagates); the same operations in the same order as apply
+   * followed by that loop.  NULL: not fused. */
+  void (*cheb_term)(void *self, const double *p, const double *u, const double *pm, double c,
+                    double ib, double a, double *pn, double *acc, double *norms);
+  void (*cheb_term_single)(void *self, const float *p, const float *u, const float *pm,
+                           float c, float ib, float a, float *pn, float *acc, float *norms);
 } deco_rhs;
 
 /* The precision of a run's state and arithmetic (DESIGN section 5): both
@@ -64,14 +72,16 @@ enum deco_stepper_flags {
 };
 
 /* Lookup by name ("euler", "backward-euler", "trapezoid", "heun", "rk4",
- * "ab2", "ab3", "dopri5", "exact", "taylor"); NULL when unknown. */
+ * "ab2", "ab3", "dopri5", "exact", "taylor", "chebyshev"); NULL when
+ * unknown. */
 const deco_stepper_type *deco_stepper_type_lookup(const char *name);
 /* All types, in the order above; *n gets the count. */
 const deco_stepper_type *const *deco_stepper_types(int *n);
 const char *deco_stepper_type_name(const deco_stepper_type *t);
 /* The classical order (1 euler, backward-euler; 2 trapezoid, heun, ab2;
  * 3 ab3; 4 rk4; 5 dopri5); 0 for exact, which has no truncation error, and
- * for taylor, whose truncation is set by its tolerance, not by h. */
+ * for taylor and chebyshev, whose truncation is set by their tolerance, not
+ * by h. */
 int deco_stepper_type_order(const deco_stepper_type *t);
 unsigned deco_stepper_type_flags(const deco_stepper_type *t);
 /* For explicit RK types: the Butcher tableau (s stages; a s-by-s row-major,
@@ -87,6 +97,9 @@ int deco_stepper_type_tableau(const deco_stepper_type *t, int *s, const double *
  * smaller steps cost more products per unit of time on the benchmark chain
  * (docs/performance.md). */
 #define DECO_TAYLOR_RHO_H 8.0
+/* The largest beta h of a chebyshev step (beta the imaginary half-width of
+ * the spectrum): about beta h + 30 terms a step, all in a few hundred. */
+#define DECO_CHEB_MAX_ARG 100.0
 
 /* ---- The driver ---- */
 
@@ -113,6 +126,9 @@ typedef struct deco_drive_opts {
    * is the next step's first stage, so explicit Runge-Kutta methods pay no
    * extra evaluation (the others one a step). */
   int free_steps;
+  /* chebyshev: the centre (real) and the imaginary half-width of the
+   * segment its series is built on (deco_analysis_enclosure); required. */
+  double spectrum_center, spectrum_halfwidth;
 } deco_drive_opts;
 
 typedef struct deco_drive_stats {

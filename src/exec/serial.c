@@ -13,6 +13,7 @@ typedef struct serial {
 #define CSR_REAL double
 #define CSR_NAME apply
 #define CSR_TERM taylor_term
+#define CSR_CHEB cheb_term
 #define CSR_AV A.val
 #define CSR_BV B.val
 #include "csr_kernel.h"
@@ -20,6 +21,7 @@ typedef struct serial {
 #define CSR_REAL float
 #define CSR_NAME apply_single
 #define CSR_TERM taylor_term_single
+#define CSR_CHEB cheb_term_single
 #define CSR_AV avf
 #define CSR_BV bvf
 #include "csr_kernel.h"
@@ -58,6 +60,8 @@ static void *serial_alloc(deco_ctx *ctx, const deco_system *sys) {
   s->rhs.apply_single = apply_single;
   s->rhs.taylor_term = taylor_term;
   s->rhs.taylor_term_single = taylor_term_single;
+  s->rhs.cheb_term = cheb_term;
+  s->rhs.cheb_term_single = cheb_term_single;
   return s;
 }
 static const deco_rhs *serial_rhs(const void *self) { return &((const serial *)self)->rhs; }

@@ -225,6 +225,8 @@ static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *e
   o.atol = atol;
   o.fixed_step = s->fixed_step;
   o.free_steps = s->free_steps;
+  o.spectrum_center = s->spectrum_center;
+  o.spectrum_halfwidth = s->spectrum_halfwidth;
   o.interrupt = s->interrupt;
   o.precision = precision;
   if (deco_stepper_type_flags(type) & DECO_STEPPER_FREE) o.sample_outputs = on_sample_outputs;
@@ -391,11 +393,20 @@ static void name_limit(deco_ctx *ctx, const stab_info *si) {
 }
 
 deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
-                                 const deco_settings *s, deco_sink *const *sinks, int nsinks) {
-  const deco_stepper_type *type = deco_stepper_type_lookup(s->method);
+                                 const deco_settings *s_in, deco_sink *const *sinks, int nsinks) {
+  const deco_stepper_type *type = deco_stepper_type_lookup(s_in->method);
   if (!type) {
-    DECO_RAISE_AT(ctx, DECO_EVALUE, s->loc[DECO_KEY_METHOD], "unknown method '%s'", s->method);
+    DECO_RAISE_AT(ctx, DECO_EVALUE, s_in->loc[DECO_KEY_METHOD], "unknown method '%s'",
+                  s_in->method);
     return NULL;
+  }
+  deco_settings local = *s_in;
+  const deco_settings *s = &local;
+  if (strcmp(s->method, "chebyshev") == 0 && !(local.spectrum_halfwidth > 0.0)) {
+    double spread = 0.0;
+    if (deco_analysis_enclosure(ctx, sys, env, &local.spectrum_center,
+                                &local.spectrum_halfwidth, &spread) != DECO_OK)
+      return NULL;
   }
   int p = deco_system_noutputs(sys);
   size_t nt = deco_grid_count(s->t_end, s->dt_out);
@@ -490,7 +501,7 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   for (int i = 0; i < nsinks; i++)
     if ((rc = deco_sink_commit(ctx, sinks[i]))) goto fail;
 
-  snprintf(res->method, sizeof res->method, "%s", s->method);
+  snprintf(res->method, sizeof res->method, "%.*s", (int)sizeof res->method - 1, s->method);
   res->h = st.h_used;
   res->h_adjusted = st.h_adjusted;
   res->reference = refmode;
@@ -660,6 +671,21 @@ int deco_plan_pilot(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
   *pilot_error = e;
   *h = hn;
   *free_steps = hn > s->dt_out * (1.0 + 1e-9);
+  return DECO_OK;
+}
+
+int deco_plan_chebyshev(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                        double t_end, double target, double *h, double *rtol, double *center,
+                        double *halfwidth, int *oscillatory) {
+  if (!sys || !h || !rtol || !center || !halfwidth || !oscillatory || !(t_end > 0.0) ||
+      !(target > 0.0))
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_plan_chebyshev: bad arguments");
+  double spread = 0.0;
+  int rc = deco_analysis_enclosure(ctx, sys, env, center, halfwidth, &spread);
+  if (rc != DECO_OK) return rc;
+  *oscillatory = *halfwidth >= 4.0 * spread;
+  *h = fmin(DECO_CHEB_MAX_ARG / *halfwidth, t_end);
+  *rtol = 0.1 * target;
   return DECO_OK;
 }
 

@@ -75,6 +75,7 @@ struct deco_study {
   double *y;    /* p: outputs of the current sample */
   double *err;  /* p: largest |y - y_exact| of the current run */
   int precision; /* enum deco_precision of the runs */
+  double spec_c, spec_b; /* chebyshev's segment (deco_analysis_enclosure), once known */
   deco_csr C, D;
 };
 
@@ -190,6 +191,8 @@ static int run_at(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, 
   o.free_steps = free_steps;
   o.interrupt = st->interrupt;
   o.precision = st->precision;
+  o.spectrum_center = st->spec_c;
+  o.spectrum_halfwidth = st->spec_b;
   for (int i = 0; i < st->p; i++) st->err[i] = 0.0;
   deco_drive_stats stats;
   memset(&stats, 0, sizeof stats);
@@ -465,24 +468,36 @@ void deco_study_set_precision(deco_study *st, int precision) {
                                                      : DECO_PRECISION_DOUBLE;
 }
 
-int deco_study_taylor(deco_ctx *ctx, deco_study *st, double target, deco_study_entry *e) {
+int deco_study_series(deco_ctx *ctx, deco_study *st, const char *method, double target,
+                      deco_study_entry *e) {
   memset(e, 0, sizeof *e);
   e->order = e->step_for_target = e->error_at_step = e->best_h = e->best_error = NAN;
   e->rtol_for_target = NAN;
   if (!(target > 0.0) || !isfinite(target))
     return DECO_RAISE(ctx, DECO_EINVAL, "the target must be a positive number (got %g)", target);
-  snprintf(e->method, sizeof e->method, "taylor");
+  int cheb = strcmp(method, "chebyshev") == 0;
+  if (!cheb && strcmp(method, "taylor") != 0)
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_study_series: %s is not a series method", method);
+  snprintf(e->method, sizeof e->method, "%s", method);
   e->precision = st->precision;
   e->target = target;
   e->stable_step = INFINITY;
-  double rho = 0.0;
-  for (size_t i = 0; i < st->n; i++) rho = fmax(rho, hypot(st->poles[i].re, st->poles[i].im));
-  double h = rho > 0.0 ? fmin(DECO_TAYLOR_RHO_H / rho, st->t_end) : st->t_end;
+  double h;
+  if (cheb) {
+    double spread = 0.0;
+    int rc = deco_analysis_enclosure(ctx, st->sys, st->env, &st->spec_c, &st->spec_b, &spread);
+    if (rc != DECO_OK) return rc;
+    h = fmin(DECO_CHEB_MAX_ARG / st->spec_b, st->t_end);
+  } else {
+    double rho = 0.0;
+    for (size_t i = 0; i < st->n; i++) rho = fmax(rho, hypot(st->poles[i].re, st->poles[i].im));
+    h = rho > 0.0 ? fmin(DECO_TAYLOR_RHO_H / rho, st->t_end) : st->t_end;
+  }
+  const deco_stepper_type *type = deco_stepper_type_lookup(method);
   double rtol = 0.1 * target;
   for (int k = 0; k < 4; k++, rtol *= 0.01) {
     deco_study_point *pt = &e->points[e->npoints];
-    int rc = run_at(ctx, st, deco_stepper_type_lookup("taylor"), h, rtol, 0, &pt->max_rel_error,
-                    &pt->rhs_evals);
+    int rc = run_at(ctx, st, type, h, rtol, 0, &pt->max_rel_error, &pt->rhs_evals);
     if (rc != DECO_OK) return rc;
     double err = add_point(e, h, 0);
     if (isfinite(err) && err <= target) {
@@ -520,11 +535,15 @@ int deco_study_choose(deco_ctx *ctx, deco_study *st, double target, deco_study_e
     if (better) *e = cur;
     have = 1;
   }
-  /* taylor too: its cost is its products, like the others' evaluations. */
-  int rc = deco_study_taylor(ctx, st, target, &cur);
-  if (rc != DECO_OK) return rc;
-  runs += cur.nruns;
-  if (cur.found && (!e->found || cur.rhs_evals_at_step < e->rhs_evals_at_step)) *e = cur;
+  /* The series methods too: their cost is their products, like the others'
+   * evaluations. */
+  static const char *const series[] = {"taylor", "chebyshev"};
+  for (int i = 0; i < 2; i++) {
+    int rc = deco_study_series(ctx, st, series[i], target, &cur);
+    if (rc != DECO_OK) return rc;
+    runs += cur.nruns;
+    if (cur.found && (!e->found || cur.rhs_evals_at_step < e->rhs_evals_at_step)) *e = cur;
+  }
   if (!have) return DECO_RAISE(ctx, DECO_EINVAL, "no method to choose from");
   e->nruns = runs;
   return DECO_OK;

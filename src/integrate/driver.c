@@ -368,7 +368,8 @@ static int run_setup(deco_run *r) {
     if (status != DECO_OK) return status;
   }
   deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol,
-                          r->opts->sample_outputs == NULL};
+                          r->opts->sample_outputs == NULL, r->opts->spectrum_center,
+                          r->opts->spectrum_halfwidth};
   if (!free_walk(r) && (!(r->type->flags & DECO_STEPPER_ADAPTIVE) || r->opts->fixed_step)) {
     int exact = 0;
     s.h = r->opts->dt_out / (double)steps_for(r->opts->dt_out, r->opts->h, &exact);

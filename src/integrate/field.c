@@ -101,3 +101,26 @@ void deco_field_taylor_term(deco_field *f, const deco_real *y, const deco_real *
   norms[0] = ymax;
   norms[1] = amax;
 }
+
+void deco_field_cheb_term(deco_field *f, const deco_real *p, const deco_real *u,
+                          const deco_real *pm, deco_real c, deco_real ib, deco_real a,
+                          deco_real *pn, deco_real *acc, deco_real *norms) {
+  f->evals++;
+  if (f->rhs->DECO_RHS_CHEB) {
+    f->rhs->DECO_RHS_CHEB(f->rhs->self, p, u, pm, c, ib, a, pn, acc, norms);
+    return;
+  }
+  f->rhs->DECO_RHS_APPLY(f->rhs->self, p, u, pn);
+  const deco_real two = 2;
+  deco_real pmax = 0, amax = 0;
+  for (size_t i = 0; i < f->rhs->n; i++) {
+    deco_real v = two * ((pn[i] - c * p[i]) * ib) + pm[i], w = acc[i] + a * v;
+    pn[i] = v;
+    acc[i] = w;
+    deco_real va = v < 0 ? -v : v, wa = w < 0 ? -w : w;
+    if (!(va <= pmax)) pmax = va;
+    if (!(wa <= amax)) amax = wa;
+  }
+  norms[0] = pmax;
+  norms[1] = amax;
+}

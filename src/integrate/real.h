@@ -32,6 +32,7 @@ typedef float deco_real;
 #define deco_field_forcing deco_field_forcing_s
 #define deco_field_apply deco_field_apply_s
 #define deco_field_taylor_term deco_field_taylor_term_s
+#define deco_field_cheb_term deco_field_cheb_term_s
 #define deco_rk deco_rk_s
 #define deco_rk_init deco_rk_init_s
 #define deco_rk_clear deco_rk_clear_s
@@ -55,6 +56,8 @@ typedef float deco_real;
 #define deco_stepper_dopri5 deco_stepper_dopri5_s
 #define deco_stepper_exact deco_stepper_exact_s
 #define deco_stepper_taylor deco_stepper_taylor_s
+#define deco_stepper_chebyshev deco_stepper_chebyshev_s
+#define deco_bessel_j_seq deco_bessel_j_seq_s
 #define deco_linsolve_ops deco_linsolve_ops_s
 #define deco_linsolve_dense deco_linsolve_dense_s
 #define deco_run deco_run_s
@@ -65,11 +68,13 @@ typedef float deco_real;
 #define deco_drive_by_name deco_drive_by_name_s
 #define DECO_RHS_APPLY apply_single
 #define DECO_RHS_TAYLOR taylor_term_single
+#define DECO_RHS_CHEB cheb_term_single
 #define DECO_REAL_EPS 1.1920928955078125e-07 /* FLT_EPSILON */
 #else
 typedef double deco_real;
 #define DECO_RHS_APPLY apply
 #define DECO_RHS_TAYLOR taylor_term
+#define DECO_RHS_CHEB cheb_term
 #define DECO_REAL_EPS 2.220446049250313e-16 /* DBL_EPSILON */
 #endif
 

@@ -9,7 +9,7 @@ static const deco_stepper_type *const all_types[] = {
     &deco_stepper_euler, &deco_stepper_backward_euler, &deco_stepper_trapezoid,
     &deco_stepper_heun,  &deco_stepper_rk4,            &deco_stepper_ab2,
     &deco_stepper_ab3,   &deco_stepper_dopri5,          &deco_stepper_exact,
-    &deco_stepper_taylor,
+    &deco_stepper_taylor, &deco_stepper_chebyshev,
 };
 
 const deco_stepper_type *const *deco_stepper_types(int *n) {

@@ -49,6 +49,12 @@ void deco_field_apply(deco_field *f, const deco_real *x, const deco_real *u, dec
  * it, else apply and a loop with the same operations in the same order. */
 void deco_field_taylor_term(deco_field *f, const deco_real *y, const deco_real *u, deco_real s,
                             deco_real *ynext, deco_real *acc, deco_real *norms);
+/* One Chebyshev term (integrate.h, deco_rhs.cheb_term): pn = 2 ((A p + B u)
+ * - c p) ib + pm, acc += a pn, norms = {max |pn|, max |acc|}; fused when the
+ * rhs offers it. */
+void deco_field_cheb_term(deco_field *f, const deco_real *p, const deco_real *u,
+                          const deco_real *pm, deco_real c, deco_real ib, deco_real a,
+                          deco_real *pn, deco_real *acc, deco_real *norms);
 
 /* ---- Butcher tableaux (const data, tableau.c) ---- */
 
@@ -84,6 +90,7 @@ typedef struct deco_stepper_setup {
   double h;
   double rtol, atol;
   int full_dense; /* FREE steppers: dense() will be called (keep full states) */
+  double center, halfwidth; /* chebyshev: the spectrum's ellipse (deco_drive_opts) */
 } deco_stepper_setup;
 
 /* The ops table.  Required for every type: alloc, free, reset, step.
@@ -132,6 +139,13 @@ extern const deco_stepper_type deco_stepper_ab3;
 extern const deco_stepper_type deco_stepper_dopri5;
 extern const deco_stepper_type deco_stepper_exact;
 extern const deco_stepper_type deco_stepper_taylor;
+extern const deco_stepper_type deco_stepper_chebyshev;
+
+/* The most terms a Chebyshev step may take. */
+#define DECO_CHEB_MAX_TERMS 600
+/* J_0(x) .. J_K(x) (x >= 0) into j (K + 1 entries), by Miller's backward
+ * recurrence; does not allocate (chebyshev.c). */
+void deco_bessel_j_seq(double x, int K, double *j);
 
 /* The most terms a Taylor step may take before it gives up. */
 #define DECO_TAYLOR_MAX_TERMS 120

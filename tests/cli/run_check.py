@@ -71,7 +71,7 @@ OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info"]
 STEP_FIELDS = ["steady_state", "rise_time", "settling_time", "overshoot_pct", "peak",
                "peak_time"]
 METHODS = ["euler", "backward-euler", "trapezoid", "heun", "rk4", "ab2", "ab3", "dopri5",
-           "exact", "taylor"]
+           "exact", "taylor", "chebyshev"]
 
 
 def close(a, b, rtol, atol=0.0):
@@ -142,7 +142,7 @@ def check_json(r, aircraft, ref):
     check("the brief's values: euler 0.0108199, heun 0.09539, rk4 0.36715",
           close(steps["euler"], 0.0108199, 0, 5e-8) and close(steps["heun"], 0.09539, 0, 5e-6)
           and close(steps["rk4"], 0.36715, 0, 5e-6), str(steps))
-    for m in ["backward-euler", "trapezoid", "exact", "taylor"]:
+    for m in ["backward-euler", "trapezoid", "exact", "taylor", "chebyshev"]:
         check("stable_step %s is null (no limit)" % m, m in steps and steps[m] is None)
     a0 = 4.09291
     gains = {"dV_fuel": ("fuel", 5 * 25.32 / a0),

@@ -23,25 +23,28 @@ PY = sys.executable
 
 
 def test_round_off(decosim, src, tmp):
-    """rtol at round-off: taylor is exact up to round-off, between steps too."""
-    for name, h in [("aircraft", "1"), ("signals", "0.7"), ("table_input", "0.9"),
-                    ("feedback", "0.5")]:
+    """rtol at round-off: taylor and chebyshev are exact up to round-off, between
+    steps too (chebyshev's steps are long: 100 / the imaginary half-width)."""
+    for name, method, h in [("aircraft", "taylor", "1"), ("signals", "taylor", "0.7"),
+                            ("table_input", "taylor", "0.9"), ("feedback", "taylor", "0.5"),
+                            ("aircraft", "chebyshev", "10"), ("signals", "chebyshev", "4"),
+                            ("table_input", "chebyshev", "5"), ("feedback", "chebyshev", "5")]:
         model = os.path.join(src, "examples", name + ".deco")
         ref = os.path.join(src, "tests", "golden", name + ".ref")
-        out = os.path.join(tmp, name + "_taylor.csv")
-        rc, js, err = run(decosim, "run", model, "--method", "taylor", "--step", h,
+        out = os.path.join(tmp, name + "_" + method + ".csv")
+        rc, js, err = run(decosim, "run", model, "--method", method, "--step", h,
                           "--rtol", "1e-16", "-o", out, "--json", "-", "--quiet")
-        check("%s taylor h=%s runs" % (name, h), rc == 0, err)
+        check("%s %s h=%s runs" % (name, method, h), rc == 0, err)
         if rc != 0:
             continue
         d = json.loads(js)
         scale, exact = read_ref(ref)
         e = worst_at_refs(read_csv(out), scale, exact)
-        check("%s taylor within 1e-13 of mpmath at the reference times (%.3g)" % (name, e),
+        check("%s %s within 1e-13 of mpmath at the reference times (%.3g)" % (name, method, e),
               e <= 1e-13)
         # Far fewer steps than samples: the grid does not cut the steps.
-        check("%s taylor took %d steps for %d samples" % (name, d["steps"],
-                                                          len(read_csv(out))),
+        check("%s %s took %d steps for %d samples" % (name, method, d["steps"],
+                                                        len(read_csv(out))),
               d["steps"] * 4 < len(read_csv(out)))
 
 
@@ -57,6 +60,20 @@ def test_tolerance(decosim, src):
         errs.append(e)
         check("aircraft taylor rtol %s: error %.3g below rtol" % (rtol, e), e <= float(rtol))
     check("errors fall with rtol %s" % errs, errs[0] > errs[1] > errs[2])
+
+
+def test_chebyshev_stiff(decosim, src, tmp):
+    """chebyshev on a stiff real spectrum (poles -5000, -5, -0.5: far from an
+    oscillatory segment) still converges, with more terms, to round-off."""
+    model = os.path.join(src, "examples", "stiff.deco")
+    scale, exact = read_ref(os.path.join(src, "tests", "golden", "stiff.ref"))
+    out = os.path.join(tmp, "stiff_cheb.csv")
+    rc, js, err = run(decosim, "run", model, "--method", "chebyshev", "--step", "0.01",
+                      "--rtol", "1e-16", "-o", out, "--json", "-", "--quiet")
+    check("stiff chebyshev runs", rc == 0, err)
+    if rc == 0:
+        e = worst_at_refs(read_csv(out), scale, exact)
+        check("stiff chebyshev within 1e-12 of mpmath (%.3g)" % e, e <= 1e-12)
 
 
 def test_too_large_step(decosim, src):
@@ -132,8 +149,9 @@ def test_large_target(decosim, src, tmp):
         if rc != 0:
             continue
         d = json.loads(js)
-        check("chain --target %s: taylor, estimate reference, target met" % target,
-              d["method"] == "taylor" and d["reference"] == "estimate" and
+        # An oscillatory spectrum: auto takes chebyshev (beta t products).
+        check("chain --target %s: chebyshev, estimate reference, target met" % target,
+              d["method"] == "chebyshev" and d["reference"] == "estimate" and
               d["target_met"] is True, str({k: d[k] for k in ("method", "reference")}))
         y = read_csv(out)
         true_rel = max(max(abs(a[i] - b[i]) for a, b in zip(y, yref)) / peak[i - 1]
@@ -182,6 +200,7 @@ def main():
         test_round_off(a.decosim, a.source, tmp)
         test_tolerance(a.decosim, a.source)
         test_too_large_step(a.decosim, a.source)
+        test_chebyshev_stiff(a.decosim, a.source, tmp)
         test_single(a.decosim, a.source)
         test_auto_small(a.decosim, a.source)
         test_free_target(a.decosim, a.source, tmp)

@@ -153,7 +153,10 @@ static int drive(problem *p, const char *method, deco_drive_opts *o, record *rec
 }
 
 static deco_drive_opts opts(double t_end, double dt_out, double h) {
-  deco_drive_opts o = {t_end, dt_out, h, 1e-6, 1e-9, 0, NULL, DECO_PRECISION_DOUBLE, NULL, 0};
+  /* The spectrum's segment is the oscillator's (poles -0.2 +- 1.99i and the
+   * signal's 0); only chebyshev reads it. */
+  deco_drive_opts o = {.t_end = t_end, .dt_out = dt_out, .h = h, .rtol = 1e-6, .atol = 1e-9,
+                       .spectrum_center = -0.1, .spectrum_halfwidth = 2.0};
   return o;
 }
 

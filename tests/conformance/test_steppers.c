@@ -11,6 +11,7 @@
 #include <string.h>
 
 #include "testutil.h"
+#include "decosim/analysis.h"
 #include "decosim/core.h"
 #include "decosim/dense.h"
 #include "decosim/integrate.h"
@@ -204,6 +205,9 @@ static int on_sample(void *user, size_t k, double t, const double *x, const doub
  * whether they take free steps (the Hermite interpolant between steps). */
 static int g_precision = DECO_PRECISION_DOUBLE;
 static int g_free = 0;
+/* chebyshev's segment (centre, imaginary half-width) for the problem at
+ * hand, set with its closed-form poles. */
+static double g_center = 0.0, g_halfwidth = 1.0;
 
 /* The largest state error over the output grid of [0, t_end] with dt_out. */
 static double run_error(problem *p, const char *method, double h, double t_end, double dt_out,
@@ -212,8 +216,23 @@ static double run_error(problem *p, const char *method, double h, double t_end, 
   assert_non_null(type);
   /* taylor's tolerance is its truncation: at 1e-16 it is exact up to
    * round-off, and it is held to that like exact. */
-  double rtol = strcmp(method, "taylor") == 0 ? 1e-16 : 1e-8;
-  deco_drive_opts o = {t_end, dt_out, h, rtol, 1e-10, 1, NULL, g_precision, NULL, g_free};
+  double rtol = strcmp(method, "taylor") == 0 || strcmp(method, "chebyshev") == 0 ? 1e-16 : 1e-8;
+  deco_drive_opts o = {.t_end = t_end,
+                       .dt_out = dt_out,
+                       .h = h,
+                       .rtol = rtol,
+                       .atol = 1e-10,
+                       .fixed_step = 1,
+                       .precision = g_precision,
+                       .free_steps = g_free,
+                       .spectrum_center = g_center,
+                       .spectrum_halfwidth = g_halfwidth};
+  if (strcmp(method, "chebyshev") == 0) {
+    double spread = 0.0;
+    assert_int_equal(deco_analysis_enclosure(p->ctx, p->sys, p->env, &o.spectrum_center,
+                                             &o.spectrum_halfwidth, &spread),
+                     DECO_OK);
+  }
   measure m = {exact, t0, deco_system_nstates(p->sys), 0.0, 0.0};
   deco_drive_stats stats;
   int status = deco_drive(p->ctx, type, p->sys, p->env, &p->rhs.rhs, &o, on_sample, &m, &stats);
@@ -236,7 +255,7 @@ static const method_case cases[] = {
     {"euler", 1, 0.004},    {"backward-euler", 1, 0.004}, {"trapezoid", 2, 0.02},
     {"heun", 2, 0.02},      {"rk4", 4, 0.2 / 3},              {"ab2", 2, 0.02},
     {"ab3", 3, 0.02},       {"dopri5", 5, 0.1},           {"exact", 0, 0.1},
-    {"taylor", 0, 0.5},
+    {"taylor", 0, 0.5},     {"chebyshev", 0, 2.0},
 };
 #define NCASES (sizeof cases / sizeof cases[0])
 
@@ -412,9 +431,9 @@ static void test_signal_kinds(void **state) {
   for (int kind = 0; kind < 4; kind++) {
     static void (*const exact[4])(double, double, double *) = {lag_ramp, lag_sine, lag_pulse,
                                                                  lag_table};
-    static const char *const methods[4] = {"exact", "rk4", "dopri5", "taylor"};
-    static const double h0[4] = {0.1, 0.2 / 3.0, 0.1, 0.5};
-    for (int mth = 0; mth < 4; mth++) {
+    static const char *const methods[5] = {"exact", "rk4", "dopri5", "taylor", "chebyshev"};
+    static const double h0[5] = {0.1, 0.2 / 3.0, 0.1, 0.5, 2.0};
+    for (int mth = 0; mth < 5; mth++) {
       problem p = {deco_ctx_alloc(), NULL, NULL, {{0}, {0}, {0}}};
       deco_signal *sig = kind == 0   ? deco_signal_ramp(p.ctx, 1.0, 0.4)
                          : kind == 1 ? deco_signal_sine(p.ctx, 1.0, 0.5, SINE_PHI)
@@ -425,7 +444,7 @@ static void test_signal_kinds(void **state) {
       for (int i = 0; i < 3; i++)
         e[i] = run_error(&p, methods[mth], h0[mth] / (double)(1 << i), 5.0, 0.2, exact[kind],
                          kind == 0 ? 0.4 : 0.2, NULL);
-      if (mth == 0 || mth == 3) {
+      if (mth == 0 || mth >= 3) {
         for (int i = 0; i < 3; i++) assert_close(e[i], 0.0, 0.0, 1e-13);
       } else {
         double order = mth == 1 ? 4.0 : 5.0;

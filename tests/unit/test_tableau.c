@@ -108,11 +108,12 @@ static tab get_tab(const char *name) {
 static void test_registry(void **state) {
   (void)state;
   static const char *names[] = {"euler", "backward-euler", "trapezoid", "heun", "rk4",
-                                "ab2",   "ab3",            "dopri5",    "exact", "taylor"};
-  static const int orders[] = {1, 1, 2, 2, 4, 2, 3, 5, 0, 0};
+                                "ab2",   "ab3",            "dopri5",    "exact", "taylor",
+                                "chebyshev"};
+  static const int orders[] = {1, 1, 2, 2, 4, 2, 3, 5, 0, 0, 0};
   int n = 0;
   const deco_stepper_type *const *all = deco_stepper_types(&n);
-  assert_int_equal(n, 10);
+  assert_int_equal(n, 11);
   for (int i = 0; i < n; i++) {
     assert_string_equal(deco_stepper_type_name(all[i]), names[i]);
     assert_ptr_equal(deco_stepper_type_lookup(names[i]), all[i]);
@@ -193,10 +194,10 @@ static void lin_apply(void *self, const double *x, const double *u, double *dx) 
 static double dense_error(double h, double theta, double *at0, double *at1, double *x1) {
   deco_ctx *ctx = deco_ctx_alloc();
   double lambda = -1.3;
-  deco_rhs rhs = {&lambda, 1, 0, lin_apply, NULL, NULL, NULL};
+  deco_rhs rhs = {.self = &lambda, .n = 1, .ninputs = 0, .apply = lin_apply};
   deco_field f;
   assert_int_equal(deco_field_init(ctx, &f, &rhs, NULL), DECO_OK);
-  deco_stepper_setup setup = {NULL, NULL, 1, h, 1e-6, 1e-9, 0};
+  deco_stepper_setup setup = {.n = 1, .h = h, .rtol = 1e-6, .atol = 1e-9};
   const deco_stepper_type *type = &deco_stepper_dopri5;
   void *st = type->alloc(ctx, type, &setup);
   assert_non_null(st);
