@@ -11,9 +11,9 @@ cross-checked against the peers' ref/chain_N.txt where that exists), then runs
 
     decosim run chain_N.deco ARGS -o out.csv --json -
 
-for every configuration ARGS (--config, repeatable; default: --target 1e-6, --target
-1e-10, rk4 at h = 1e-3, dopri5 at rtol = atol = 1e-6 and 1e-10, and taylor if this
-decosim has it), REPS times, interleaved (config 1, 2, ..., then again), and prints a
+for every configuration ARGS (--config, repeatable; default: DEFAULT_CONFIGS below:
+method auto at --target 1e-6 and 1e-10, chebyshev and taylor at a loose and a tight
+tolerance, rk4 at h = 1e-3, dopri5 at rtol = atol = 1e-6 and 1e-10), REPS times, interleaved (config 1, 2, ..., then again), and prints a
 markdown table: the solve time (decosim's wall_s: the integration, after parsing and
 set-up, as the peers' figures are), the whole process (time.perf_counter around the
 subprocess), medians of the repetitions; the max absolute error of the CSV against the
@@ -40,14 +40,19 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 PY = "/usr/bin/python3"
 BOUNDS = (1e-6, 1e-10)
+# The chain's simulate line names rk4, so --target alone would search rk4's step
+# (a pilot run); method auto lets decosim choose the method too.
 DEFAULT_CONFIGS = [
-    "--target 1e-6",
-    "--target 1e-10",
+    "--method auto --target 1e-6",
+    "--method auto --target 1e-10",
+    "--method chebyshev --step 10 --rtol 1e-4 --reference none",
+    "--method chebyshev --step 10 --rtol 1e-8 --reference none",
+    "--method taylor --step 1 --rtol 1e-3 --reference none",
+    "--method taylor --step 1 --rtol 1e-8 --reference none",
     "--method rk4 --step 1e-3 --reference none",
     "--method dopri5 --rtol 1e-6 --atol 1e-6 --reference none",
     "--method dopri5 --rtol 1e-10 --atol 1e-10 --reference none",
 ]
-TAYLOR_CONFIGS = ["--method taylor --target 1e-6", "--method taylor --target 1e-10"]
 # The peers' rows of RESULTS.md table (b) that issue 3 names, by the bound they meet.
 PEERS = [("scipy:RK45:1e-6", 1e-6), ("sundials:cvode_adams:1e-6:omp2", 1e-6),
          ("hand_O3n:rk4:1e-3", 1e-10), ("scipy:DOP853:1e-10", 1e-10)]
@@ -218,9 +223,7 @@ def main():
 
     configs = a.config
     if not configs:
-        helptext = subprocess.run([decosim, "run", "--help"], capture_output=True,
-                                  text=True).stdout
-        configs = DEFAULT_CONFIGS + (TAYLOR_CONFIGS if "taylor" in helptext else [])
+        configs = DEFAULT_CONFIGS
     model, ref, note = prepare(a.n, work, os.path.abspath(a.peers))
     print("target.py: " + note, file=sys.stderr)
 
