@@ -404,13 +404,25 @@ void cli_print_help(FILE *out) {
 }
 
 /* The method names, from the integrator's own table. */
+/* The method names, wrapped at 79 columns under the option's text. */
 static void print_methods(FILE *out) {
-  int n = 0;
+  int n = 0, col = 23;
   const deco_stepper_type *const *all = deco_stepper_types(&n);
   fputs("                       ", out);
-  for (int i = 0; i < n; i++)
-    fprintf(out, "%s%s", deco_stepper_type_name(all[i]), i + 1 < n ? ", " : "\n");
-  if (n == 0) fputs("(none)\n", out);
+  for (int i = 0; i < n; i++) {
+    const char *name = deco_stepper_type_name(all[i]);
+    int w = (int)strlen(name) + 1;
+    if (i > 0 && col + 1 + w > 79) {
+      fputs(",\n                       ", out);
+      col = 23;
+    } else if (i > 0) {
+      fputs(", ", out);
+      col += 2;
+    }
+    fputs(name, out);
+    col += w - 1;
+  }
+  fputs(n == 0 ? "(none)\n" : "\n", out);
 }
 
 void cli_print_run_help(FILE *out) {
@@ -429,12 +441,13 @@ void cli_print_run_help(FILE *out) {
         "                       meeting X (and the method, with --method auto or no\n"
         "                       method given); steps above dt_out take their samples\n"
         "                       from the cubic Hermite interpolant; above 2000 states\n"
-        "                       the choice comes from the extreme poles (auto: taylor)\n"
-        "                       or a pilot run; exit 1 when the run misses it\n"
+        "                       the choice comes from the extreme poles (auto:\n"
+        "                       chebyshev or taylor) or a pilot run; exit 1 when the\n"
+        "                       run misses it\n"
         "  --t-end T            end time in seconds (needed unless the model gives it)\n"
         "  --dt-out T           output interval in seconds (default t_end/1000)\n"
         "  --rtol X, --atol X   tolerances of dopri5 (default 1e-6, 1e-9); rtol is also\n"
-        "                       taylor's series tolerance\n"
+        "                       the series tolerance of taylor and chebyshev\n"
         "  --fixed-step         run dopri5 at the fixed step H\n"
         "  --reference R        exact, estimate or none (default exact where feasible)\n"
         "  --precision P        double (default) or single: the state's type and its\n"
