@@ -44,8 +44,8 @@ foreach(mod ${DECO_MODULES})
 endforeach()
 # The integration kernels in single precision: the same sources compiled a
 # second time with DECO_SINGLE (src/integrate/real.h says how).
-set(DECO_TWICE field rk dopri5 implicit linsolve_dense multistep exact taylor chebyshev driver
-    control registry)
+set(DECO_TWICE field rk dopri5 implicit linsolve_dense multistep exact series taylor chebyshev
+    driver control registry)
 set(DECO_SINGLE_SOURCES)
 foreach(f ${DECO_TWICE})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/integrate/${f}.c)

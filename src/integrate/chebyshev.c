@@ -24,12 +24,12 @@
  * to DECO_CHEB_MAX_TERMS.  The centre and half-width come from the
  * experiment (the extreme poles, the exosystems' eigenvalues); h beta is
  * kept at most DECO_CHEB_MAX_ARG by the caller's step. */
-#include "integrate/stepper_impl.h"
+#include "integrate/series.h"
 
 #include <math.h>
 #include <string.h>
 
-#define EXO_MAX 4
+#define EXO_MAX DECO_EXO_MAX
 
 typedef struct cheb_state {
   size_t n;
@@ -44,8 +44,7 @@ typedef struct cheb_state {
   deco_real *t, *acc;
   deco_real *u;             /* m: c' w of the current P_k's exosystem part */
   double *wm, *wc, *wn;     /* the exosystem parts of P (m * EXO_MAX) */
-  double *S, *cv;           /* per input: S (EXO_MAX^2), c (EXO_MAX) */
-  int *kdim;
+  deco_series_exo exo;
   double *bes;              /* kmax + 1 Bessel values */
   double *cp;               /* kmax p-vectors: C P_k z */
   deco_real *terms;         /* kmax n-vectors, when full */
@@ -92,9 +91,7 @@ static void cheb_free(void *p) {
   deco_free(st->wm);
   deco_free(st->wc);
   deco_free(st->wn);
-  deco_free(st->S);
-  deco_free(st->cv);
-  deco_free(st->kdim);
+  deco_series_exo_clear(&st->exo);
   deco_free(st->bes);
   deco_free(st->cp);
   deco_free(st->terms);
@@ -133,20 +130,10 @@ static void *cheb_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   ok = ok && (st->wm = deco_alloc(ctx, m1 * EXO_MAX, sizeof(double))) != NULL;
   ok = ok && (st->wc = deco_alloc(ctx, m1 * EXO_MAX, sizeof(double))) != NULL;
   ok = ok && (st->wn = deco_alloc(ctx, m1 * EXO_MAX, sizeof(double))) != NULL;
-  ok = ok && (st->S = deco_alloc(ctx, m1 * EXO_MAX * EXO_MAX, sizeof(double))) != NULL;
-  ok = ok && (st->cv = deco_alloc(ctx, m1 * EXO_MAX, sizeof(double))) != NULL;
-  ok = ok && (st->kdim = deco_alloc(ctx, m1, sizeof(int))) != NULL;
   ok = ok && (st->bes = deco_alloc(ctx, K, sizeof(double))) != NULL;
   ok = ok && (st->cp = deco_alloc(ctx, K * p1, sizeof(double))) != NULL;
   if (ok && st->full) ok = (st->terms = deco_alloc(ctx, K * n1, sizeof(deco_real))) != NULL;
-  for (int i = 0; ok && i < st->m; i++) {
-    st->kdim[i] = deco_signal_exo_dim(deco_env_signal(s->env, i));
-    if (st->kdim[i] < 0 || st->kdim[i] > EXO_MAX) {
-      DECO_RAISE(ctx, DECO_EUNSUPPORTED, "chebyshev: input %d has an exosystem of dimension %d",
-                 i + 1, st->kdim[i]);
-      ok = 0;
-    }
-  }
+  if (ok) ok = deco_series_exo_init(ctx, &st->exo, s->sys, s->env, "chebyshev") == DECO_OK;
   if (!ok) {
     cheb_free(st);
     return NULL;
@@ -163,33 +150,35 @@ static int cheb_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const dec
   return DECO_OK;
 }
 
-/* C P (p sums in column order, in double), and the term when full. */
+/* C P, and the term itself when full. */
 static void record(cheb_state *st, int k, const deco_real *v) {
-  double *cp = st->cp + (size_t)k * (size_t)st->p;
-  for (int i = 0; i < st->p; i++) {
-    double a = 0.0;
-    for (size_t q = st->C.rowptr[i]; q < st->C.rowptr[i + 1]; q++)
-      a += st->C.val[q] * (double)v[st->C.col[q]];
-    cp[i] = a;
-  }
+  deco_series_outputs(&st->C, st->p, v, st->cp + (size_t)k * (size_t)st->p);
   if (st->full) memcpy(st->terms + (size_t)k * st->n, v, st->n * sizeof(deco_real));
 }
 
 /* u = c' w for the exosystem parts w (one value per input). */
 static void exo_inputs(cheb_state *st, const double *w) {
-  for (int i = 0; i < st->m; i++) {
-    double a = 0.0;
-    for (int q = 0; q < st->kdim[i]; q++) a += st->cv[i * EXO_MAX + q] * w[i * EXO_MAX + q];
-    st->u[i] = DECO_R(a);
-  }
+  deco_series_exo_inputs(&st->exo, w, st->u);
+}
+
+/* pm, pc, pn := pc, pn, pm (and the exosystem parts alike). */
+static void rotate(cheb_state *st) {
+  deco_real *tmp = st->pm;
+  st->pm = st->pc;
+  st->pc = st->pn;
+  st->pn = tmp;
+  double *tw = st->wm;
+  st->wm = st->wc;
+  st->wc = st->wn;
+  st->wn = tw;
 }
 
 /* out = a (S - c) w / beta + b wprev per input (a = 1, b = 0 for P_1). */
 static void exo_step(const cheb_state *st, const double *w, const double *wprev, double a,
                      double b, double *out) {
   for (int i = 0; i < st->m; i++) {
-    int k = st->kdim[i];
-    const double *S = st->S + (size_t)i * EXO_MAX * EXO_MAX;
+    int k = st->exo.kdim[i];
+    const double *S = st->exo.S + (size_t)i * EXO_MAX * EXO_MAX;
     for (int r = 0; r < k; r++) {
       double s = 0.0;
       for (int q = 0; q < k; q++) s += S[r + q * k] * w[i * EXO_MAX + q];
@@ -204,9 +193,7 @@ static int cheb_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
   cheb_state *st = p;
   size_t n = st->n;
   const double arg = st->beta * h;
-  for (int i = 0; i < st->m; i++)
-    deco_signal_exo(deco_env_signal(st->env, i), t, st->S + (size_t)i * EXO_MAX * EXO_MAX,
-                    st->cv + (size_t)i * EXO_MAX, st->wc + (size_t)i * EXO_MAX);
+  deco_series_exo_at(&st->exo, st->env, t, st->wc);
   /* The Bessel coefficients for the whole step, once. */
   deco_bessel_j_seq(arg, st->kmax, st->bes);
   const deco_real cb = DECO_R(st->c), ib = DECO_R(1.0 / st->beta);
@@ -229,17 +216,7 @@ static int cheb_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
     if (!(av <= pmax)) pmax = av;
   }
   exo_step(st, st->wc, NULL, 1.0, 0.0, st->wn);
-  /* Rotate: pm = P_0, pc = P_1. */
-  {
-    deco_real *tmp = st->pm;
-    st->pm = st->pc;
-    st->pc = st->pn;
-    st->pn = tmp;
-    double *tw = st->wm;
-    st->wm = st->wc;
-    st->wc = st->wn;
-    st->wn = tw;
-  }
+  rotate(st); /* pm = P_0, pc = P_1 */
   record(st, 1, st->pc);
   prevterm = fabs(st->bes[1]) * 2.0 * (double)pmax;
   int k = 1;
@@ -261,14 +238,7 @@ static int cheb_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
     pmax = norms[0];
     amax = norms[1];
     exo_step(st, st->wc, st->wm, 2.0, 1.0, st->wn);
-    deco_real *tmp = st->pm;
-    st->pm = st->pc;
-    st->pc = st->pn;
-    st->pn = tmp;
-    double *tw = st->wm;
-    st->wm = st->wc;
-    st->wc = st->wn;
-    st->wn = tw;
+    rotate(st);
     k++;
     record(st, k, st->pc);
     cur = 2.0 * fabs(st->bes[k]) * (double)pmax;

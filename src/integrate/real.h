@@ -58,6 +58,12 @@ typedef float deco_real;
 #define deco_stepper_taylor deco_stepper_taylor_s
 #define deco_stepper_chebyshev deco_stepper_chebyshev_s
 #define deco_bessel_j_seq deco_bessel_j_seq_s
+#define deco_series_exo deco_series_exo_s
+#define deco_series_exo_init deco_series_exo_init_s
+#define deco_series_exo_clear deco_series_exo_clear_s
+#define deco_series_exo_at deco_series_exo_at_s
+#define deco_series_exo_inputs deco_series_exo_inputs_s
+#define deco_series_outputs deco_series_outputs_s
 #define deco_linsolve_ops deco_linsolve_ops_s
 #define deco_linsolve_dense deco_linsolve_dense_s
 #define deco_run deco_run_s

@@ -31,12 +31,12 @@
  * (the outputs' series: p numbers a term) and, when the driver asks for full
  * states between steps, the terms themselves.  Samples between the step ends
  * then cost O(p J) and the output grid does not limit the step. */
-#include "integrate/stepper_impl.h"
+#include "integrate/series.h"
 
 #include <math.h>
 #include <string.h>
 
-#define EXO_MAX 4 /* the largest exosystem of a built-in signal is 2 */
+#define EXO_MAX DECO_EXO_MAX
 
 typedef struct taylor_state {
   size_t n;
@@ -49,8 +49,8 @@ typedef struct taylor_state {
   deco_real *y, *ynext, *acc, *g;
   deco_real *terms; /* DECO_TAYLOR_MAX_TERMS n-vectors, when full */
   double *cy;       /* DECO_TAYLOR_MAX_TERMS p-vectors: C y_j */
-  int *kdim;        /* per input: exosystem dimension */
-  double *S, *c, *om; /* per input: EXO_MAX^2, EXO_MAX, EXO_MAX */
+  deco_series_exo exo;
+  double *om;       /* per input: EXO_MAX, the scaled signal derivative */
 } taylor_state;
 
 static void taylor_free(void *p) {
@@ -62,9 +62,7 @@ static void taylor_free(void *p) {
   deco_free(st->g);
   deco_free(st->terms);
   deco_free(st->cy);
-  deco_free(st->kdim);
-  deco_free(st->S);
-  deco_free(st->c);
+  deco_series_exo_clear(&st->exo);
   deco_free(st->om);
   deco_free(st);
 }
@@ -88,24 +86,13 @@ static void *taylor_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   st->acc = deco_alloc(ctx, n1, sizeof(deco_real));
   st->g = deco_alloc(ctx, m1, sizeof(deco_real));
   st->cy = deco_alloc(ctx, (size_t)DECO_TAYLOR_MAX_TERMS * p1, sizeof(double));
-  st->kdim = deco_alloc(ctx, m1, sizeof(int));
-  st->S = deco_alloc(ctx, m1 * EXO_MAX * EXO_MAX, sizeof(double));
-  st->c = deco_alloc(ctx, m1 * EXO_MAX, sizeof(double));
   st->om = deco_alloc(ctx, m1 * EXO_MAX, sizeof(double));
-  int ok = st->y && st->ynext && st->acc && st->g && st->cy && st->kdim && st->S && st->c &&
-           st->om;
+  int ok = st->y && st->ynext && st->acc && st->g && st->cy && st->om;
   if (ok && st->full) {
     st->terms = deco_alloc(ctx, (size_t)DECO_TAYLOR_MAX_TERMS * n1, sizeof(deco_real));
     ok = st->terms != NULL;
   }
-  for (int i = 0; ok && i < st->m; i++) {
-    st->kdim[i] = deco_signal_exo_dim(deco_env_signal(s->env, i));
-    if (st->kdim[i] < 0 || st->kdim[i] > EXO_MAX) {
-      DECO_RAISE(ctx, DECO_EUNSUPPORTED, "taylor: input %d has an exosystem of dimension %d",
-                 i + 1, st->kdim[i]);
-      ok = 0;
-    }
-  }
+  if (ok) ok = deco_series_exo_init(ctx, &st->exo, s->sys, s->env, "taylor") == DECO_OK;
   if (!ok) {
     taylor_free(st);
     return NULL;
@@ -132,36 +119,23 @@ static deco_real sup_norm(const deco_real *v, size_t n) {
   return mx;
 }
 
-/* cy_j = C y (p sums in column order, in double). */
+/* cy_j = C y, and the term itself when full. */
 static void record(taylor_state *st, int j, const deco_real *y) {
-  double *cy = st->cy + (size_t)j * (size_t)st->p;
-  for (int i = 0; i < st->p; i++) {
-    double a = 0.0;
-    for (size_t k = st->C.rowptr[i]; k < st->C.rowptr[i + 1]; k++)
-      a += st->C.val[k] * (double)y[st->C.col[k]];
-    cy[i] = a;
-  }
+  deco_series_outputs(&st->C, st->p, y, st->cy + (size_t)j * (size_t)st->p);
   if (st->full) memcpy(st->terms + (size_t)j * st->n, y, st->n * sizeof(deco_real));
 }
 
 /* g = c' om per input (this term's signal part), and the sup norm of it. */
 static double signal_terms(taylor_state *st) {
-  double mx = 0.0;
-  for (int i = 0; i < st->m; i++) {
-    double a = 0.0;
-    for (int q = 0; q < st->kdim[i]; q++) a += st->c[i * EXO_MAX + q] * st->om[i * EXO_MAX + q];
-    st->g[i] = DECO_R(a);
-    if (!(fabs(a) <= mx)) mx = fabs(a);
-  }
-  return mx;
+  return deco_series_exo_inputs(&st->exo, st->om, st->g);
 }
 
 /* om := s S om per input. */
 static void advance_signals(taylor_state *st, double s) {
   for (int i = 0; i < st->m; i++) {
-    int k = st->kdim[i];
+    int k = st->exo.kdim[i];
     double next[EXO_MAX];
-    const double *S = st->S + (size_t)i * EXO_MAX * EXO_MAX;
+    const double *S = st->exo.S + (size_t)i * EXO_MAX * EXO_MAX;
     double *om = st->om + (size_t)i * EXO_MAX;
     for (int r = 0; r < k; r++) {
       double a = 0.0;
@@ -176,9 +150,7 @@ static int taylor_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h
                        deco_real *x) {
   taylor_state *st = p;
   size_t n = st->n;
-  for (int i = 0; i < st->m; i++)
-    deco_signal_exo(deco_env_signal(st->env, i), t, st->S + (size_t)i * EXO_MAX * EXO_MAX,
-                    st->c + (size_t)i * EXO_MAX, st->om + (size_t)i * EXO_MAX);
+  deco_series_exo_at(&st->exo, st->env, t, st->om);
   memcpy(st->y, x, n * sizeof(deco_real));
   memcpy(st->acc, x, n * sizeof(deco_real));
   record(st, 0, x);
