@@ -87,11 +87,14 @@ def test_too_large_step(decosim, src):
 
 def test_single(decosim, src):
     model = os.path.join(src, "examples", "aircraft.deco")
-    rc, js, err = run(decosim, "run", model, "--method", "taylor", "--step", "1",
-                      "--precision", "single", "--json", "-", "--quiet")
-    d = json.loads(js) if rc == 0 else None
-    e = max(o["max_rel_error"] for o in d["outputs"]) if d else float("inf")
-    check("taylor in single: float round-off (%.3g)" % e, 1e-9 < e < 1e-4)
+    for method, h in [("taylor", "1"), ("chebyshev", "10")]:
+        rc, js, err = run(decosim, "run", model, "--method", method, "--step", h,
+                          "--precision", "single", "--json", "-", "--quiet")
+        d = json.loads(js) if rc == 0 else None
+        e = max(o["max_rel_error"] for o in d["outputs"]) if d else float("inf")
+        share = min(o["roundoff_share"] for o in d["outputs"]) if d else 0
+        check("%s in single: float round-off (%.3g, share >= %.2f)" % (method, e, share),
+              1e-9 < e < 1e-4 and share > 0.9)
 
 
 def test_auto_small(decosim, src):
