@@ -4,6 +4,7 @@ and reading its CSV and the golden references (tests/golden/*.ref, mpmath).
 A test script imports it (it sits beside them), calls check() for every
 assertion and finish() at the end, which exits 1 when a check failed."""
 import csv
+import os
 import subprocess
 import sys
 
@@ -31,6 +32,28 @@ def run(decosim, *args, timeout=300):
     p = subprocess.run([decosim] + list(args), capture_output=True, text=True,
                        timeout=timeout)
     return p.returncode, p.stdout, p.stderr
+
+
+class Runner:
+    """Runs the command in a scratch directory, with a default timeout."""
+
+    def __init__(self, exe, workdir, timeout=120):
+        self.exe = exe
+        self.dir = workdir
+        self.timeout = timeout
+
+    def run(self, *args, timeout=None):
+        p = subprocess.run([self.exe] + list(args), cwd=self.dir, capture_output=True,
+                           text=True, timeout=timeout or self.timeout)
+        return p.returncode, p.stdout, p.stderr
+
+    def path(self, name):
+        return os.path.join(self.dir, name)
+
+    def write(self, name, text):
+        with open(self.path(name), "w") as f:
+            f.write(text)
+        return name
 
 
 def read_csv(path):

@@ -20,7 +20,7 @@ import subprocess
 import sys
 import tempfile
 
-from clitest import FAILURES, check
+from clitest import FAILURES, Runner, check
 
 
 LAG = """input u = step(1)
@@ -77,24 +77,6 @@ METHODS = ["euler", "backward-euler", "trapezoid", "heun", "rk4", "ab2", "ab3", 
 def close(a, b, rtol, atol=0.0):
     return a is not None and b is not None and abs(a - b) <= atol + rtol * abs(b)
 
-
-class Runner:
-    def __init__(self, exe, workdir):
-        self.exe = exe
-        self.dir = workdir
-
-    def run(self, *args, timeout=120):
-        p = subprocess.run([self.exe] + list(args), cwd=self.dir, capture_output=True,
-                           text=True, timeout=timeout)
-        return p.returncode, p.stdout, p.stderr
-
-    def path(self, name):
-        return os.path.join(self.dir, name)
-
-    def write(self, name, text):
-        with open(self.path(name), "w") as f:
-            f.write(text)
-        return name
 
 
 def read_reference(source):
@@ -328,7 +310,7 @@ def main():
     aircraft = os.path.join(os.path.abspath(a.source), "examples", "aircraft.deco")
     ref = read_reference(os.path.abspath(a.source))
     with tempfile.TemporaryDirectory(prefix="deco_check_") as d:
-        r = Runner(exe, d)
+        r = Runner(exe, d, timeout=120)
         check_json(r, aircraft, ref)
         check_human(r, aircraft)
         check_small(r)

@@ -23,7 +23,7 @@ import sys
 import tempfile
 import time
 
-from clitest import FAILURES, check
+from clitest import FAILURES, Runner, check
 
 
 LAG = """# First-order lag driven by a unit step: y(t) = 1 - exp(-t).
@@ -60,24 +60,6 @@ RUN_FIELDS = ["model", "method", "h", "t_end", "dt_out", "precision", "backend",
 OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error",
                  "roundoff_error", "roundoff_share"]
 
-
-class Runner:
-    def __init__(self, exe, workdir):
-        self.exe = exe
-        self.dir = workdir
-
-    def run(self, *args, timeout=60):
-        p = subprocess.run([self.exe] + list(args), cwd=self.dir, capture_output=True,
-                           text=True, timeout=timeout)
-        return p.returncode, p.stdout, p.stderr
-
-    def path(self, name):
-        return os.path.join(self.dir, name)
-
-    def write(self, name, text):
-        with open(self.path(name), "w") as f:
-            f.write(text)
-        return name
 
 
 def is_usage_error(rc, out, err):
@@ -337,7 +319,7 @@ def main():
     a = ap.parse_args()
     exe = os.path.abspath(a.decosim)
     with tempfile.TemporaryDirectory(prefix="deco_cli_") as d:
-        r = Runner(exe, d)
+        r = Runner(exe, d, timeout=60)
         lag = r.write("lag.deco", LAG)
         test_help_version(r)
         test_usage_errors(r, lag)
