@@ -20,7 +20,7 @@ import subprocess
 import sys
 import tempfile
 
-from clitest import FAILURES, Runner, check
+from clitest import Runner, check, finish
 
 
 LAG = """input u = step(1)
@@ -317,12 +317,8 @@ def main():
         check_usage(r, aircraft)
         check_warnings(r, aircraft)
         check_divergence(r, aircraft)
-    if FAILURES:
-        print("%d check(s) failed: %s" % (len(FAILURES), ", ".join(FAILURES)))
-        return 1
-    print("all checks passed")
-    return 0
+    finish()
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

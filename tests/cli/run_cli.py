@@ -23,7 +23,7 @@ import sys
 import tempfile
 import time
 
-from clitest import FAILURES, Runner, check
+from clitest import Runner, check, finish
 
 
 LAG = """# First-order lag driven by a unit step: y(t) = 1 - exp(-t).
@@ -333,12 +333,8 @@ def main():
         test_model_error(r)
         test_write_failure(r, lag)
         test_sigint(r)
-    if FAILURES:
-        print("%d check(s) failed: %s" % (len(FAILURES), ", ".join(FAILURES)))
-        return 1
-    print("all checks passed")
-    return 0
+    finish()
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    main()

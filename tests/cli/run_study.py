@@ -18,7 +18,7 @@ import re
 import subprocess
 import sys
 
-from clitest import FAILURES, check, run
+from clitest import check, finish, run
 
 THEORY = {"euler": 1, "backward-euler": 1, "trapezoid": 2, "heun": 2, "rk4": 4, "ab2": 2,
           "ab3": 3, "dopri5": 5}
@@ -150,10 +150,7 @@ def main():
     test_study_options(a.decosim, a.source)
     test_target_examples(a.decosim, a.source)
     test_target_cases(a.decosim, a.source)
-    if FAILURES:
-        print("%d failure(s)" % len(FAILURES))
-        sys.exit(1)
-    print("all passed")
+    finish()
 
 
 if __name__ == "__main__":
