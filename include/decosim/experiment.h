@@ -48,6 +48,14 @@ typedef struct deco_settings {
   /* chebyshev's segment (deco_analysis_enclosure); halfwidth 0: the
    * experiment computes it.  Not model keys. */
   double spectrum_center, spectrum_halfwidth;
+  /* The method's stability analysis when a caller has made it already
+   * (deco_plan_pilot): with stab_known set for the run's method
+   * (stab_method), a run takes stab_limit (its largest stable step) and
+   * stab_stability (enum deco_stability) instead of computing the poles
+   * again.  Not model keys. */
+  int stab_known, stab_stability;
+  double stab_limit;
+  char stab_method[DECO_WORD_MAX];
   /* Set to nonzero (e.g. by a SIGINT handler) to stop the run at the next
    * sample with DECO_EINTERRUPT; NULL: never.  Borrowed. */
   volatile sig_atomic_t *interrupt;
@@ -233,10 +241,11 @@ int deco_plan_chebyshev(deco_ctx *ctx, const deco_system *sys, const deco_env *e
  * taken to grow linearly to t_end, h = h0 (target / 2 / e_full)^(1/order),
  * at most 0.9 of the stable step and t_end / 10.  *free_steps says whether h
  * exceeds dt_out (the run then takes free steps).  The run's own estimate
- * says whether the target was met.  Errors: DECO_EINVAL (exact, taylor),
- * those of deco_experiment_run. */
+ * says whether the target was met.  The stability analysis it makes is kept
+ * in s (stab_*), so that neither the pilot nor the run repeats it.  Errors:
+ * DECO_EINVAL (exact, taylor), those of deco_experiment_run. */
 int deco_plan_pilot(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
-                    const deco_settings *s, double target, double *h, int *free_steps,
+                    deco_settings *s, double target, double *h, int *free_steps,
                     double *pilot_error);
 
 /* Method auto: studies every fixed-step method to the target (mode

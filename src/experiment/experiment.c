@@ -321,23 +321,15 @@ static double effective_step(double dt_out, double h) {
   return dt_out / m;
 }
 
-/* The poles and the method's stable step, for fixed-step methods with a
- * bounded stability region when the model is small enough for the dense
- * analysis; and the warning before a run whose step lies outside. */
-static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_settings *s,
-                             const deco_stepper_type *type, stab_info *si) {
-  unsigned fl = deco_stepper_type_flags(type);
-  size_t n = deco_system_nstates(sys);
+/* The poles (the extreme ones above the dense limit) and from them the
+ * method's stable step and the model's stability into si; si->known stays 0
+ * when the extreme poles cannot be had (no warning then). */
+static int stability_of(deco_ctx *ctx, const deco_system *sys, const deco_stepper_type *type,
+                        int large, stab_info *si) {
   si->known = 0;
   si->method = deco_stepper_type_name(type);
-  if (!(fl & (DECO_STEPPER_EXPLICIT | DECO_STEPPER_MULTISTEP))) return DECO_OK;
-  if ((fl & DECO_STEPPER_ADAPTIVE) && !s->fixed_step) return DECO_OK;
-  /* Above the dense limit: the extreme poles (ARPACK), an estimate of the
-   * limit (the limiting pole may be neither the largest nor the rightmost:
-   * docs/numerics.md); if they cannot be had, no warning. */
-  int large = n > DECO_DENSE_MAX;
   enum { NEV = 6 };
-  size_t np = large ? 2 * NEV + 2 : n;
+  size_t np = large ? 2 * NEV + 2 : deco_system_nstates(sys);
   deco_root *poles = deco_alloc(ctx, np + 1, sizeof *poles);
   if (!poles) return DECO_ENOMEM;
   int complete = 0, rc;
@@ -357,7 +349,33 @@ static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_s
     si->stability = deco_analysis_stability(poles, np);
   }
   deco_free(poles);
-  if (rc != DECO_OK) return rc;
+  return rc;
+}
+
+/* The poles and the method's stable step, for fixed-step methods with a
+ * bounded stability region when the model is small enough for the dense
+ * analysis; and the warning before a run whose step lies outside. */
+static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_settings *s,
+                             const deco_stepper_type *type, stab_info *si) {
+  unsigned fl = deco_stepper_type_flags(type);
+  size_t n = deco_system_nstates(sys);
+  si->known = 0;
+  si->method = deco_stepper_type_name(type);
+  if (!(fl & (DECO_STEPPER_EXPLICIT | DECO_STEPPER_MULTISTEP))) return DECO_OK;
+  if ((fl & DECO_STEPPER_ADAPTIVE) && !s->fixed_step) return DECO_OK;
+  /* Above the dense limit: the extreme poles (ARPACK), an estimate of the
+   * limit (the limiting pole may be neither the largest nor the rightmost:
+   * docs/numerics.md); if they cannot be had, no warning. */
+  int large = n > DECO_DENSE_MAX;
+  if (s->stab_known && strcmp(s->stab_method, si->method) == 0) {
+    si->known = 1;
+    si->limit = s->stab_limit;
+    si->stability = s->stab_stability;
+  } else {
+    int rc = stability_of(ctx, sys, type, large, si);
+    if (rc != DECO_OK) return rc;
+    if (!si->known) return DECO_OK;
+  }
   /* A span shorter than dt_out is one output interval of length t_end. */
   double h = s->free_steps ? fmin(s->h, s->t_end) : effective_step(fmin(s->dt_out, s->t_end), s->h);
   if (h > si->limit * (1.0 + 1e-12)) {
@@ -628,7 +646,7 @@ int deco_plan_taylor(deco_ctx *ctx, const deco_system *sys, double t_end, double
 }
 
 int deco_plan_pilot(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
-                    const deco_settings *s, double target, double *h, int *free_steps,
+                    deco_settings *s, double target, double *h, int *free_steps,
                     double *pilot_error) {
   const deco_stepper_type *type = deco_stepper_type_lookup(s->method);
   if (!type || !h || !free_steps || !pilot_error || !(target > 0.0))
@@ -636,13 +654,19 @@ int deco_plan_pilot(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
   unsigned fl = deco_stepper_type_flags(type);
   if (fl & (DECO_STEPPER_EXACT | DECO_STEPPER_FREE))
     return DECO_RAISE(ctx, DECO_EINVAL, "deco_plan_pilot: %s has no step to choose", s->method);
-  /* The stable step from the extreme poles (as the warning before a run). */
+  /* The stable step from the extreme poles (as the warning before a run),
+   * kept in s for the pilot and the run, which would compute the same. */
+  stab_info si;
+  int rc = stability_of(ctx, sys, type, deco_system_nstates(sys) > DECO_DENSE_MAX, &si);
+  if (rc != DECO_OK) return rc;
+  s->stab_known = si.known;
+  s->stab_limit = si.limit;
+  s->stab_stability = si.stability;
+  snprintf(s->stab_method, sizeof s->stab_method, "%.*s", (int)sizeof s->stab_method - 1,
+           s->method);
   deco_settings q = *s;
   q.fixed_step = 1;
   q.free_steps = 0;
-  stab_info si;
-  int rc = analyse_stability(ctx, sys, &q, type, &si);
-  if (rc != DECO_OK) return rc;
   double lim = si.known && isfinite(si.limit) && si.limit > 0.0 ? si.limit : INFINITY;
   double h0 = fmin(fmin(s->dt_out, 0.5 * lim), s->t_end / 10.0);
   /* The pilot: the first eighth of the span (at least 20 steps), with the
