@@ -33,11 +33,27 @@ find_path(LAPACKE_INCLUDE_DIR lapack.h PATHS /usr/include /usr/include/x86_64-li
 find_library(LAPACK_LIB NAMES lapack REQUIRED)
 find_library(BLAS_LIB NAMES blas openblas REQUIRED)
 find_library(ARPACK_LIB NAMES arpack REQUIRED)
+# METIS: the partition stage splits `decompose`d blocks (src/partition/split.c).
+find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
+find_library(METIS_LIB metis REQUIRED)
+# SuiteSparse KLU: the sparse LU of the implicit methods (src/integrate/linsolve_klu.c).
+find_path(KLU_INCLUDE_DIR klu.h PATHS /usr/include/suitesparse REQUIRED)
+set(KLU_LIBS)
+foreach(lib klu amd colamd btf suitesparseconfig)
+  find_library(KLU_${lib}_LIB NAMES ${lib} REQUIRED)
+  list(APPEND KLU_LIBS ${KLU_${lib}_LIB})
+endforeach()
 find_library(M_LIB m)
 # The estimate and single-precision comparison runs take turns with the main
 # run on a second thread (src/experiment/companion.c).
 set(THREADS_PREFER_PTHREAD_FLAG ON)
 find_package(Threads REQUIRED)
+# The openmp backend, and the element-wise loops of the integration kernels
+# over its threads (src/integrate/stepper_impl.h, DECO_PAR).
+find_package(OpenMP REQUIRED COMPONENTS C)
+# The mpi and hybrid backends, when Open MPI is there (libopenmpi-dev); the
+# build without it still has serial and openmp.
+find_package(MPI COMPONENTS C)
 
 # The library: every module under src/, in pipeline order.
 set(DECO_MODULES core model signal analysis integrate partition exec observe experiment lang)
@@ -49,7 +65,7 @@ endforeach()
 # The integration kernels in single precision: the same sources compiled a
 # second time with DECO_SINGLE (src/integrate/real.h says how).
 set(DECO_TWICE field rk dopri5 implicit linsolve_dense multistep exact series taylor chebyshev
-    driver control registry)
+    driver control registry linsolve_klu)
 set(DECO_SINGLE_SOURCES)
 foreach(f ${DECO_TWICE})
   if(EXISTS ${CMAKE_SOURCE_DIR}/src/integrate/${f}.c)
@@ -58,19 +74,26 @@ foreach(f ${DECO_TWICE})
 endforeach()
 add_library(decosim_single OBJECT ${DECO_SINGLE_SOURCES})
 target_compile_definitions(decosim_single PRIVATE DECO_SINGLE)
+target_link_libraries(decosim_single PRIVATE OpenMP::OpenMP_C)
 target_include_directories(decosim_single PRIVATE ${CMAKE_SOURCE_DIR}/include
-                           ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR})
+                           ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR})
 add_library(decosim STATIC ${DECO_SOURCES} $<TARGET_OBJECTS:decosim_single>)
 target_include_directories(decosim PUBLIC ${CMAKE_SOURCE_DIR}/include
-                           PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR})
+                           PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR})
 target_link_libraries(decosim PUBLIC PkgConfig::JANSSON ${ARPACK_LIB} ${LAPACK_LIB} ${BLAS_LIB} ${M_LIB}
-                      Threads::Threads)
+                      ${KLU_LIBS} Threads::Threads OpenMP::OpenMP_C)
+target_include_directories(decosim PRIVATE ${METIS_INCLUDE_DIR})
+target_link_libraries(decosim PUBLIC ${METIS_LIB})
 
 file(GLOB DECO_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
 add_executable(decosim_cli ${DECO_CLI_SOURCES})
 set_target_properties(decosim_cli PROPERTIES OUTPUT_NAME decosim)
 target_include_directories(decosim_cli PRIVATE ${CMAKE_SOURCE_DIR}/cli)
 target_link_libraries(decosim_cli PRIVATE decosim)
+if(MPI_C_FOUND)
+  target_link_libraries(decosim PUBLIC MPI::MPI_C)
+  target_compile_definitions(decosim PUBLIC DECO_HAVE_MPI)
+endif()
 
 enable_testing()
 add_subdirectory(tests)

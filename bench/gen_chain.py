@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """Write the chain benchmark model: N coupled fourth-order blocks as one ss block.
 
-usage: gen_chain.py N OUTDIR
+usage: gen_chain.py N OUTDIR [--decompose K]
 
 Writes OUTDIR/chain_N.deco and its matrices OUTDIR/chain_N_{A,B,C}.mtx (Matrix Market
 coordinate, real, general, entries sorted by row then column).  The problem is the
@@ -15,7 +15,11 @@ A0 the companion form of the aircraft's D(s) = s^4 + 1.1338 s^3 + 62.7975 s^2
 EPS = 0.05 coupling every state to the same state of both neighbours, u = 1 (a unit
 step) into every block's last state, outputs the first state of blocks 0, N//2 and
 N-1; t_end 10, dt_out 0.01, rk4 with h = 1e-3.  4N states, 15N - 8 nonzeros in A.
+
+--decompose K appends `decompose chain into K` (1 <= K <= 4N), so that the partition
+stage splits the one ss block into K subsystems (`decosim decompose`, docs/parallel.md).
 """
+import argparse
 import os
 import sys
 
@@ -53,11 +57,17 @@ def write_mtx(path, rows, cols, entries):
 
 
 def main():
-    if len(sys.argv) != 3:
-        sys.exit("usage: gen_chain.py N OUTDIR")
-    N, out = int(sys.argv[1]), sys.argv[2]
+    ap = argparse.ArgumentParser(usage="gen_chain.py N OUTDIR [--decompose K]")
+    ap.add_argument("N", type=int)
+    ap.add_argument("outdir")
+    ap.add_argument("--decompose", type=int, metavar="K",
+                    help="append `decompose chain into K` to the model")
+    a = ap.parse_args()
+    N, out, K = a.N, a.outdir, a.decompose
     if N < 1:
         sys.exit("gen_chain.py: N must be >= 1")
+    if K is not None and not 1 <= K <= 4 * N:
+        sys.exit("gen_chain.py: K must be between 1 and 4N = %d" % (4 * N))
     os.makedirs(out, exist_ok=True)
     n = 4 * N
     stem = "chain_%d" % N
@@ -81,6 +91,9 @@ output last   = chain.y[3]        # first state of block N-1 = {last}
 
 simulate t_end = 10, h = 1e-3, method = rk4, dt_out = 0.01
 """.format(N=N, eps=EPS, n=n, s=stem, mid=N // 2, last=N - 1))
+        if K is not None:
+            f.write("\n# Split the block into %d subsystems (METIS; see docs/parallel.md).\n"
+                    "decompose chain into %d\n" % (K, K))
 
 
 if __name__ == "__main__":

@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "decosim/exec.h"
 #include "decosim/integrate.h"
 
 /* ARG_REPEATED: needs a value and may be given again (for an option
@@ -111,7 +112,7 @@ static int opt_choice(cli_run_opts *o, const opt_def *d, const char *val) {
     if (strcmp(val, c->ok[i]) == 0) {
       if (d->key == DECO_KEY_PRECISION) return set_word(o, d, o->over.precision, val);
       if (d->key == DECO_KEY_COUPLING) return set_word(o, d, o->over.coupling, val);
-      return CLI_CONTINUE; /* --backend serial: the only backend, nothing to set */
+      return cli_usage_error("%s: internal error (no field)", d->name);
     }
     if (n >= 0 && (size_t)n < sizeof known)
       n += snprintf(known + n, sizeof known - (size_t)n, "%s%s", i ? ", " : "", c->ok[i]);
@@ -130,6 +131,43 @@ static int opt_later(cli_run_opts *o, const opt_def *d, const char *val) {
   (void)o;
   (void)val;
   return cli_usage_error("%s is not available yet: %s", d->name, (const char *)d->data);
+}
+
+/* The backends come from the registry (deco_backend_types): what this build
+ * has.  The others of the design are named as not built. */
+static int opt_backend(cli_run_opts *o, const opt_def *d, const char *val) {
+  static const char *const later[] = {"mpi", "hybrid", NULL};
+  if (deco_backend_type_lookup(val)) {
+    if (strlen(val) >= DECO_WORD_MAX) return cli_usage_error("%s: name too long", d->name);
+    strcpy(o->over.backend, val);
+    return CLI_CONTINUE;
+  }
+  int n = 0;
+  const deco_backend_type *const *t = deco_backend_types(&n);
+  char known[128];
+  size_t len = 0;
+  known[0] = '\0';
+  for (int i = 0; i < n && len < sizeof known; i++)
+    len += (size_t)snprintf(known + len, sizeof known - len, "%s%s", i ? ", " : "",
+                            deco_backend_type_name(t[i]));
+  for (int i = 0; later[i]; i++)
+    if (strcmp(val, later[i]) == 0)
+      return cli_usage_error("%s %s is not built in this decosim (built: %s)", d->name, val,
+                             known);
+  return cli_usage_error("unknown %s '%s' (built: %s)", d->name, val, known);
+}
+
+/* A whole positive decimal integer of at most 4 digits (no sign, no
+ * blanks): thread counts. */
+static int opt_threads(cli_run_opts *o, const opt_def *d, const char *val) {
+  size_t len = strlen(val);
+  int ok = len >= 1 && len <= 4;
+  for (size_t i = 0; ok && i < len; i++) ok = val[i] >= '0' && val[i] <= '9';
+  int v = ok ? atoi(val) : 0;
+  if (!ok || v < 1)
+    return cli_usage_error("%s needs a whole number from 1 to 9999, not '%s'", d->name, val);
+  o->over.threads = v;
+  return CLI_CONTINUE;
 }
 
 static int opt_output(cli_run_opts *o, const opt_def *d, const char *val) {
@@ -168,13 +206,10 @@ static int opt_version(cli_run_opts *o, const opt_def *d, const char *val) {
 }
 
 static const char *const ok_precision[] = {"double", "single", NULL};
-static const char *const ok_backend[] = {"serial", NULL};
 static const char *const ok_coupling[] = {"stage", NULL};
 static const char *const later_none[] = {NULL};
-static const char *const later_backend[] = {"openmp", "mpi", "hybrid", NULL};
 static const char *const later_coupling[] = {"jacobi", NULL};
 static const choice_def precision_choice = {ok_precision, later_none, ""};
-static const choice_def backend_choice = {ok_backend, later_backend, "this build runs serial only"};
 static const choice_def coupling_choice = {
     ok_coupling, later_coupling, "this build exchanges coupling values at every stage only"};
 
@@ -196,9 +231,9 @@ static const opt_def options[] = {
     {"--help", "-h", ARG_NONE, -1, opt_help, NULL},
     {"--version", NULL, ARG_NONE, -1, opt_version, NULL},
     {"--precision", NULL, ARG_NEEDED, DECO_KEY_PRECISION, opt_choice, &precision_choice},
-    {"--backend", NULL, ARG_NEEDED, -1, opt_choice, &backend_choice},
+    {"--backend", NULL, ARG_NEEDED, -1, opt_backend, NULL},
     {"--coupling", NULL, ARG_NEEDED, DECO_KEY_COUPLING, opt_choice, &coupling_choice},
-    LATER("--threads", ARG_NEEDED, "this build runs serial only"),
+    {"--threads", NULL, ARG_NEEDED, -1, opt_threads, NULL},
     LATER("--coupling-step", ARG_NEEDED,
           "it sets the macro step of --coupling jacobi, which this build lacks"),
     LATER("--plot", ARG_NEEDED, "this build cannot draw figures"),
@@ -206,7 +241,7 @@ static const opt_def options[] = {
     LATER("--live-hold", ARG_NEEDED, "this build has no live view"),
     LATER("--realtime", ARG_OPTIONAL, "this build does not pace runs to the wall clock"),
     LATER("--overrun", ARG_NEEDED, "it needs --realtime, which this build lacks"),
-    LATER("--workers", ARG_NEEDED, "it belongs to 'decompose', which this version lacks"),
+    LATER("--workers", ARG_NEEDED, "it is an option of 'decompose' in this version"),
 };
 
 /* The option named by arg (up to '=' for long options), or NULL. */
@@ -424,6 +459,8 @@ void cli_print_help(FILE *out) {
         "                       step of each method, DC gains, step response metrics\n"
         "  study MODEL          error against step for each method, the fitted order\n"
         "                       and the largest step meeting a target accuracy\n"
+        "  decompose MODEL      the subsystems of MODEL, their coupling and their\n"
+        "                       placement on workers (--workers P)\n"
         "\n"
         "Options:\n"
         "  -h, --help           show this help ('decosim run --help', 'decosim check\n"
@@ -485,8 +522,11 @@ void cli_print_run_help(FILE *out) {
         "  --reference R        exact, estimate or none (default exact where feasible)\n"
         "  --precision P        double (default) or single: the state's type and its\n"
         "                       arithmetic; a single run also shows its round-off\n"
-        "  --backend serial, --coupling stage\n"
-        "                       the only choices in this build\n"
+        "  --backend B          serial (default) or openmp; every backend gives the\n"
+        "                       same bits\n"
+        "  --threads T          openmp threads (default: cores, at most one per\n"
+        "                       subsystem)\n"
+        "  --coupling stage     the only coupling in this build\n"
         "  -o, --output FILE    write every sample to FILE as CSV ('-': standard output;\n"
         "                       the summary then goes to standard error)\n"
         "  --json FILE          write the run summary as JSON to FILE ('-': standard\n"

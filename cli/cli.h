@@ -139,11 +139,34 @@ void cli_print_version(FILE *out);
 
 /* `decosim run`: the whole command; returns the exit status. */
 int cli_run(int argc, char **argv);
+
+/* ---- Under mpirun (cli/mpi.c) ---- */
+/* Started by an MPI launcher (its environment says so). */
+int cli_mpi_launched(void);
+/* The launcher's rank of this process (0 when none). */
+int cli_mpi_env_rank(void);
+/* The backend runs on MPI ranks (mpi, hybrid). */
+int cli_mpi_backend(const char *name);
+/* MPI_Init_thread (funneled); ranks > 0 print nothing and take signals by
+ * their default action.  CLI_CONTINUE, or an exit status. */
+int cli_mpi_start(int *rank, int *size);
+/* The model's bytes from rank 0 to every rank (a rank > 0 gets a buffer
+ * from malloc); fail (rank 0): it could not read them.  Returns 1 when
+ * rank 0 had none to send. */
+int cli_mpi_share_model(char **buf, size_t *len, int fail);
+/* The end of the command on every rank (rank 0 releases the others with
+ * rc); returns rc. */
+int cli_mpi_end(int rc);
 /* `decosim check`: the whole command (cli/check.c); returns the exit status. */
 int cli_check(int argc, char **argv);
 
 /* `decosim study`: the whole command (cli/study.c); returns the exit status. */
 int cli_study(int argc, char **argv);
+
+/* `decosim decompose`: the whole command, its options and its help
+ * (cli/decompose.c); returns the exit status. */
+int cli_decompose(int argc, char **argv);
+void cli_print_decompose_help(FILE *out);
 
 /* Name of a reference mode (enum deco_reference) as the JSON writes it. */
 const char *cli_reference_name(int ref);

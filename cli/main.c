@@ -14,7 +14,7 @@ typedef struct command {
 
 static const command commands[] = {
     {"run", cli_run},      {"check", cli_check}, {"study", cli_study},
-    {"compare", NULL},     {"decompose", NULL}, {"plot", NULL},
+    {"compare", NULL},     {"decompose", cli_decompose}, {"plot", NULL},
 };
 
 static const command *find_command(const char *name) {
@@ -34,6 +34,7 @@ static int help(int argc, char **argv) {
   if (!c->fn) return cli_usage_error("'%s' is not available in this version", c->name);
   if (c->fn == cli_check) cli_print_check_help(stdout);
   else if (c->fn == cli_study) cli_print_study_help(stdout);
+  else if (c->fn == cli_decompose) cli_print_decompose_help(stdout);
   else cli_print_run_help(stdout);
   return CLI_OK;
 }

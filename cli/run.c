@@ -21,6 +21,7 @@
 #include <sys/stat.h>
 
 #include "decosim/analysis.h"
+#include "decosim/exec.h"
 #include "decosim/integrate.h"
 #include "decosim/lang.h"
 #include "decosim/observe.h"
@@ -46,6 +47,7 @@ typedef struct run_state {
   int pilot;               /* large, a named method: the step came from a pilot run */
   int cheb;                /* large: chebyshev planned from the spectrum's segment */
   double pilot_error;      /* its estimated error over the pilot span */
+  int mpi;                 /* under mpirun with --backend mpi or hybrid (rank 0 here) */
 } run_state;
 
 static void print_warnings(run_state *r) {
@@ -72,6 +74,9 @@ static int plan_outputs(run_state *r) {
 static int read_model(run_state *r) {
   deco_ctx_set_phase(r->ctx, DECO_PHASE_READING);
   int rc = cli_model_read(&r->m, r->ctx, r->o->model);
+  /* Under mpirun the other ranks get the bytes, or word that there are
+   * none. */
+  if (r->mpi) cli_mpi_share_model(&r->m.buf, &r->m.len, rc != CLI_OK);
   return rc == CLI_OK ? cli_outputs_check_inputs(&r->outs, r->ctx) : rc;
 }
 
@@ -109,6 +114,8 @@ static int settings(run_state *r) {
   for (int k = 0; k < DECO_NKEYS; k++)
     if ((f->given >> k) & 1u) apply_key(&r->m.settings, f, k);
   if (f->fixed_step) r->m.settings.fixed_step = 1;
+  if (f->backend[0]) memcpy(r->m.settings.backend, f->backend, sizeof f->backend);
+  if (f->threads) r->m.settings.threads = f->threads;
   if (deco_settings_resolve(r->ctx, &r->m.settings) == DECO_OK) {
     print_warnings(r);
     return CLI_OK;
@@ -399,20 +406,77 @@ static int stages(run_state *r) {
   return CLI_OK;
 }
 
+/* A computing rank (rank > 0 under mpirun): the model from rank 0, built as
+ * rank 0 builds it, then the runs rank 0 sends.  Prints nothing (only rank
+ * 0 does); returns the status rank 0 ends with, or its own failure. */
+static int compute_rank(run_state *r) {
+  r->m.ctx = r->ctx;
+  r->m.path = r->o->model;
+  if (cli_mpi_share_model(&r->m.buf, &r->m.len, 0)) return CLI_USAGE;
+  r->m.src.path = r->m.path;
+  r->m.src.buf = r->m.buf;
+  r->m.src.len = r->m.len;
+  int rc = cli_model_load(&r->m);
+  if (rc == CLI_OK) rc = settings(r);
+  if (rc == CLI_OK) rc = assemble(r);
+  if (rc != CLI_OK) return rc;
+  deco_system *split = deco_experiment_split(r->ctx, r->sys);
+  if (!split && deco_ctx_status(r->ctx) != DECO_OK) return CLI_FAILED;
+  const deco_settings *set = &r->m.settings;
+  deco_backend_opts bo = {set->threads, NULL};
+  deco_backend *b = deco_backend_alloc(r->ctx, deco_backend_type_lookup(set->backend),
+                                       split ? split : r->sys, &bo);
+  int status = CLI_FAILED;
+  if (b && deco_backend_serve(r->ctx, b, r->m.env, &status) != DECO_OK) status = CLI_FAILED;
+  deco_backend_free(b);
+  deco_system_free(split);
+  return status;
+}
+
+/* Under mpirun only the mpi backends run; they run only under it. */
+static int mpi_start(const cli_run_opts *o, int *rank) {
+  *rank = 0;
+  int launched = cli_mpi_launched(), wants = cli_mpi_backend(o->over.backend);
+  if (launched && !wants) {
+    if (cli_mpi_env_rank() != 0) return CLI_USAGE;
+    return cli_usage_error("under mpirun the backend is mpi or hybrid, not %s",
+                           o->over.backend[0] ? o->over.backend : "serial (the default)");
+  }
+  if (!wants) return CLI_CONTINUE;
+  if (!launched)
+    return cli_usage_error("--backend %s runs under mpirun: mpirun -np P decosim run "
+                           "--backend %s MODEL (P >= 2: rank 0 gathers, the others compute)",
+                           o->over.backend, o->over.backend);
+  int size = 1;
+  int rc = cli_mpi_start(rank, &size);
+  if (rc != CLI_CONTINUE) return rc;
+  if (size < 2) {
+    cli_mpi_end(CLI_USAGE);
+    return cli_usage_error("--backend %s needs at least 2 ranks (rank 0 gathers, the others "
+                           "compute); this job has 1",
+                           o->over.backend);
+  }
+  return CLI_CONTINUE;
+}
+
 int cli_run(int argc, char **argv) {
   cli_run_opts o;
   int rc = cli_parse_run(argc, argv, &o);
   if (rc != CLI_CONTINUE) return rc;
+  int rank = 0;
+  rc = mpi_start(&o, &rank);
+  if (rc != CLI_CONTINUE) return rc;
   run_state r;
   memset(&r, 0, sizeof r);
   r.o = &o;
+  r.mpi = cli_mpi_backend(o.over.backend);
   r.ctx = deco_ctx_alloc();
   if (!r.ctx) {
     fputs("decosim: error: out of memory\n", stderr);
-    return CLI_FAILED;
+    return cli_mpi_end(CLI_FAILED);
   }
   deco_ctx_watch(r.ctx, cli_watch());
-  rc = stages(&r);
+  rc = rank > 0 ? compute_rank(&r) : stages(&r);
   cleanup(&r);
-  return rc;
+  return r.mpi ? cli_mpi_end(rc) : rc;
 }

@@ -14,7 +14,8 @@ set -euf
 # Keep this list in step with DESIGN section 8: it grows with the project.
 PACKAGES="
 cmake make gcc clang libclang-rt-14-dev pkg-config
-liblapacke-dev libopenblas-dev libarpack2-dev libjansson-dev libcmocka-dev
+liblapacke-dev libopenblas-dev libarpack2-dev libjansson-dev libcmocka-dev libmetis-dev
+libsuitesparse-dev
 python3 python3-mpmath python3-numpy python3-scipy
 hyperfine
 "

@@ -10,10 +10,10 @@ usage: check_layering.py --decosim PATH --source SRCDIR     (PATH is not used)
        observe -> experiment -> lang
 
    (core.h dense.h -> core; poly.h model.h -> model; signal.h -> signal; analysis.h ->
-   analysis; integrate.h -> integrate; exec.h -> exec; observe.h -> observe;
-   experiment.h -> experiment; lang.h -> lang), plus its own module's private headers
-   (src/<stage>/*_impl.h and the like), never another module's.  The public headers
-   obey the same order among themselves.
+   analysis; integrate.h -> integrate; partition.h -> partition; exec.h -> exec;
+   observe.h -> observe; experiment.h -> experiment; lang.h -> lang), plus its own
+   module's private headers (src/<stage>/*_impl.h and the like), never another
+   module's.  The public headers obey the same order among themselves.
 2. Nothing in src/ outside src/lang/ includes lang.h: only cli/ (and tests) do.
 3. No build file or source asks for fast math (the fast-math and O-fast options, the unsafe-math
    flags, optimize("fast-math") attributes or pragmas) or for a contraction setting
@@ -31,8 +31,8 @@ STAGES = ["core", "model", "signal", "analysis", "integrate", "partition", "exec
           "observe", "experiment", "lang"]
 HEADER_STAGE = {"core.h": "core", "dense.h": "core", "poly.h": "model", "model.h": "model",
                 "signal.h": "signal", "analysis.h": "analysis", "integrate.h": "integrate",
-                "exec.h": "exec", "observe.h": "observe", "experiment.h": "experiment",
-                "lang.h": "lang"}
+                "partition.h": "partition", "exec.h": "exec", "observe.h": "observe",
+                "experiment.h": "experiment", "lang.h": "lang"}
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')
 FAST_MATH = re.compile(r'(?<![\w-])-(ffast-math|Ofast|funsafe-math-optimizations|'
                        r'fassociative-math|freciprocal-math|fno-signed-zeros|'

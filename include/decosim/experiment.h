@@ -41,6 +41,10 @@ typedef struct deco_settings {
   char coupling[DECO_WORD_MAX];  /* "stage" | "jacobi" */
   char reference[DECO_WORD_MAX]; /* "exact" | "estimate" | "none" | "" */
   int fixed_step;
+  /* The computing environment (deco_backend_type_lookup; "" is serial) and
+   * its threads (openmp; 0: min(cores, subsystems)).  Not model keys. */
+  char backend[DECO_WORD_MAX];
+  int threads;
   /* Steps not cut by the output grid, samples between them from the cubic
    * Hermite interpolant (deco_drive_opts.free_steps): what a --target run
    * whose chosen step exceeds dt_out uses.  Not a model key. */
@@ -106,6 +110,13 @@ double deco_result_h(const deco_result *r);
 int deco_result_h_adjusted(const deco_result *r);
 int deco_result_reference(const deco_result *r);
 const char *deco_result_backend(const deco_result *r);
+/* The system a run of sys uses when a block of it is split (decompose
+ * BLOCK into N): sys renumbered into subsystem order, one state group per
+ * subsystem (deco_partition_system), owned by the caller; NULL when no
+ * block is split (sys itself is used) or on failure (an error in ctx).
+ * deco_experiment_run makes it itself; a computing rank of mpi, which sets
+ * its backend up without running the experiment, needs the same system. */
+deco_system *deco_experiment_split(deco_ctx *ctx, const deco_system *sys);
 int deco_result_workers(const deco_result *r);
 long deco_result_steps(const deco_result *r);
 long deco_result_rejected(const deco_result *r);

@@ -22,13 +22,55 @@
 extern "C" {
 #endif
 
-/* Products with the system matrices, supplied by a computing environment.
- * apply: dx = A x + B u (u has ninputs entries; u == NULL means u = 0).
- * Must not allocate; must compute every sum in a fixed order. */
+/* A worker's view of its computing environment (as SUNDIALS' N_Vector: the
+ * backend owns the vector's layout and the operations that cross it).
+ *
+ * The n states are the worker's slice, in subsystem order: nsub subsystems,
+ * subsystem i at [sub_first[i], sub_first[i + 1]).  The backend runs the
+ * slice on nthreads threads, thread w over the subsystems [thread_sub[w],
+ * thread_sub[w + 1]) (contiguous, so thread w owns one index range).  The
+ * steppers' element-wise loops run over those ranges (stepper_impl.h,
+ * DECO_PAR), and every reduction is defined so that its bits do not depend
+ * on the ranges: a max norm is exact in any order (a NaN anywhere gives
+ * NaN), a sum is taken per subsystem in index order, then over subsystems
+ * in subsystem order.  nsub == 0 means one subsystem over the whole slice
+ * and nthreads <= 1 one thread (a hand-made rhs sets neither).
+ *
+ * apply: dx = A x + B u (u has ninputs entries; u == NULL means u = 0), each
+ * row's sum in the column order of the assembled matrix, then its B
+ * entries; rows on the backend's threads.  Must not allocate.
+ * outputs (optional): y = C x + D u (u NULL: y = C x), p entries, each row
+ * in column order, then its D entries: the one place the outputs are
+ * computed (x in double; the driver converts single states first).  NULL:
+ * the driver computes them from the system's C and D in that order. */
 typedef struct deco_rhs {
   void *self;
   size_t n;
   int ninputs;
+  int nsub;
+  const size_t *sub_first; /* nsub + 1 entries, or NULL with nsub == 0 */
+  int nthreads;
+  const int *thread_sub;   /* nthreads + 1 entries, or NULL with nthreads <= 1 */
+  void (*outputs)(void *self, const double *x, const double *u, double *y);
+  /* Across processes (mpi), NULL within one: the slice's first state is
+   * state `first` of the whole system (0 within one process); reduce
+   * makes v[0 .. m-1] the maximum over every worker (op DECO_REDUCE_MAX,
+   * with the rule a NaN anywhere gives NaN) or the minimum
+   * (DECO_REDUCE_MIN); sum_subsystems gives the sum of every subsystem's
+   * value in subsystem order, from this worker's nsub values.  Collective:
+   * every worker calls them in the same sequence. */
+  size_t first;
+  void (*reduce)(void *self, int op, double *v, int m);
+  double (*sum_subsystems)(void *self, const double *local);
+  /* Optional: cv = C v for the output rows this worker computes (every row
+   * within one process; a row left alone is not this worker's), each row in
+   * column order; v in the kernel's type.  NULL: the system's C. */
+  void (*outputs_of)(void *self, const double *v, double *cv);
+  void (*outputs_of_single)(void *self, const float *v, double *cv);
+  /* 1: the outputs are computed elsewhere (the central node of mpi, from
+   * the states this worker sends it): the driver neither computes nor
+   * checks them here, and deco_sample.y is NULL. */
+  int remote_outputs;
   void (*apply)(void *self, const double *x, const double *u, double *dx);
   /* The same products in single precision (float data, float sums), for
    * runs with precision single; NULL when the environment has none. */
@@ -51,6 +93,8 @@ typedef struct deco_rhs {
   void (*cheb_term_single)(void *self, const float *p, const float *u, const float *pm,
                            float c, float ib, float a, float *pn, float *acc, float *norms);
 } deco_rhs;
+
+enum deco_reduce_op { DECO_REDUCE_MAX = 0, DECO_REDUCE_MIN = 1 };
 
 /* The precision of a run's state and arithmetic (docs/numerics.md): both
  * come from one source (src/integrate/real.h). */
@@ -110,11 +154,11 @@ typedef struct deco_drive_opts {
   double rtol, atol;
   int fixed_step; /* adaptive methods: run the tableau at fixed h */
   int precision; /* enum deco_precision (0: double) */
-  /* Steppers with DECO_STEPPER_FREE (taylor): when not NULL, samples between
-   * step ends come to this callback as outputs only (cx = C x at t_k; the
-   * callback adds D u), which costs O(outputs) instead of O(states) a
-   * sample; samples at step ends still come to the state callback. */
-  int (*sample_outputs)(void *user, size_t k, double t, const double *cx, const double *u);
+  /* Steppers with DECO_STEPPER_FREE (taylor, chebyshev): samples between
+   * step ends come as outputs only (deco_sample.x is NULL), computed from
+   * the stepper's dense output of C x, which costs O(outputs) instead of
+   * O(states) a sample; samples at step ends still carry the state. */
+  int outputs_only;
   /* Fixed-step methods (not exact): steps of h are not cut by the output
    * grid (only by breakpoints and t_end), and the samples between step ends
    * come from the cubic Hermite interpolant of the states and derivatives at
@@ -137,11 +181,25 @@ typedef struct deco_drive_stats {
   long rhs_evals;   /* products with the rhs (field evaluations and forcings) */
 } deco_drive_stats;
 
-/* Called at every output time t_k (k = 0 .. count-1) with the state x and the
- * inputs u at t_k from the right.  Return DECO_OK to go on, or a negative
- * status to stop the run (the driver returns it). */
-typedef int (*deco_sample_fn)(void *user, size_t k, double t, const double *x,
-                              const double *u);
+/* One output sample, as the driver hands it to its caller: the outputs y =
+ * C x + D u (computed in one place: the backend's outputs, or the system's
+ * C and D, each row in column order then its D entries), the inputs u at
+ * t_k from the right, and the state, in double whatever the precision.
+ * All borrowed for the call. */
+typedef struct deco_sample {
+  size_t k; /* 0 .. count-1 */
+  double t; /* t_k */
+  const double *y; /* noutputs entries (NULL: deco_rhs.remote_outputs) */
+  const double *u; /* ninputs entries (at least one readable entry) */
+  const double *x; /* the n states, or NULL for an outputs-only sample
+                    * (deco_drive_opts.outputs_only) */
+  const double *cx; /* an outputs-only sample: C x from dense output, before
+                     * D u is added; NULL otherwise */
+} deco_sample;
+
+/* Called at every output time t_k (k = 0 .. count-1).  Return DECO_OK to
+ * go on, or a negative status to stop the run (the driver returns it). */
+typedef int (*deco_sample_fn)(void *user, const deco_sample *s);
 
 /* Integrate sys driven by env from x0 (deco_system_x0) over [0, t_end] with
  * the stepper type, calling sample at every output time.  Steps of h are
@@ -162,13 +220,36 @@ typedef int (*deco_sample_fn)(void *user, size_t k, double t, const double *x,
  * is one double all run long; the implicit and exact steppers cache their
  * matrices by that size.  env may be NULL when the system has no inputs.
  * Errors: DECO_EINVAL (bad options, rhs or environment not matching sys),
- * DECO_ENOMEM, DECO_EUNSUPPORTED (implicit methods above 5000 states),
- * DECO_ELIMIT (exact above DECO_DENSE_MAX), DECO_ELAPACK (a singular
- * I - c h A), DECO_EDIVERGE, DECO_EINTERRUPT, or the callback's status.
+ * DECO_ENOMEM, DECO_EUNSUPPORTED (implicit methods: a matrix with more
+ * entries than KLU's int indices hold), DECO_ELIMIT (exact above
+ * DECO_DENSE_MAX), DECO_ELAPACK (a singular I - c h A), DECO_EDIVERGE,
+ * DECO_EINTERRUPT, or the callback's status.
  * stats may be NULL; it is filled also when the run fails. */
 int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
                const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
                deco_sample_fn sample, void *user, deco_drive_stats *stats);
+
+/* ---- The central node of a distributed run ---- */
+
+/* Where the samples of a run computed by other processes arrive (the mpi
+ * backend's rank 0): each goes through the checks and the outputs of
+ * deco_drive's own samples (an input that overflows, y = C x + D u, an
+ * output that is not finite), then to sample, with deco_sample.x NULL.
+ * opts as given to the run (t_end and dt_out set the times).  Errors are
+ * raised in ctx as deco_drive's. */
+typedef struct deco_gather deco_gather;
+deco_gather *deco_gather_alloc(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                               const deco_drive_opts *opts, deco_sample_fn sample, void *user);
+/* Sample k: x holds the system's states, at least those C reads (the
+ * others are not read), or x is NULL and cx holds C x (an outputs-only
+ * sample).  Returns DECO_OK or the error (the callback's status). */
+int deco_gather_sample(deco_gather *g, size_t k, const double *x, const double *cx);
+/* The run's output samples. */
+size_t deco_gather_count(const deco_gather *g);
+/* The message deco_drive gives for the first non-finite state being state
+ * i (0-based, the whole system) at t, raised in ctx (DECO_EDIVERGE). */
+int deco_drive_diverged_at(deco_ctx *ctx, const deco_system *sys, size_t i, double t);
+void deco_gather_free(deco_gather *g);
 
 /* ---- Stability regions (stability.c) ---- */
 

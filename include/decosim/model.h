@@ -219,6 +219,28 @@ const char *deco_system_output_name(const deco_system *s, int i);
 const char *deco_system_output_unit(const deco_system *s, int i);
 const char *deco_system_input_name(const deco_system *s, int i);
 
+/* ---- Renumbering the states (permute.c) ---- */
+
+/* A new system equal to s with its states renumbered: state i of the result
+ * is state perm[i] of s (perm has n entries, a permutation of 0..n-1; NULL
+ * keeps the order, giving a copy).  A becomes P A P^T (rows and columns), B
+ * P B (rows), C C P^T (columns), x0 P x0; D, the inputs, the outputs, their
+ * names and units are kept.  Every value is copied with its bits; columns
+ * stay sorted in each row (so a row's sum runs in the new column order).
+ * Groups: with group_first (ngroups + 1 entries: 0 = group_first[0] <
+ * group_first[1] < ... < group_first[ngroups] = n) and group_names (ngroups
+ * names, copied), the result has those groups, each with no decompose
+ * request (deco_system_group_parts 0); with group_first NULL it keeps s's
+ * groups, which perm must then map each onto itself.  Errors: DECO_EINVAL
+ * (s NULL, perm not a permutation, groups that do not cover 0..n-1 in
+ * order or have no name, a perm that moves states out of s's groups),
+ * DECO_ENOMEM.  Borrows its arguments for the call; returns a new system
+ * owned by the caller (deco_system_free), or NULL.  Time and memory
+ * O(n + nnz) plus the sort of the rows. */
+deco_system *deco_system_permute(deco_ctx *ctx, const deco_system *s, const size_t *perm,
+                                 int ngroups, const size_t *group_first,
+                                 const char *const *group_names);
+
 /* ---- Strongly connected components (scc.c) ---- */
 
 /* The strongly connected components of the incidence graph of the square

@@ -1,41 +1,68 @@
-/* The serial backend's product dx = A x + B u, and the fused Taylor term
- * (integrate.h), written once and instantiated per precision: include this
- * file with CSR_REAL (the element type), CSR_NAME and CSR_TERM (the
- * functions' names) and CSR_AV, CSR_BV (the members of struct serial that
- * hold A's and B's values in that type) defined; it undefines them.  Each
- * row sums its A entries in column order, then its B entries. */
-static void CSR_NAME(void *self, const CSR_REAL *restrict x, const CSR_REAL *restrict u,
-                     CSR_REAL *restrict dx) {
-  const serial *s = self;
+/* The shared-memory backends' products dx = A x + B u, and the fused Taylor
+ * and Chebyshev terms (integrate.h), written once and instantiated per
+ * precision: include this file with CSR_REAL (the element type), CSR_NAME,
+ * CSR_TERM and CSR_CHEB (the functions' names) and CSR_AV, CSR_BV (the
+ * members of struct shared that hold A's and B's values in that type)
+ * defined; it undefines them.
+ *
+ * Each row sums its A entries in column order, then its B entries, whichever
+ * thread computes it: the rows of thread w are [tfirst[w], tfirst[w + 1]),
+ * and a thread's norms are combined over the threads with the rule of
+ * deco_absmax (a NaN anywhere gives NaN), so the bits do not depend on the
+ * thread count. */
+#define CSR_CAT_(a, b) a##b
+#define CSR_CAT(a, b) CSR_CAT_(a, b)
+
+static void CSR_CAT(CSR_NAME, _rows)(const shared *s, size_t lo, size_t hi,
+                                     const CSR_REAL *restrict x, const CSR_REAL *restrict u,
+                                     CSR_REAL *restrict dx) {
   const size_t *ap = s->A.rowptr, *bp = s->B.rowptr;
   const int *ac = s->A.col, *bc = s->B.col;
   const CSR_REAL *av = s->CSR_AV, *bv = s->CSR_BV;
-  const int n = s->A.rows;
   if (u) {
-    for (int i = 0; i < n; i++) {
+    for (size_t i = lo; i < hi; i++) {
       CSR_REAL acc = 0;
       for (size_t k = ap[i]; k < ap[i + 1]; k++) acc += av[k] * x[ac[k]];
       for (size_t k = bp[i]; k < bp[i + 1]; k++) acc += bv[k] * u[bc[k]];
       dx[i] = acc;
     }
   } else {
-    for (int i = 0; i < n; i++) {
+    for (size_t i = lo; i < hi; i++) {
       CSR_REAL acc = 0;
       for (size_t k = ap[i]; k < ap[i + 1]; k++) acc += av[k] * x[ac[k]];
       dx[i] = acc;
     }
   }
 }
-static void CSR_TERM(void *self, const CSR_REAL *restrict y, const CSR_REAL *restrict u,
-                     CSR_REAL sc, CSR_REAL *restrict ynext, CSR_REAL *restrict acc,
-                     CSR_REAL *norms) {
-  const serial *s = self;
+
+static void CSR_NAME(void *self, const CSR_REAL *restrict x, const CSR_REAL *restrict u,
+                     CSR_REAL *restrict dx) {
+  const shared *s = self;
+  if (s->nthreads <= 1) {
+    CSR_CAT(CSR_NAME, _rows)(s, 0, s->rhs.n, x, u, dx);
+    return;
+  }
+#pragma omp parallel num_threads(s->nthreads)
+  for (int w = omp_get_thread_num(); w < s->nthreads; w += omp_get_num_threads())
+    CSR_CAT(CSR_NAME, _rows)(s, s->tfirst[w], s->tfirst[w + 1], x, u, dx);
+}
+
+/* The larger of m and |v|, NaN once either is (stepper_impl.h's rule). */
+static inline CSR_REAL CSR_CAT(CSR_NAME, _absmax)(CSR_REAL m, CSR_REAL v) {
+  CSR_REAL a = v < 0 ? -v : v;
+  if (m != m) return m;
+  return (a > m || a != a) ? a : m;
+}
+
+static void CSR_CAT(CSR_TERM, _rows)(const shared *s, size_t lo, size_t hi,
+                                     const CSR_REAL *restrict y, const CSR_REAL *restrict u,
+                                     CSR_REAL sc, CSR_REAL *restrict ynext,
+                                     CSR_REAL *restrict acc, double *norms) {
   const size_t *ap = s->A.rowptr, *bp = s->B.rowptr;
   const int *ac = s->A.col, *bc = s->B.col;
   const CSR_REAL *av = s->CSR_AV, *bv = s->CSR_BV;
-  const int n = s->A.rows;
   CSR_REAL ymax = 0, amax = 0;
-  for (int i = 0; i < n; i++) {
+  for (size_t i = lo; i < hi; i++) {
     CSR_REAL z = 0;
     for (size_t k = ap[i]; k < ap[i + 1]; k++) z += av[k] * y[ac[k]];
     if (u)
@@ -43,24 +70,40 @@ static void CSR_TERM(void *self, const CSR_REAL *restrict y, const CSR_REAL *res
     CSR_REAL v = sc * z, a = acc[i] + v;
     ynext[i] = v;
     acc[i] = a;
-    CSR_REAL va = v < 0 ? -v : v, aa = a < 0 ? -a : a;
-    if (!(va <= ymax)) ymax = va;
-    if (!(aa <= amax)) amax = aa;
+    ymax = CSR_CAT(CSR_NAME, _absmax)(ymax, v);
+    amax = CSR_CAT(CSR_NAME, _absmax)(amax, a);
   }
-  norms[0] = ymax;
-  norms[1] = amax;
+  norms[0] = (double)ymax;
+  norms[1] = (double)amax;
 }
-static void CSR_CHEB(void *self, const CSR_REAL *restrict p, const CSR_REAL *restrict u,
-                     const CSR_REAL *restrict pm, CSR_REAL c, CSR_REAL ib, CSR_REAL a,
-                     CSR_REAL *restrict pn, CSR_REAL *restrict acc, CSR_REAL *norms) {
-  const serial *s = self;
+
+static void CSR_TERM(void *self, const CSR_REAL *restrict y, const CSR_REAL *restrict u,
+                     CSR_REAL sc, CSR_REAL *restrict ynext, CSR_REAL *restrict acc,
+                     CSR_REAL *norms) {
+  shared *s = self;
+  if (s->nthreads <= 1) {
+    CSR_CAT(CSR_TERM, _rows)(s, 0, s->rhs.n, y, u, sc, ynext, acc, s->part);
+  } else {
+#pragma omp parallel num_threads(s->nthreads)
+    for (int w = omp_get_thread_num(); w < s->nthreads; w += omp_get_num_threads())
+      CSR_CAT(CSR_TERM, _rows)(s, s->tfirst[w], s->tfirst[w + 1], y, u, sc, ynext, acc,
+                               s->part + 2 * w);
+  }
+  norms[0] = (CSR_REAL)part_max(s, 0);
+  norms[1] = (CSR_REAL)part_max(s, 1);
+}
+
+static void CSR_CAT(CSR_CHEB, _rows)(const shared *s, size_t lo, size_t hi,
+                                     const CSR_REAL *restrict p, const CSR_REAL *restrict u,
+                                     const CSR_REAL *restrict pm, CSR_REAL c, CSR_REAL ib,
+                                     CSR_REAL a, CSR_REAL *restrict pn,
+                                     CSR_REAL *restrict acc, double *norms) {
   const size_t *ap = s->A.rowptr, *bp = s->B.rowptr;
   const int *ac = s->A.col, *bc = s->B.col;
   const CSR_REAL *av = s->CSR_AV, *bv = s->CSR_BV;
-  const int n = s->A.rows;
   const CSR_REAL two = 2;
   CSR_REAL pmax = 0, amax = 0;
-  for (int i = 0; i < n; i++) {
+  for (size_t i = lo; i < hi; i++) {
     CSR_REAL z = 0;
     for (size_t k = ap[i]; k < ap[i + 1]; k++) z += av[k] * p[ac[k]];
     if (u)
@@ -68,13 +111,30 @@ static void CSR_CHEB(void *self, const CSR_REAL *restrict p, const CSR_REAL *res
     CSR_REAL v = two * ((z - c * p[i]) * ib) + pm[i], w = acc[i] + a * v;
     pn[i] = v;
     acc[i] = w;
-    CSR_REAL va = v < 0 ? -v : v, wa = w < 0 ? -w : w;
-    if (!(va <= pmax)) pmax = va;
-    if (!(wa <= amax)) amax = wa;
+    pmax = CSR_CAT(CSR_NAME, _absmax)(pmax, v);
+    amax = CSR_CAT(CSR_NAME, _absmax)(amax, w);
   }
-  norms[0] = pmax;
-  norms[1] = amax;
+  norms[0] = (double)pmax;
+  norms[1] = (double)amax;
 }
+
+static void CSR_CHEB(void *self, const CSR_REAL *restrict p, const CSR_REAL *restrict u,
+                     const CSR_REAL *restrict pm, CSR_REAL c, CSR_REAL ib, CSR_REAL a,
+                     CSR_REAL *restrict pn, CSR_REAL *restrict acc, CSR_REAL *norms) {
+  shared *s = self;
+  if (s->nthreads <= 1) {
+    CSR_CAT(CSR_CHEB, _rows)(s, 0, s->rhs.n, p, u, pm, c, ib, a, pn, acc, s->part);
+  } else {
+#pragma omp parallel num_threads(s->nthreads)
+    for (int w = omp_get_thread_num(); w < s->nthreads; w += omp_get_num_threads())
+      CSR_CAT(CSR_CHEB, _rows)(s, s->tfirst[w], s->tfirst[w + 1], p, u, pm, c, ib, a, pn, acc,
+                               s->part + 2 * w);
+  }
+  norms[0] = (CSR_REAL)part_max(s, 0);
+  norms[1] = (CSR_REAL)part_max(s, 1);
+}
+#undef CSR_CAT
+#undef CSR_CAT_
 #undef CSR_CHEB
 #undef CSR_TERM
 #undef CSR_REAL

@@ -23,6 +23,7 @@
 #include "decosim/experiment.h"
 #include "decosim/analysis.h"
 #include "decosim/exec.h"
+#include "decosim/partition.h"
 #include "decosim/integrate.h"
 #include "experiment_impl.h"
 
@@ -63,7 +64,6 @@ typedef struct stab_info {
 
 /* What the sample callback needs. */
 typedef struct run {
-  deco_csr C, D;
   int p;
   size_t nt;
   double *y;            /* p: the outputs at this sample */
@@ -89,16 +89,6 @@ static double now_s(void) {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
-}
-
-/* y = C x + D u, each row in column order. */
-static void outputs(const run *r, const double *x, const double *u) {
-  for (int i = 0; i < r->p; i++) {
-    double acc = 0.0;
-    for (size_t k = r->C.rowptr[i]; k < r->C.rowptr[i + 1]; k++) acc += r->C.val[k] * x[r->C.col[k]];
-    for (size_t k = r->D.rowptr[i]; k < r->D.rowptr[i + 1]; k++) acc += r->D.val[k] * u[r->D.col[k]];
-    r->y[i] = acc;
-  }
 }
 
 /* "; the largest stable step for euler is 0.0108199 s", or "" when unknown.
@@ -185,28 +175,17 @@ static int take(run *r, size_t k, double t) {
   return DECO_OK;
 }
 
-static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
+/* Every sample: the outputs come computed (deco_sample.y); the growth test
+ * needs states, so it is made at the samples that carry them (a free
+ * stepper's step ends). */
+static int on_sample(void *user, const deco_sample *s) {
   run *r = user;
-  if (r->gpeak) {
-    int rc = check_growth(r, t, x);
+  if (r->gpeak && s->x) {
+    int rc = check_growth(r, s->t, s->x);
     if (rc) return rc;
   }
-  outputs(r, x, u);
-  return take(r, k, t);
-}
-
-/* A sample between the steps of a free-stepping method: cx = C x(t) from
- * its dense output (the growth test needs states: it is made at the step
- * ends, which are samples with states). */
-static int on_sample_outputs(void *user, size_t k, double t, const double *cx,
-                             const double *u) {
-  run *r = user;
-  for (int i = 0; i < r->p; i++) {
-    double acc = cx[i];
-    for (size_t j = r->D.rowptr[i]; j < r->D.rowptr[i + 1]; j++) acc += r->D.val[j] * u[r->D.col[j]];
-    r->y[i] = acc;
-  }
-  return take(r, k, t);
+  memcpy(r->y, s->y, (size_t)r->p * sizeof(double));
+  return take(r, s->k, s->t);
 }
 
 void deco_result_free(deco_result *r) {
@@ -240,7 +219,7 @@ static deco_result *result_alloc(deco_ctx *ctx, int p) {
 static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                         const deco_settings *s, const deco_stepper_type *type, double h,
                         double rtol, double atol, run *r, deco_drive_stats *stats,
-                        const deco_backend *backend, int precision) {
+                        const deco_backend *backend, int precision, int distributed) {
   deco_drive_opts o;
   memset(&o, 0, sizeof o);
   o.t_end = s->t_end;
@@ -253,7 +232,13 @@ static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *e
   o.spectrum_center = s->spectrum_center;
   o.spectrum_halfwidth = s->spectrum_halfwidth;
   o.precision = precision;
-  if (deco_stepper_type_flags(type) & DECO_STEPPER_FREE) o.sample_outputs = on_sample_outputs;
+  if (deco_stepper_type_flags(type) & DECO_STEPPER_FREE) o.outputs_only = 1;
+  /* The main run goes where the backend runs it (other processes under
+   * mpi); a companion, on its own thread, runs here with the backend's
+   * products (serial ones under mpi), since only the main thread may talk
+   * to the other processes. */
+  if (distributed)
+    return deco_backend_drive(ctx, backend, type, sys, env, &o, on_sample, r, stats);
   return deco_drive(ctx, type, sys, env, deco_backend_rhs(backend), &o, on_sample, r, stats);
 }
 
@@ -265,7 +250,7 @@ static int integrate(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                      double rtol, double atol, run *r, deco_drive_stats *stats,
                      const deco_backend *backend) {
   return integrate_in(ctx, sys, env, s, type, h, rtol, atol, r, stats, backend,
-                      is_single(s) ? DECO_PRECISION_SINGLE : DECO_PRECISION_DOUBLE);
+                      is_single(s) ? DECO_PRECISION_SINGLE : DECO_PRECISION_DOUBLE, 1);
 }
 
 /* A run in double without sinks or reference whose outputs go to a
@@ -288,7 +273,7 @@ static int kept_body(void *arg, deco_companion *c) {
   j->q.put = c;
   deco_drive_stats st;
   return integrate_in(j->q.ctx, j->sys, j->env, j->s, j->type, j->h, j->rtol, j->atol, &j->q,
-                      &st, j->backend, DECO_PRECISION_DOUBLE);
+                      &st, j->backend, DECO_PRECISION_DOUBLE, 0);
 }
 
 /* The companion for a kept run at (h, rtol, atol), started and primed with
@@ -495,8 +480,8 @@ static int open_sinks(deco_ctx *ctx, const deco_system *sys, size_t nt, deco_sin
   return rc;
 }
 
-deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
-                                 const deco_settings *s_in, deco_sink *const *sinks, int nsinks) {
+static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                               const deco_settings *s_in, deco_sink *const *sinks, int nsinks) {
   const deco_stepper_type *type = deco_stepper_type_lookup(s_in->method);
   if (!type) {
     DECO_RAISE_AT(ctx, DECO_EVALUE, s_in->loc[DECO_KEY_METHOD], "unknown method '%s'",
@@ -540,13 +525,18 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   si.unresolved = deco_env_check_resolution(ctx, env, fixed_h ? s->h : 0.0);
 
   work = deco_alloc(ctx, 6 * pp, sizeof(double));
-  backend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys);
+  const char *bname = s->backend[0] ? s->backend : "serial";
+  const deco_backend_type *btype = deco_backend_type_lookup(bname);
+  if (!btype) {
+    DECO_RAISE(ctx, DECO_EUNSUPPORTED, "backend %s is not built in this decosim", bname);
+    goto fail;
+  }
+  deco_backend_opts bopts = {s->threads, NULL};
+  if (work) backend = deco_backend_alloc(ctx, btype, sys, &bopts);
   if (!work || !backend) goto fail;
 
   run r;
   memset(&r, 0, sizeof r);
-  r.C = deco_system_C(sys);
-  r.D = deco_system_D(sys);
   r.p = p;
   r.nt = nt;
   r.y = work;
@@ -611,7 +601,7 @@ deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const de
   res->h = st.h_used;
   res->h_adjusted = st.h_adjusted;
   res->reference = refmode;
-  res->backend = "serial";
+  res->backend = deco_backend_type_name(btype);
   res->workers = deco_backend_workers(backend);
   res->steps = st.steps;
   res->rejected = st.rejected;
@@ -721,3 +711,32 @@ double deco_result_max_abs_error(const deco_result *r, int i) { return r->max_ab
 int deco_result_single(const deco_result *r) { return r->single; }
 double deco_result_roundoff_error(const deco_result *r, int i) { return r->roundoff[i]; }
 double deco_result_max_rel_error(const deco_result *r, int i) { return r->max_rel[i]; }
+
+/* A block to be split (decompose BLOCK into N) makes the run use the system
+ * renumbered into subsystem order, whose groups are the subsystems: every
+ * backend then sees the same system, and serial computes what the parallel
+ * backends do (the outputs do not depend on the state order; the bits of
+ * the sums do). */
+static int wants_split(const deco_system *sys) {
+  for (int g = 0; g < deco_system_ngroups(sys); g++)
+    if (deco_system_group_parts(sys, g) > 1) return 1;
+  return 0;
+}
+
+deco_system *deco_experiment_split(deco_ctx *ctx, const deco_system *sys) {
+  if (!sys || !wants_split(sys)) return NULL;
+  deco_partition *part = deco_partition_build(ctx, sys, 1);
+  deco_system *split = part ? deco_partition_system(ctx, part, sys) : NULL;
+  deco_partition_free(part);
+  return split;
+}
+
+deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                                 const deco_settings *s, deco_sink *const *sinks, int nsinks) {
+  if (!sys || !wants_split(sys)) return run_system(ctx, sys, env, s, sinks, nsinks);
+  deco_system *split = deco_experiment_split(ctx, sys);
+  if (!split) return NULL;
+  deco_result *res = run_system(ctx, split, env, s, sinks, nsinks);
+  deco_system_free(split);
+  return res;
+}

@@ -81,7 +81,6 @@ struct deco_study {
   double *err;  /* p: largest |y - y_exact| of the current run */
   int precision; /* enum deco_precision of the runs */
   double spec_c, spec_b; /* chebyshev's segment (deco_analysis_enclosure), once known */
-  deco_csr C, D;
 };
 
 static const prec_limits *limits_of(const deco_study *st) {
@@ -144,14 +143,12 @@ deco_study *deco_study_alloc(deco_ctx *ctx, const deco_system *sys, const deco_e
   st->n = n;
   st->p = p;
   st->nt = deco_grid_count(s->t_end, s->dt_out);
-  st->C = deco_system_C(sys);
-  st->D = deco_system_D(sys);
   st->poles = deco_alloc(ctx, n + 1, sizeof *st->poles);
   st->peak = deco_alloc(ctx, (size_t)p, sizeof(double));
   st->y = deco_alloc(ctx, (size_t)p, sizeof(double));
   st->err = deco_alloc(ctx, (size_t)p, sizeof(double));
   if (!st->poles || !st->peak || !st->y || !st->err) goto fail;
-  st->backend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys);
+  st->backend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys, NULL);
   if (!st->backend) goto fail;
   int phase = deco_ctx_set_phase(ctx, DECO_PHASE_ANALYSIS);
   if (deco_analysis_poles(ctx, sys, st->poles) != DECO_OK) goto fail;
@@ -165,21 +162,14 @@ fail:
   return NULL;
 }
 
-/* The sample callback: outputs y = C x + D u (each row in column order, as
- * experiment.c), their errors, and the divergence test. */
-static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
+/* The sample callback: the outputs' errors, and the divergence test. */
+static int on_sample(void *user, const deco_sample *s) {
   deco_study *st = user;
-  (void)t;
   const double *yr = NULL;
-  int rc = deco_exact_ref_at(st->ctx, st->ref, k, &yr);
+  int rc = deco_exact_ref_at(st->ctx, st->ref, s->k, &yr);
   if (rc != DECO_OK) return rc;
   for (int i = 0; i < st->p; i++) {
-    double acc = 0.0;
-    for (size_t j = st->C.rowptr[i]; j < st->C.rowptr[i + 1]; j++)
-      acc += st->C.val[j] * x[st->C.col[j]];
-    for (size_t j = st->D.rowptr[i]; j < st->D.rowptr[i + 1]; j++)
-      acc += st->D.val[j] * u[st->D.col[j]];
-    double e = fabs(acc - yr[i]);
+    double e = fabs(s->y[i] - yr[i]);
     if (!(e <= DIVERGE_FACTOR * st->peak[i]) && st->peak[i] > 0.0) return DECO_EDIVERGE;
     if (e > st->err[i]) st->err[i] = e;
   }
@@ -211,7 +201,7 @@ static int run_at(deco_ctx *ctx, deco_study *st, const deco_stepper_type *type, 
   if (rc != DECO_OK) return rc;
   st->ctx = ctx;
   int phase = deco_ctx_set_phase(ctx, DECO_PHASE_INTEGRATION);
-  rc = deco_drive(ctx, type, st->sys, st->env, deco_backend_rhs(st->backend), &o, on_sample, st,
+  rc = deco_backend_drive(ctx, st->backend, type, st->sys, st->env, &o, on_sample, st,
                   &stats);
   *evals = stats.rhs_evals;
   if (rc == DECO_EDIVERGE) {

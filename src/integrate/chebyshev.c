@@ -151,9 +151,9 @@ static int cheb_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const dec
 }
 
 /* C P, and the term itself when full. */
-static void record(cheb_state *st, int k, const deco_real *v) {
-  deco_series_outputs(&st->C, st->p, v, st->cp + (size_t)k * (size_t)st->p);
-  if (st->full) memcpy(st->terms + (size_t)k * st->n, v, st->n * sizeof(deco_real));
+static void record(cheb_state *st, deco_field *f, int k, const deco_real *v) {
+  deco_field_outputs_of(f, &st->C, st->p, v, st->cp + (size_t)k * (size_t)st->p);
+  if (st->full) deco_vec_copy(f, st->terms + (size_t)k * st->n, v);
 }
 
 /* u = c' w for the exosystem parts w (one value per input). */
@@ -191,33 +191,39 @@ static void exo_step(const cheb_state *st, const double *w, const double *wprev,
 static int cheb_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
                      deco_real *x) {
   cheb_state *st = p;
-  size_t n = st->n;
   const double arg = st->beta * h;
   deco_series_exo_at(&st->exo, st->env, t, st->wc);
   /* The Bessel coefficients for the whole step, once. */
   deco_bessel_j_seq(arg, st->kmax, st->bes);
   const deco_real cb = DECO_R(st->c), ib = DECO_R(1.0 / st->beta);
   /* P_0 = z, P_1 = W z. */
-  memcpy(st->pc, x, n * sizeof(deco_real));
-  record(st, 0, st->pc);
+  deco_vec_copy(f, st->pc, x);
+  record(st, f, 0, st->pc);
   const deco_real a0 = DECO_R(st->bes[0]);
-  for (size_t i = 0; i < n; i++) st->acc[i] = a0 * x[i];
+  deco_real *acc = st->acc, *pc = st->pc, *pn = st->pn, *tv = st->t;
+  DECO_PAR(f, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) acc[i] = a0 * x[i];
+  });
   exo_inputs(st, st->wc);
   deco_field_apply(f, st->pc, st->m > 0 ? st->u : NULL, st->t);
   const deco_real a1 = DECO_R(2.0 * st->bes[1]);
   double prevterm = 0.0, cur = 0.0;
   deco_real amax = 0, pmax = 0;
-  for (size_t i = 0; i < n; i++) {
-    deco_real v = (st->t[i] - cb * st->pc[i]) * ib;
-    st->pn[i] = v;
-    deco_real a = st->acc[i] + a1 * v;
-    st->acc[i] = a;
-    deco_real av = v < 0 ? -v : v;
-    if (!(av <= pmax)) pmax = av;
-  }
+  double *part = f->part;
+  DECO_PAR(f, w, lo, hi, {
+    deco_real pm_ = 0;
+    for (size_t i = lo; i < hi; i++) {
+      deco_real v = (tv[i] - cb * pc[i]) * ib;
+      pn[i] = v;
+      acc[i] = acc[i] + a1 * v;
+      pm_ = deco_absmax(pm_, v);
+    }
+    part[w * DECO_PAR_SLOTS] = (double)pm_;
+  });
+  pmax = DECO_R(deco_field_part_max(f, 0));
   exo_step(st, st->wc, NULL, 1.0, 0.0, st->wn);
   rotate(st); /* pm = P_0, pc = P_1 */
-  record(st, 1, st->pc);
+  record(st, f, 1, st->pc);
   prevterm = fabs(st->bes[1]) * 2.0 * (double)pmax;
   int k = 1;
   for (;;) {
@@ -240,7 +246,7 @@ static int cheb_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
     exo_step(st, st->wc, st->wm, 2.0, 1.0, st->wn);
     rotate(st);
     k++;
-    record(st, k, st->pc);
+    record(st, f, k, st->pc);
     cur = 2.0 * fabs(st->bes[k]) * (double)pmax;
     if (!isfinite(cur) || !isfinite((double)amax)) {
       st->nterms = 0;
@@ -254,7 +260,10 @@ static int cheb_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
   st->nterms = k + 1;
   st->h = h;
   const deco_real e = DECO_R(exp(st->c * h));
-  for (size_t i = 0; i < n; i++) x[i] = e * st->acc[i];
+  acc = st->acc;
+  DECO_PAR(f, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) x[i] = e * acc[i];
+  });
   return DECO_OK;
 }
 
@@ -266,16 +275,21 @@ static void dense_coefficients(const cheb_state *st, double theta, double *co) {
   for (int k = 1; k < st->nterms; k++) co[k] *= 2.0 * e;
 }
 
-static void cheb_dense(const void *p, double theta, deco_real *xout) {
+static void cheb_dense(const void *p, deco_field *f, double theta, deco_real *xout) {
   const cheb_state *st = p;
   if (!st->full || st->nterms == 0) return;
   double *co = st->bes; /* free after the step: the step's own are used */
   dense_coefficients(st, theta, co);
-  for (size_t i = 0; i < st->n; i++) {
-    double a = 0.0;
-    for (int k = 0; k < st->nterms; k++) a += co[k] * (double)st->terms[(size_t)k * st->n + i];
-    xout[i] = DECO_R(a);
-  }
+  const deco_real *terms = st->terms;
+  const size_t n = st->n;
+  const int nterms = st->nterms;
+  DECO_PAR(f, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) {
+      double a = 0.0;
+      for (int k = 0; k < nterms; k++) a += co[k] * (double)terms[(size_t)k * n + i];
+      xout[i] = DECO_R(a);
+    }
+  });
 }
 
 static void cheb_dense_outputs(const void *p, double theta, double *cx) {

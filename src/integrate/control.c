@@ -48,7 +48,7 @@ static int sample_step(deco_run *r, size_t *knext, double t, double tb, double h
     if (tk > tb) break;
     const deco_real *xs = r->xnew;
     if (tk < tb) {
-      r->type->dense(r->st, (tk - t) / h, r->xs);
+      r->type->dense(r->st, &r->field, (tk - t) / h, r->xs);
       xs = r->xs;
     }
     int status = deco_run_sample(r, *knext, tk, xs);
@@ -59,7 +59,7 @@ static int sample_step(deco_run *r, size_t *knext, double t, double tb, double h
 }
 
 static int give_up(deco_run *r, double t, double h, int rejects) {
-  if (deco_run_first_nonfinite(r, r->xnew) < r->n) return deco_run_diverged(r, r->xnew, t);
+  if (deco_run_first_nonfinite(r, r->xnew) != DECO_NO_INDEX) return deco_run_diverged(r, r->xnew, t);
   return DECO_RAISE(r->ctx, DECO_EDIVERGE,
                     "%s cannot meet the tolerance at t = %.9g (step %g after %d rejections "
                     "in a row)",
@@ -96,7 +96,7 @@ int deco_run_adaptive(deco_run *r) {
         status = give_up(r, t, h, rejects);
       continue;
     }
-    r->type->accept(r->st, r->x, r->xnew, htry);
+    r->type->accept(r->st, &r->field, r->x, r->xnew, htry);
     status = sample_step(r, &knext, t, tb, htry);
     double hnext = htry * step_factor(err, err_prev, rejects > 0);
     err_prev = fmax(err, ERR_PREV_MIN);

@@ -16,6 +16,8 @@ typedef struct dopri5_state {
   deco_rk rk;
   deco_real *xnew;
   double rtol, atol;
+  size_t whole; /* the states of the whole system (the RMS norm's count; a
+                 * worker of several processes holds a slice of them) */
   /* Dense output over the last accepted step (Hairer's CONT array):
    * x(t + theta h) = r0 + theta (r1 + (1 - theta) (r2 + theta (r3 + (1 - theta) r4))). */
   deco_real *r[5];
@@ -40,6 +42,7 @@ static void *dopri5_alloc(deco_ctx *ctx, const deco_stepper_type *type,
   }
   st->rtol = s->rtol;
   st->atol = s->atol;
+  st->whole = s->sys ? deco_system_nstates(s->sys) : s->n;
   st->xnew = deco_alloc(ctx, s->n, sizeof(deco_real));
   int ok = st->xnew != NULL;
   for (int i = 0; ok && i < 5; i++) {
@@ -69,28 +72,42 @@ static int dopri5_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h
   (void)ctx;
   dopri5_state *st = p;
   deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
-  memcpy(x, st->xnew, st->rk.n * sizeof(deco_real));
+  deco_vec_copy(f, x, st->xnew);
   deco_rk_fsal(&st->rk);
   return DECO_OK;
 }
 
 /* Hairer's RMS norm of the local error estimate h sum e_j k_j, each component
- * scaled by atol + rtol max(|x_i|, |xnew_i|) (HNW I, II.4, eq. (4.11)). */
-static double error_norm(const dopri5_state *st, double h, const deco_real *x,
+ * scaled by atol + rtol max(|x_i|, |xnew_i|) (HNW I, II.4, eq. (4.11)).  The
+ * sum of squares is taken per subsystem, then over the subsystems in order,
+ * so that its bits do not depend on the threads. */
+static double error_norm(const dopri5_state *st, deco_field *f, double h, const deco_real *x,
                          const deco_real *xnew) {
   const deco_tableau *tab = st->rk.tab;
-  size_t n = st->rk.n;
-  double sum = 0.0;
-  for (size_t i = 0; i < n; i++) {
-    double est = 0.0;
-    for (int j = 0; j < tab->s; j++)
-      if (tab->e[j] != 0.0) est += tab->e[j] * st->rk.k[j][i];
-    est *= h;
-    double sc = st->atol + st->rtol * fmax(fabs(x[i]), fabs(xnew[i]));
-    double q = sc > 0.0 ? est / sc : (est == 0.0 ? 0.0 : INFINITY);
-    sum += q * q;
-  }
-  return n > 0 ? sqrt(sum / (double)n) : 0.0;
+  size_t n = st->whole;
+  deco_real *const *k = st->rk.k;
+  const double rtol = st->rtol, atol = st->atol;
+  const size_t *sfirst = f->sfirst;
+  const int *tsub = f->tsub;
+  double *subsum = f->subsum;
+  DECO_PAR(f, w, lo, hi, {
+    (void)lo;
+    (void)hi;
+    for (int b = tsub[w]; b < tsub[w + 1]; b++) {
+      double sum = 0.0;
+      for (size_t i = sfirst[b]; i < sfirst[b + 1]; i++) {
+        double est = 0.0;
+        for (int j = 0; j < tab->s; j++)
+          if (tab->e[j] != 0.0) est += tab->e[j] * k[j][i];
+        est *= h;
+        double sc = atol + rtol * fmax(fabs(x[i]), fabs(xnew[i]));
+        double q = sc > 0.0 ? est / sc : (est == 0.0 ? 0.0 : INFINITY);
+        sum += q * q;
+      }
+      subsum[b] = sum;
+    }
+  });
+  return n > 0 ? sqrt(deco_field_subsum_total(f) / (double)n) : 0.0;
 }
 
 static int dopri5_try(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
@@ -100,39 +117,43 @@ static int dopri5_try(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
   deco_rk_stages(&st->rk, f, t, h, x, xnew);
   /* k[0] = f(t, x) stays valid for a retry after a rejection. */
   st->rk.k1_valid = 1;
-  *err = error_norm(st, h, x, xnew);
+  *err = error_norm(st, f, h, x, xnew);
   return DECO_OK;
 }
 
-static void dopri5_accept(void *p, const deco_real *x, const deco_real *xnew, double h) {
+static void dopri5_accept(void *p, deco_field *f, const deco_real *x, const deco_real *xnew,
+                          double h) {
   dopri5_state *st = p;
   const deco_tableau *tab = st->rk.tab;
-  size_t n = st->rk.n;
   deco_real *const *k = st->rk.k;
+  deco_real *const *r = st->r;
   const deco_real hr = DECO_R(h);
-  for (size_t i = 0; i < n; i++) {
-    deco_real dx = xnew[i] - x[i];
-    deco_real bspl = hr * k[0][i] - dx;
-    deco_real dk = 0;
-    for (int j = 0; j < tab->s; j++)
-      if (tab->d[j] != 0.0) dk += DECO_R(tab->d[j]) * k[j][i];
-    st->r[0][i] = x[i];
-    st->r[1][i] = dx;
-    st->r[2][i] = bspl;
-    st->r[3][i] = dx - hr * k[tab->s - 1][i] - bspl;
-    st->r[4][i] = hr * dk;
-  }
+  DECO_PAR(f, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) {
+      deco_real dx = xnew[i] - x[i];
+      deco_real bspl = hr * k[0][i] - dx;
+      deco_real dk = 0;
+      for (int j = 0; j < tab->s; j++)
+        if (tab->d[j] != 0.0) dk += DECO_R(tab->d[j]) * k[j][i];
+      r[0][i] = x[i];
+      r[1][i] = dx;
+      r[2][i] = bspl;
+      r[3][i] = dx - hr * k[tab->s - 1][i] - bspl;
+      r[4][i] = hr * dk;
+    }
+  });
   /* The last stage, f(t + h, xnew), is the next step's first. */
   deco_rk_fsal(&st->rk);
 }
 
-static void dopri5_dense(const void *p, double theta_, deco_real *xout) {
+static void dopri5_dense(const void *p, deco_field *f, double theta_, deco_real *xout) {
   const dopri5_state *st = p;
   const deco_real theta = DECO_R(theta_), th1 = DECO_R(1.0 - theta_);
-  for (size_t i = 0; i < st->rk.n; i++)
-    xout[i] = st->r[0][i] +
-              theta * (st->r[1][i] +
-                       th1 * (st->r[2][i] + theta * (st->r[3][i] + th1 * st->r[4][i])));
+  deco_real *const *r = st->r;
+  DECO_PAR(f, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++)
+      xout[i] = r[0][i] + theta * (r[1][i] + th1 * (r[2][i] + theta * (r[3][i] + th1 * r[4][i])));
+  });
 }
 
 const deco_stepper_type deco_stepper_dopri5 = {

@@ -25,6 +25,7 @@ typedef struct deco_run {
   deco_real *xs;    /* adaptive: a state from dense output */
   double *xd;       /* single precision: the sampled state as double */
   double *cx;       /* FREE steppers: C x at a sample between step ends */
+  double *y;        /* the outputs of a sample */
   deco_real *hx, *hf, *hfn; /* free steps: x and f at a step's start, f at its end */
   double *u;     /* the inputs passed to sample (at least one entry) */
   double *bp;    /* breakpoints in (0, t_end) */
@@ -32,8 +33,8 @@ typedef struct deco_run {
 } deco_run;
 
 /* Sample k at time t with state x: checks that x is finite (DECO_EDIVERGE
- * naming the block otherwise), then calls the user's callback with u from
- * the right. */
+ * naming the block otherwise), computes the outputs and checks them, then
+ * calls the user's callback with u from the right. */
 int deco_run_sample(deco_run *r, size_t k, double t, const deco_real *x);
 /* DECO_OK, or DECO_EINTERRUPT raised when the context's stop flag is set.
  * Every walk calls it before each step: one load, and a run with dt_out =
@@ -46,7 +47,7 @@ static inline int deco_run_poll(deco_run *r, double t) {
 /* Raise DECO_EDIVERGE for the first non-finite entry of x, at time t. */
 int deco_run_diverged(deco_run *r, const deco_real *x, double t);
 /* Index of the first non-finite entry of x, or n when all are finite. */
-size_t deco_run_first_nonfinite(const deco_run *r, const deco_real *x);
+size_t deco_run_first_nonfinite(deco_run *r, const deco_real *x);
 /* The adaptive walk: steps chosen by the error estimate, landing on
  * breakpoints and t_end, samples from dense output (control.c). */
 int deco_run_adaptive(deco_run *r);

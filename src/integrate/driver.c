@@ -36,10 +36,8 @@ static size_t steps_for(double L, double h, int *exact) {
   return c < 1.0 ? 1 : (size_t)c;
 }
 
-size_t deco_run_first_nonfinite(const deco_run *r, const deco_real *x) {
-  for (size_t i = 0; i < r->n; i++)
-    if (!isfinite(x[i])) return i;
-  return r->n;
+size_t deco_run_first_nonfinite(deco_run *r, const deco_real *x) {
+  return deco_vec_first_nonfinite(&r->field, x);
 }
 
 /* An input that is not finite at t (a ramp of 1e308 past t = 1.8 s): the
@@ -56,61 +54,96 @@ static int input_overflow(deco_run *r, double t) {
   return DECO_OK;
 }
 
+/* The block whose state group holds state i. */
+static const char *state_block(const deco_system *sys, size_t i) {
+  for (int g = 0; g < deco_system_ngroups(sys); g++) {
+    size_t first = deco_system_group_first(sys, g);
+    if (i >= first && i < first + deco_system_group_count(sys, g))
+      return deco_system_group_name(sys, g);
+  }
+  return NULL;
+}
+
+static int diverged_at(deco_ctx *ctx, const deco_system *sys, size_t i, double t) {
+  const char *name = state_block(sys, i);
+  if (!name)
+    return DECO_RAISE(ctx, DECO_EDIVERGE, "state %zu is not finite at t = %.9g", i + 1, t);
+  return DECO_RAISE(ctx, DECO_EDIVERGE, "state of block %s is not finite at t = %.9g", name, t);
+}
+
 int deco_run_diverged(deco_run *r, const deco_real *x, double t) {
   int bad = input_overflow(r, t);
   if (bad != DECO_OK) return bad;
-  size_t i = deco_run_first_nonfinite(r, x);
-  const char *name = NULL;
-  for (int g = 0; g < deco_system_ngroups(r->sys) && !name; g++) {
-    size_t first = deco_system_group_first(r->sys, g);
-    if (i >= first && i < first + deco_system_group_count(r->sys, g))
-      name = deco_system_group_name(r->sys, g);
+  return diverged_at(r->ctx, r->sys, deco_run_first_nonfinite(r, x), t);
+}
+
+/* y = C x + D u (u NULL: C x alone), each row in column order, then its D
+ * entries: the outputs, computed here or by the backend, in one place. */
+static void outputs(const deco_run *r, const double *x, const double *u, double *y) {
+  if (r->rhs->outputs) {
+    r->rhs->outputs(r->rhs->self, x, u, y);
+    return;
   }
-  if (!name)
-    return DECO_RAISE(r->ctx, DECO_EDIVERGE, "state %zu is not finite at t = %.9g", i + 1, t);
-  return DECO_RAISE(r->ctx, DECO_EDIVERGE, "state of block %s is not finite at t = %.9g", name,
-                    t);
+  deco_csr C = deco_system_C(r->sys), D = deco_system_D(r->sys);
+  for (int i = 0; i < deco_system_noutputs(r->sys); i++) {
+    double acc = 0.0;
+    if (x && C.rowptr)
+      for (size_t k = C.rowptr[i]; k < C.rowptr[i + 1]; k++) acc += C.val[k] * x[C.col[k]];
+    if (u && D.rowptr && r->ninputs > 0)
+      for (size_t k = D.rowptr[i]; k < D.rowptr[i + 1]; k++) acc += D.val[k] * u[D.col[k]];
+    y[i] = acc;
+  }
+}
+
+/* y += D u (the outputs of a sample whose C x came from dense output). */
+static void add_feedthrough(const deco_run *r, double *y) {
+  deco_csr D = deco_system_D(r->sys);
+  if (!D.rowptr || r->ninputs == 0) return;
+  for (int i = 0; i < deco_system_noutputs(r->sys); i++) {
+    double acc = y[i];
+    for (size_t k = D.rowptr[i]; k < D.rowptr[i + 1]; k++) acc += D.val[k] * r->u[D.col[k]];
+    y[i] = acc;
+  }
 }
 
 /* Finite states can still give a non-finite input or output: a ramp whose
  * value overflows at a late time, or a gain of 1e308 on a signal of 1e308
- * (a block without states, so no state ever overflows).  Each output is
- * recomputed here as y_i = C_i x + D_i u, in the same order as the
- * experiment's, without storing it: this allocates nothing and costs one
- * pass over C and D per sample, far below the steps between samples. */
-static int check_signals(deco_run *r, double t, const double *x) {
-  deco_csr C = deco_system_C(r->sys), D = deco_system_D(r->sys);
-  for (int i = 0; i < deco_system_noutputs(r->sys); i++) {
-    double acc = 0.0;
-    if (C.rowptr)
-      for (size_t k = C.rowptr[i]; k < C.rowptr[i + 1]; k++) acc += C.val[k] * x[C.col[k]];
-    if (D.rowptr && r->ninputs > 0)
-      for (size_t k = D.rowptr[i]; k < D.rowptr[i + 1]; k++) acc += D.val[k] * r->u[D.col[k]];
-    if (!isfinite(acc))
-      return DECO_RAISE(r->ctx, DECO_EDIVERGE,
-                        "output %s is not finite at t = %.9g (the arithmetic overflows)",
-                        deco_system_output_name(r->sys, i), t);
-  }
+ * (a block without states, so no state ever overflows). */
+static int check_outputs(deco_run *r, double t, const char *why) {
+  for (int i = 0; i < deco_system_noutputs(r->sys); i++)
+    if (!isfinite(r->y[i]))
+      return DECO_RAISE(r->ctx, DECO_EDIVERGE, "output %s is not finite at t = %.9g%s",
+                        deco_system_output_name(r->sys, i), t, why);
   return DECO_OK;
 }
 
+static int call_sample(deco_run *r, size_t k, double t, const double *x, const double *cx) {
+  if (!r->sample) return DECO_OK;
+  deco_sample s = {k, t, r->rhs->remote_outputs ? NULL : r->y, r->u, x, cx};
+  int status = r->sample(r->user, &s);
+  return status < 0 ? status : DECO_OK;
+}
+
 int deco_run_sample(deco_run *r, size_t k, double t, const deco_real *xr) {
-  if (deco_run_first_nonfinite(r, xr) < r->n) return deco_run_diverged(r, xr, t);
+  if (deco_run_first_nonfinite(r, xr) != DECO_NO_INDEX) return deco_run_diverged(r, xr, t);
 #ifdef DECO_SINGLE
   /* Samples are doubles whatever the precision (float to double is exact). */
-  for (size_t i = 0; i < r->n; i++) r->xd[i] = (double)xr[i];
+  double *xd = r->xd;
+  DECO_PAR(&r->field, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) xd[i] = (double)xr[i];
+  });
   const double *x = r->xd;
 #else
   const double *x = xr;
 #endif
   int bad = input_overflow(r, t);
-  if (bad == DECO_OK) bad = check_signals(r, t, x);
   if (bad != DECO_OK) return bad;
-  if (r->sample) {
-    int status = r->sample(r->user, k, t, x, r->u);
-    if (status < 0) return status;
+  if (!r->rhs->remote_outputs) {
+    outputs(r, x, r->ninputs > 0 ? r->u : NULL, r->y);
+    bad = check_outputs(r, t, " (the arithmetic overflows)");
+    if (bad != DECO_OK) return bad;
   }
-  return DECO_OK;
+  return call_sample(r, k, t, x, NULL);
 }
 
 /* One step from t to tb (no breakpoint inside). */
@@ -184,15 +217,14 @@ static int run_fixed(deco_run *r) {
 
 /* An output-only sample (FREE steppers between step ends): cx = C x(t). */
 static int sample_outputs(deco_run *r, size_t k, double t, const double *cx) {
-  int p = deco_system_noutputs(r->sys);
-  for (int i = 0; i < p; i++)
-    if (!isfinite(cx[i]))
-      return DECO_RAISE(r->ctx, DECO_EDIVERGE, "output %s is not finite at t = %.9g",
-                        deco_system_output_name(r->sys, i), t);
   if (r->ninputs > 0) deco_env_eval(r->env, t, DECO_SIDE_RIGHT, r->u);
-  int status = r->opts->sample_outputs(r->user, k, t, cx, r->u);
-  if (status < 0) return status;
-  return DECO_OK;
+  if (r->rhs->remote_outputs) return call_sample(r, k, t, NULL, cx);
+  int p = deco_system_noutputs(r->sys);
+  memcpy(r->y, cx, (size_t)p * sizeof(double));
+  int bad = check_outputs(r, t, "");
+  if (bad != DECO_OK) return bad;
+  add_feedthrough(r, r->y);
+  return call_sample(r, k, t, NULL, cx);
 }
 
 /* The cubic Hermite interpolant on [t, tn] (h = tn - t) at theta from the
@@ -201,8 +233,10 @@ static void hermite(deco_run *r, double theta, double h, deco_real *out) {
   const double t2 = theta * theta, t3 = t2 * theta;
   const deco_real h00 = DECO_R(2.0 * t3 - 3.0 * t2 + 1.0), h10 = DECO_R((t3 - 2.0 * t2 + theta) * h),
                   h01 = DECO_R(3.0 * t2 - 2.0 * t3), h11 = DECO_R((t3 - t2) * h);
-  for (size_t i = 0; i < r->n; i++)
-    out[i] = h00 * r->hx[i] + h10 * r->hf[i] + h01 * r->x[i] + h11 * r->hfn[i];
+  const deco_real *hx = r->hx, *hf = r->hf, *x = r->x, *hfn = r->hfn;
+  DECO_PAR(&r->field, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) out[i] = h00 * hx[i] + h10 * hf[i] + h01 * x[i] + h11 * hfn[i];
+  });
 }
 
 /* After a step [t, tn]: the output times in (t, tn) from dense output (the
@@ -219,11 +253,11 @@ static int sample_free(deco_run *r, size_t *knext, double t, double tn) {
     double theta = (tk - t) / (tn - t);
     if (tk == tn) {
       status = deco_run_sample(r, *knext, tk, r->x);
-    } else if (own && o->sample_outputs) {
+    } else if (own && o->outputs_only) {
       r->type->dense_outputs(r->st, theta, r->cx);
       status = sample_outputs(r, *knext, tk, r->cx);
     } else {
-      if (own) r->type->dense(r->st, theta, r->xs);
+      if (own) r->type->dense(r->st, &r->field, theta, r->xs);
       else hermite(r, theta, tn - t, r->xs);
       status = deco_run_sample(r, *knext, tk, r->xs);
     }
@@ -265,7 +299,7 @@ static int run_free(deco_run *r) {
     for (size_t j = 1; status == DECO_OK && j <= m; j++) {
       double tn = j == m ? b : a + (double)j * hh;
       if (herm) {
-        memcpy(r->hx, r->x, r->n * sizeof(deco_real));
+        deco_vec_copy(&r->field, r->hx, r->x);
         if (r->type->first_stage) r->type->first_stage(r->st, r->hf);
       }
       /* The nominal size, as advance() passes it (multistep history and
@@ -320,7 +354,11 @@ static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_s
     return DECO_RAISE(ctx, DECO_EINVAL,
                       "rtol and atol must be finite and non-negative, not both zero "
                       "(rtol %g, atol %g)", o->rtol, o->atol);
-  if (rhs->n != deco_system_nstates(sys) || rhs->ninputs != deco_system_ninputs(sys))
+  /* A worker of several processes holds a slice [first, first + n). */
+  size_t whole = deco_system_nstates(sys);
+  int slice_ok = rhs->reduce ? rhs->first <= whole && rhs->n <= whole - rhs->first
+                             : rhs->first == 0 && rhs->n == whole;
+  if (!slice_ok || rhs->ninputs != deco_system_ninputs(sys))
     return DECO_RAISE(ctx, DECO_EINVAL,
                       "the rhs has %zu states and %d inputs but the system %zu and %d", rhs->n,
                       rhs->ninputs, deco_system_nstates(sys), deco_system_ninputs(sys));
@@ -347,6 +385,7 @@ static void run_clear(deco_run *r) {
   deco_free(r->xs);
   deco_free(r->xd);
   deco_free(r->cx);
+  deco_free(r->y);
   deco_free(r->hx);
   deco_free(r->hf);
   deco_free(r->hfn);
@@ -365,7 +404,8 @@ static int run_setup(deco_run *r) {
   r->u = deco_alloc(ctx, ninputs > 0 ? (size_t)ninputs : 1, sizeof(double));
   int p = deco_system_noutputs(r->sys);
   r->cx = deco_alloc(ctx, p > 0 ? (size_t)p : 1, sizeof(double));
-  if (!r->x || !r->xnew || !r->xs || !r->u || !r->cx) return DECO_ENOMEM;
+  r->y = deco_alloc(ctx, p > 0 ? (size_t)p : 1, sizeof(double));
+  if (!r->x || !r->xnew || !r->xs || !r->u || !r->cx || !r->y) return DECO_ENOMEM;
   if (free_walk(r) && !(r->type->flags & DECO_STEPPER_FREE)) {
     r->hx = deco_alloc(ctx, r->n, sizeof(deco_real));
     r->hf = deco_alloc(ctx, r->n, sizeof(deco_real));
@@ -378,13 +418,13 @@ static int run_setup(deco_run *r) {
 #endif
   const double *x0 = deco_system_x0(r->sys);
   if (x0)
-    for (size_t i = 0; i < r->n; i++) r->x[i] = DECO_R(x0[i]);
+    for (size_t i = 0; i < r->n; i++) r->x[i] = DECO_R(x0[r->rhs->first + i]);
   if (ninputs > 0) {
     int status = deco_env_breakpoints(ctx, r->env, 0.0, r->opts->t_end, &r->bp, &r->nb);
     if (status != DECO_OK) return status;
   }
   deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol,
-                          r->opts->sample_outputs == NULL, r->opts->spectrum_center,
+                          r->opts->outputs_only == 0, r->opts->spectrum_center,
                           r->opts->spectrum_halfwidth};
   if (!free_walk(r) && (!(r->type->flags & DECO_STEPPER_ADAPTIVE) || r->opts->fixed_step)) {
     int exact = 0;
@@ -453,5 +493,66 @@ int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *
     return DECO_RAISE(ctx, DECO_EINVAL, "deco_drive: unknown precision %d", opts->precision);
   }
   return drive(ctx, type, sys, env, rhs, opts, sample, user, stats);
+}
+#endif
+
+#ifndef DECO_SINGLE
+int deco_drive_diverged_at(deco_ctx *ctx, const deco_system *sys, size_t i, double t) {
+  return diverged_at(ctx, sys, i, t);
+}
+
+/* ---- The central node (integrate.h) ---- */
+
+struct deco_gather {
+  deco_run r;
+  deco_rhs none; /* no states here: the outputs come from the system's C, D */
+  deco_drive_stats stats;
+};
+
+deco_gather *deco_gather_alloc(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
+                               const deco_drive_opts *opts, deco_sample_fn sample, void *user) {
+  deco_gather *g = deco_alloc(ctx, 1, sizeof *g);
+  if (!g) return NULL;
+  g->none.ninputs = deco_system_ninputs(sys);
+  deco_run *r = &g->r;
+  r->ctx = ctx;
+  r->sys = sys;
+  r->env = env;
+  r->rhs = &g->none;
+  r->ninputs = g->none.ninputs;
+  r->opts = opts;
+  r->sample = sample;
+  r->user = user;
+  r->stats = &g->stats;
+  r->count = deco_grid_count(opts->t_end, opts->dt_out);
+  int p = deco_system_noutputs(sys);
+  r->u = deco_alloc(ctx, r->ninputs > 0 ? (size_t)r->ninputs : 1, sizeof(double));
+  r->y = deco_alloc(ctx, p > 0 ? (size_t)p : 1, sizeof(double));
+  if (!r->u || !r->y) {
+    deco_gather_free(g);
+    return NULL;
+  }
+  return g;
+}
+
+int deco_gather_sample(deco_gather *g, size_t k, const double *x, const double *cx) {
+  deco_run *r = &g->r;
+  double t = deco_grid_time(k, r->count, r->opts->t_end, r->opts->dt_out);
+  if (!x) return sample_outputs(r, k, t, cx);
+  int bad = input_overflow(r, t);
+  if (bad != DECO_OK) return bad;
+  outputs(r, x, r->ninputs > 0 ? r->u : NULL, r->y);
+  bad = check_outputs(r, t, " (the arithmetic overflows)");
+  if (bad != DECO_OK) return bad;
+  return call_sample(r, k, t, NULL, NULL);
+}
+
+size_t deco_gather_count(const deco_gather *g) { return g->r.count; }
+
+void deco_gather_free(deco_gather *g) {
+  if (!g) return;
+  deco_free(g->r.u);
+  deco_free(g->r.y);
+  deco_free(g);
 }
 #endif

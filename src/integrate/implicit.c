@@ -9,9 +9,10 @@
  * left, the term at t0 from the right (the signal on the open step).
  *
  * I - theta h A is factored once per distinct step size through the
- * linear-solver seam (linsolve.h, dense LU for now) and the factorisations are
- * cached by step size (hcache.c), so a run with a fixed step factors once, and
- * the shortened steps near breakpoints reuse or overwrite preallocated slots. */
+ * linear-solver seam (linsolve.h: dense LU, or sparse LU with KLU for large
+ * systems) and the factorisations are cached by step size (hcache.c), so a
+ * run with a fixed step factors once, and the shortened steps near
+ * breakpoints reuse or overwrite the slots. */
 #include "integrate/stepper_impl.h"
 
 #include <string.h>
@@ -36,25 +37,33 @@ static void implicit_free(void *p) {
   deco_free(st);
 }
 
+/* Dense LU up to DENSE_MAX states, KLU above.  The limit caps dense LU's
+ * n^3 factorisation and n^2 memory; it is not where KLU starts to win on
+ * every model, because KLU's cost follows the fill of the pattern and dense
+ * LU's only n.  Measured on one core (Debian 12, OpenBLAS, SuiteSparse
+ * 5.12), 10 000 backward-euler steps (h = 1e-3, t_end = 10) of the chain of
+ * bench/gen_chain.py: 500 blocks, 2000 states, dense LU: 9.3 s (factor
+ * 0.19 s, a solve 0.82 ms, a slot 32 MB); 501 blocks, 2004 states, KLU:
+ * 0.34 s (factor 0.9 ms, a solve 29 us, fill 2.2).  On the chain KLU is
+ * faster at every size measured, from 4 states up.  On a random pattern of
+ * 2000 states with 21 entries a row KLU's fill is 61 and a solve is 4.5
+ * times slower than dense LU's (3.6 ms); with 5 entries a row (fill 56) it
+ * is 2.4 times faster.  Below the limit the single build also keeps the
+ * float kernels of sgetrf and sgetrs (linsolve.h). */
+#define DENSE_MAX 2000
+
 static void *implicit_alloc(deco_ctx *ctx, const deco_stepper_type *type,
                             const deco_stepper_setup *s) {
-  const deco_linsolve_ops *ops = &deco_linsolve_dense;
-  if (s->n > ops->max_n) {
-    DECO_RAISE(ctx, DECO_EUNSUPPORTED,
-               "implicit methods use dense LU up to %zu states; sparse KLU comes with the "
-               "decomposition work",
-               ops->max_n);
-    return NULL;
-  }
+  const deco_linsolve_ops *ops = s->n <= DENSE_MAX ? &deco_linsolve_dense : &deco_linsolve_klu;
+  deco_csr A = deco_system_A(s->sys);
   implicit_state *st = deco_alloc(ctx, 1, sizeof *st);
   if (!st) return NULL;
   st->ls_ops = ops;
   st->theta = type->param;
   st->n = s->n;
-  int nslots = deco_hcache_slots(ops->slot_bytes(s->n));
+  int nslots = 2;
+  st->ls = ops->alloc(ctx, &A, &nslots);
   deco_hcache_init(&st->cache, nslots, s->h);
-  deco_csr A = deco_system_A(s->sys);
-  st->ls = ops->alloc(ctx, &A, nslots);
   st->f0 = deco_alloc(ctx, s->n, sizeof(deco_real));
   st->bu = deco_alloc(ctx, s->n, sizeof(deco_real));
   if (!st->ls || !st->f0 || !st->bu) {

@@ -2,10 +2,10 @@
  * the CSR matrix into the slot and factored in place with LAPACK's dgetrf
  * (deco_lu_factor), then solved with dgetrs (deco_lu_solve); the single
  * build (real.h) rounds the entries of I - c A to float and uses sgetrf and
- * sgetrs.  Everything is
- * allocated by alloc, so factoring a new step size inside the step loop only
- * overwrites a slot. */
+ * sgetrs.  Everything is allocated by alloc, so factoring a new step size
+ * inside the step loop only overwrites a slot. */
 #include "integrate/linsolve.h"
+#include "integrate/stepper_impl.h"
 
 #include <lapack.h>
 #include <string.h>
@@ -18,8 +18,6 @@ typedef struct dense_ls {
   int *ipiv;  /* nslots n-vectors */
 } dense_ls;
 
-static size_t dense_slot_bytes(size_t n) { return n * n * sizeof(deco_real) + n * sizeof(int); }
-
 static void dense_free(void *p) {
   dense_ls *ls = p;
   if (!ls) return;
@@ -28,10 +26,12 @@ static void dense_free(void *p) {
   deco_free(ls);
 }
 
-static void *dense_alloc(deco_ctx *ctx, const deco_csr *A, int nslots) {
+static void *dense_alloc(deco_ctx *ctx, const deco_csr *A, int *nslots_out) {
+  size_t n = (size_t)A->rows;
+  int nslots = deco_hcache_slots(n * n * sizeof(deco_real) + n * sizeof(int));
+  *nslots_out = nslots;
   dense_ls *ls = deco_alloc(ctx, 1, sizeof *ls);
   if (!ls) return NULL;
-  size_t n = (size_t)A->rows;
   ls->A = *A;
   ls->n = A->rows;
   ls->nslots = nslots;
@@ -86,5 +86,5 @@ static void dense_solve(void *p, int slot, deco_real *b) {
 }
 
 const deco_linsolve_ops deco_linsolve_dense = {
-    "dense LU", 5000, dense_slot_bytes, dense_alloc, dense_free, dense_factor, dense_solve,
+    "dense LU", dense_alloc, dense_free, dense_factor, dense_solve,
 };

@@ -72,7 +72,6 @@ static int multistep_step(deco_ctx *ctx, void *p, deco_field *f, double t, doubl
                           deco_real *x) {
   (void)ctx;
   multistep_state *st = p;
-  size_t n = st->rk.n;
   if (h != st->hprev) st->run = 0;
   st->hprev = h;
   /* Rotate the history so that f[0] receives f_n. */
@@ -82,20 +81,24 @@ static int multistep_step(deco_ctx *ctx, void *p, deco_field *f, double t, doubl
   deco_field_eval(f, t, x, st->f[0]);
   if (st->run < st->k) st->run++;
   if (st->run < st->k) {
-    memcpy(st->rk.k[0], st->f[0], n * sizeof(deco_real));
+    deco_vec_copy(f, st->rk.k[0], st->f[0]);
     st->rk.k1_valid = 1;
     deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
-    memcpy(x, st->xnew, n * sizeof(deco_real));
+    deco_vec_copy(f, x, st->xnew);
     return DECO_OK;
   }
   const double *beta_ = ab_beta[st->k - 2];
   const deco_real beta[3] = {DECO_R(beta_[0]), DECO_R(beta_[1]), DECO_R(beta_[2])};
   const deco_real hr = DECO_R(h);
-  for (size_t i = 0; i < n; i++) {
-    deco_real acc = beta[0] * st->f[0][i];
-    for (int j = 1; j < st->k; j++) acc += beta[j] * st->f[j][i];
-    x[i] = x[i] + hr * acc;
-  }
+  const int k = st->k;
+  deco_real *const *fh = st->f;
+  DECO_PAR(f, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) {
+      deco_real acc = beta[0] * fh[0][i];
+      for (int j = 1; j < k; j++) acc += beta[j] * fh[j][i];
+      x[i] = x[i] + hr * acc;
+    }
+  });
   return DECO_OK;
 }
 

@@ -2,7 +2,7 @@
  * one source serve two precisions.
  *
  * Every file of src/integrate that holds or updates a state vector (the
- * field, the Runge-Kutta engine, each stepper, the dense linear solver, the
+ * field, the Runge-Kutta engine, each stepper, the linear solvers, the
  * driver and the step control, the stepper registry) is compiled twice from
  * the same text: once as it is, with deco_real = double, and once with
  * DECO_SINGLE defined (CMakeLists.txt), with deco_real = float and every
@@ -27,6 +27,12 @@ typedef float deco_real;
 #define deco_field deco_field_s
 #define deco_field_init deco_field_init_s
 #define deco_field_clear deco_field_clear_s
+#define deco_field_part_max deco_field_part_max_s
+#define deco_field_subsum_total deco_field_subsum_total_s
+#define deco_vec_copy deco_vec_copy_s
+#define deco_vec_max_abs deco_vec_max_abs_s
+#define deco_vec_first_nonfinite deco_vec_first_nonfinite_s
+#define deco_field_outputs_of deco_field_outputs_of_s
 #define deco_field_set_step deco_field_set_step_s
 #define deco_field_eval deco_field_eval_s
 #define deco_field_forcing deco_field_forcing_s
@@ -63,9 +69,9 @@ typedef float deco_real;
 #define deco_series_exo_clear deco_series_exo_clear_s
 #define deco_series_exo_at deco_series_exo_at_s
 #define deco_series_exo_inputs deco_series_exo_inputs_s
-#define deco_series_outputs deco_series_outputs_s
 #define deco_linsolve_ops deco_linsolve_ops_s
 #define deco_linsolve_dense deco_linsolve_dense_s
+#define deco_linsolve_klu deco_linsolve_klu_s
 #define deco_run deco_run_s
 #define deco_run_sample deco_run_sample_s
 #define deco_run_diverged deco_run_diverged_s
@@ -75,12 +81,14 @@ typedef float deco_real;
 #define DECO_RHS_APPLY apply_single
 #define DECO_RHS_TAYLOR taylor_term_single
 #define DECO_RHS_CHEB cheb_term_single
+#define DECO_RHS_OUTPUTS_OF outputs_of_single
 #define DECO_REAL_EPS 1.1920928955078125e-07 /* FLT_EPSILON */
 #else
 typedef double deco_real;
 #define DECO_RHS_APPLY apply
 #define DECO_RHS_TAYLOR taylor_term
 #define DECO_RHS_CHEB cheb_term
+#define DECO_RHS_OUTPUTS_OF outputs_of
 #define DECO_REAL_EPS 2.220446049250313e-16 /* DBL_EPSILON */
 #endif
 

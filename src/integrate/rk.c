@@ -39,27 +39,32 @@ void deco_rk_clear(deco_rk *rk) {
   rk->arg = NULL;
 }
 
-/* out = x + h sum_j w[j] k[j] over the nonzero w[j], j < m. */
-static void combine(const deco_rk *rk, const deco_real *x, double h, const double *w, int m,
-                    deco_real *out) {
-  size_t n = rk->n;
-  int first = 1;
-  for (int j = 0; j < m; j++) {
-    if (w[j] == 0.0) continue;
-    const deco_real *kj = rk->k[j], wj = DECO_R(w[j]);
-    if (first) {
-      for (size_t e = 0; e < n; e++) out[e] = wj * kj[e];
-      first = 0;
-    } else {
-      for (size_t e = 0; e < n; e++) out[e] += wj * kj[e];
+/* out = x + h sum_j w[j] k[j] over the nonzero w[j], j < m, element-wise
+ * over the field's layout. */
+static void combine(const deco_rk *rk, deco_field *f, const deco_real *x, double h,
+                    const double *w, int m, deco_real *out) {
+  int idx[DECO_RK_MAX_STAGES], nz = 0;
+  deco_real wr[DECO_RK_MAX_STAGES];
+  for (int j = 0; j < m; j++)
+    if (w[j] != 0.0) {
+      idx[nz] = j;
+      wr[nz++] = DECO_R(w[j]);
     }
-  }
-  if (first) {
-    memcpy(out, x, n * sizeof(deco_real));
+  if (nz == 0) {
+    deco_vec_copy(f, out, x);
     return;
   }
   const deco_real hr = DECO_R(h);
-  for (size_t e = 0; e < n; e++) out[e] = x[e] + hr * out[e];
+  deco_real *const *k = rk->k;
+  DECO_PAR(f, t, lo, hi, {
+    const deco_real *k0 = k[idx[0]];
+    for (size_t e = lo; e < hi; e++) out[e] = wr[0] * k0[e];
+    for (int q = 1; q < nz; q++) {
+      const deco_real *kq = k[idx[q]], wq = wr[q];
+      for (size_t e = lo; e < hi; e++) out[e] += wq * kq[e];
+    }
+    for (size_t e = lo; e < hi; e++) out[e] = x[e] + hr * out[e];
+  });
 }
 
 void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const deco_real *x,
@@ -71,10 +76,10 @@ void deco_rk_stages(deco_rk *rk, deco_field *f, double t, double h, const deco_r
   for (int i = 1; i < s; i++) {
     /* An FSAL tableau's last stage argument is the new state itself. */
     deco_real *arg = (tab->fsal && i == s - 1) ? xnew : rk->arg;
-    combine(rk, x, h, tab->a + (size_t)i * (size_t)s, i, arg);
+    combine(rk, f, x, h, tab->a + (size_t)i * (size_t)s, i, arg);
     deco_field_eval(f, t + tab->c[i] * h, arg, rk->k[i]);
   }
-  if (!tab->fsal) combine(rk, x, h, tab->b, s, xnew);
+  if (!tab->fsal) combine(rk, f, x, h, tab->b, s, xnew);
 }
 
 void deco_rk_fsal(deco_rk *rk) {
@@ -133,7 +138,7 @@ static int explicit_step(deco_ctx *ctx, void *p, deco_field *f, double t, double
   (void)ctx;
   explicit_state *st = p;
   deco_rk_stages(&st->rk, f, t, h, x, st->xnew);
-  memcpy(x, st->xnew, st->rk.n * sizeof(deco_real));
+  deco_vec_copy(f, x, st->xnew);
   deco_rk_fsal(&st->rk);
   return DECO_OK;
 }

@@ -51,11 +51,3 @@ double deco_series_exo_inputs(const deco_series_exo *e, const double *w, deco_re
   }
   return mx;
 }
-
-void deco_series_outputs(const deco_csr *C, int p, const deco_real *v, double *out) {
-  for (int i = 0; i < p; i++) {
-    double a = 0.0;
-    for (size_t k = C->rowptr[i]; k < C->rowptr[i + 1]; k++) a += C->val[k] * (double)v[C->col[k]];
-    out[i] = a;
-  }
-}

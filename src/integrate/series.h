@@ -27,7 +27,5 @@ void deco_series_exo_clear(deco_series_exo *e);
 void deco_series_exo_at(deco_series_exo *e, const deco_env *env, double t, double *w);
 /* u_i = c_i' w_i (u NULL: not kept); returns max |u_i|. */
 double deco_series_exo_inputs(const deco_series_exo *e, const double *w, deco_real *u);
-/* out = C v (p sums in column order, in double). */
-void deco_series_outputs(const deco_csr *C, int p, const deco_real *v, double *out);
 
 #endif

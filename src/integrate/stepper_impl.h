@@ -27,7 +27,83 @@ struct deco_field {
   deco_real *zero; /* n zeros: the state argument of a forcing-only product */
   double ta, tb;
   long evals;   /* rhs products made */
+  /* The layout (integrate.h, deco_rhs), with the defaults of a hand-made
+   * rhs filled in: n states, nsub subsystems at sfirst[0 .. nsub], nthreads
+   * threads, thread w over subsystems [tsub[w], tsub[w + 1]) and states
+   * [tfirst[w], tfirst[w + 1]). */
+  size_t n;
+  int nsub, nthreads;
+  size_t *sfirst, *tfirst;
+  int *tsub;
+  double *part; /* DECO_PAR_SLOTS per thread: partial maxima */
+  double *subsum; /* nsub: per-subsystem partial sums */
 };
+
+/* ---- Element-wise loops over the layout ---- */
+
+#ifdef _OPENMP
+#include <omp.h>
+#define DECO_OMP_THREAD() omp_get_thread_num()
+#define DECO_OMP_TEAM() omp_get_num_threads()
+#else
+#define DECO_OMP_THREAD() 0
+#define DECO_OMP_TEAM() 1
+#endif
+
+/* Partial maxima a loop may keep per thread. */
+#define DECO_PAR_SLOTS 4
+
+/* Run the statements (the variadic part) over the field's thread ranges:
+ * once over [0, n) with w = 0 on one thread, else for each range w on the
+ * team (a smaller team than asked for, under OMP_THREAD_LIMIT, takes
+ * several ranges a thread).  The statements see w, lo and hi, must write
+ * only inside [lo, hi) or to slot w of a per-thread array, and must not
+ * return or jump out.  Each element gets the same operations whatever the
+ * ranges, so the bits do not depend on the thread count. */
+#define DECO_PAR(f, w, lo, hi, ...)                                                  \
+  do {                                                                               \
+    const deco_field *par_f_ = (f);                                                  \
+    if (par_f_->nthreads <= 1) {                                                     \
+      const int w = 0;                                                               \
+      const size_t lo = 0, hi = par_f_->n;                                           \
+      (void)w;                                                                       \
+      __VA_ARGS__                                                                    \
+    } else {                                                                         \
+      _Pragma("omp parallel num_threads(par_f_->nthreads)")                          \
+      for (int w = DECO_OMP_THREAD(); w < par_f_->nthreads; w += DECO_OMP_TEAM()) { \
+        const size_t lo = par_f_->tfirst[w], hi = par_f_->tfirst[w + 1];             \
+        __VA_ARGS__                                                                  \
+      }                                                                              \
+    }                                                                                \
+  } while (0)
+
+/* The larger of a running maximum m and |v|, NaN once either is NaN: the
+ * same result in any order of the values, which the old rule (!(|v| <= m))
+ * was not (a finite value after a NaN replaced it). */
+static inline deco_real deco_absmax(deco_real m, deco_real v) {
+  deco_real a = v < 0 ? -v : v;
+  if (m != m) return m;
+  return (a > m || a != a) ? a : m;
+}
+/* The maximum of the per-thread slot j (part[w * DECO_PAR_SLOTS + j]) over
+ * the threads, with deco_absmax's rule. */
+double deco_field_part_max(const deco_field *f, int j);
+/* The sum of f->subsum over the subsystems, in subsystem order. */
+double deco_field_subsum_total(const deco_field *f);
+
+/* x := src (element-wise over the layout). */
+void deco_vec_copy(deco_field *f, deco_real *dst, const deco_real *src);
+/* max |v_i| over the layout (deco_absmax's rule). */
+deco_real deco_vec_max_abs(deco_field *f, const deco_real *v);
+/* No such index. */
+#define DECO_NO_INDEX ((size_t)-1)
+/* The index in the whole system (deco_rhs.first added) of the first
+ * non-finite entry of v over every worker, or DECO_NO_INDEX. */
+size_t deco_vec_first_nonfinite(deco_field *f, const deco_real *v);
+/* cv = C v (p rows, each in column order) for the rows this worker
+ * computes (deco_rhs.outputs_of), or with C when the rhs has none. */
+void deco_field_outputs_of(deco_field *f, const deco_csr *C, int p, const deco_real *v,
+                           double *cv);
 
 /* Set up f (allocates u and zero); deco_field_clear frees them.  env may be
  * NULL only when rhs->ninputs == 0. */
@@ -123,8 +199,8 @@ struct deco_stepper_type {
   int (*step)(deco_ctx *ctx, void *st, deco_field *f, double t, double h, deco_real *x);
   int (*try_step)(deco_ctx *ctx, void *st, deco_field *f, double t, double h,
                   const deco_real *x, deco_real *xnew, double *err);
-  void (*accept)(void *st, const deco_real *x, const deco_real *xnew, double h);
-  void (*dense)(const void *st, double theta, deco_real *xout);
+  void (*accept)(void *st, deco_field *f, const deco_real *x, const deco_real *xnew, double h);
+  void (*dense)(const void *st, deco_field *f, double theta, deco_real *xout);
   void (*dense_outputs)(const void *st, double theta, double *cx);
   void (*first_stage)(void *st, const deco_real *f);
 };

@@ -110,19 +110,10 @@ static int taylor_reset(deco_ctx *ctx, void *p, deco_field *f, double t, const d
   return DECO_OK;
 }
 
-static deco_real sup_norm(const deco_real *v, size_t n) {
-  deco_real mx = 0;
-  for (size_t i = 0; i < n; i++) {
-    deco_real a = v[i] < 0 ? -v[i] : v[i];
-    if (!(a <= mx)) mx = a; /* NaN propagates */
-  }
-  return mx;
-}
-
 /* cy_j = C y, and the term itself when full. */
-static void record(taylor_state *st, int j, const deco_real *y) {
-  deco_series_outputs(&st->C, st->p, y, st->cy + (size_t)j * (size_t)st->p);
-  if (st->full) memcpy(st->terms + (size_t)j * st->n, y, st->n * sizeof(deco_real));
+static void record(taylor_state *st, deco_field *f, int j, const deco_real *y) {
+  deco_field_outputs_of(f, &st->C, st->p, y, st->cy + (size_t)j * (size_t)st->p);
+  if (st->full) deco_vec_copy(f, st->terms + (size_t)j * st->n, y);
 }
 
 /* g = c' om per input (this term's signal part), and the sup norm of it. */
@@ -149,12 +140,11 @@ static void advance_signals(taylor_state *st, double s) {
 static int taylor_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
                        deco_real *x) {
   taylor_state *st = p;
-  size_t n = st->n;
   deco_series_exo_at(&st->exo, st->env, t, st->om);
-  memcpy(st->y, x, n * sizeof(deco_real));
-  memcpy(st->acc, x, n * sizeof(deco_real));
-  record(st, 0, x);
-  double prev = (double)sup_norm(x, n) + signal_terms(st);
+  deco_vec_copy(f, st->y, x);
+  deco_vec_copy(f, st->acc, x);
+  record(st, f, 0, x);
+  double prev = (double)deco_vec_max_abs(f, x) + signal_terms(st);
   int j = 0;
   for (;;) {
     if (j + 1 >= DECO_TAYLOR_MAX_TERMS) {
@@ -173,7 +163,7 @@ static int taylor_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h
     const deco_real ymax = norms[0];
     const double scale = (double)norms[1];
     j++;
-    record(st, j, st->ynext);
+    record(st, f, j, st->ynext);
     advance_signals(st, s);
     double cur = (double)ymax + signal_terms(st);
     deco_real *tmp = st->y;
@@ -191,21 +181,25 @@ static int taylor_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h
     prev = cur;
   }
   st->nterms = j + 1;
-  memcpy(x, st->acc, n * sizeof(deco_real));
+  deco_vec_copy(f, x, st->acc);
   return DECO_OK;
 }
 
-static void taylor_dense(const void *p, double theta, deco_real *xout) {
+static void taylor_dense(const void *p, deco_field *f, double theta, deco_real *xout) {
   const taylor_state *st = p;
   size_t n = st->n;
   if (!st->full || st->nterms == 0) return;
   const deco_real th = DECO_R(theta);
-  const deco_real *last = st->terms + (size_t)(st->nterms - 1) * n;
-  memcpy(xout, last, n * sizeof(deco_real));
-  for (int j = st->nterms - 2; j >= 0; j--) {
-    const deco_real *yj = st->terms + (size_t)j * n;
-    for (size_t i = 0; i < n; i++) xout[i] = xout[i] * th + yj[i];
-  }
+  const deco_real *terms = st->terms;
+  const int nterms = st->nterms;
+  DECO_PAR(f, w, lo, hi, {
+    const deco_real *last = terms + (size_t)(nterms - 1) * n;
+    for (size_t i = lo; i < hi; i++) xout[i] = last[i];
+    for (int j = nterms - 2; j >= 0; j--) {
+      const deco_real *yj = terms + (size_t)j * n;
+      for (size_t i = lo; i < hi; i++) xout[i] = xout[i] * th + yj[i];
+    }
+  });
 }
 
 static void taylor_dense_outputs(const void *p, double theta, double *cx) {

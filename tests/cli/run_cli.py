@@ -71,7 +71,7 @@ def test_help_version(r):
     check("--help exits 0", rc == 0, err)
     check("--help names the run command and its form", "run MODEL" in out, out)
     check("--help lists no command of a later issue",
-          not re.search(r"^\s+(compare|decompose|plot)\b", out, re.M), out)
+          not re.search(r"^\s+(compare|plot)\b", out, re.M), out)
     rc, out, err = r.run("-h")
     check("-h exits 0", rc == 0 and "run MODEL" in out)
     rc, out, err = r.run("run", "--help")
@@ -118,14 +118,10 @@ def test_usage_errors(r, lag):
 
 
 def test_later_features(r, lag):
-    for cmd in ["compare", "decompose", "plot"]:
+    for cmd in ["compare", "plot"]:
         rc, out, err = r.run(cmd, lag)
         check(cmd + " is refused", rc == 2 and "'%s' is not available" % cmd in err, err)
-    rc, out, err = r.run("run", lag, "--backend", "openmp")
-    check("--backend openmp refused naming the capability", is_usage_error(rc, out, err) and
-          "--backend openmp is not available yet: this build runs serial only" in err, err)
-    later = [["--backend", "mpi"], ["--coupling", "jacobi"],
-             ["--threads", "4"], ["--coupling-step", "0.1"], ["--plot", "x.png"],
+    later = [["--coupling", "jacobi"], ["--coupling-step", "0.1"], ["--plot", "x.png"],
              ["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--realtime"],
              ["--overrun", "skip"], ["--workers", "4"]]
     for args in later:

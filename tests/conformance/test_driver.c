@@ -1,7 +1,7 @@
 /* Conformance tests of the driver: the output grid and the step adjustment,
  * breakpoints and the side of the samples' inputs, adaptive dopri5 against a
  * closed form, divergence naming the block, interruption, argument checks,
- * the implicit size limit, derivative counts (FSAL, one derivative per
+ * the implicit methods above the dense limit, derivative counts (FSAL, one derivative per
  * multistep step), and that no stepper allocates inside the step loop. */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -116,7 +116,10 @@ typedef struct record {
   long allocs_first, allocs_last;
 } record;
 
-static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
+static int on_sample(void *user, const deco_sample *smp) {
+  size_t k = smp->k;
+  double t = smp->t;
+  const double *x = smp->x, *u = smp->u;
   record *r = user;
   if (r->count < MAXREC) {
     r->k[r->count] = k;
@@ -411,8 +414,9 @@ static void test_bad_arguments(void **state) {
   problem_free(&p);
 }
 
-/* Above 5000 states the implicit methods refuse, before allocating the
- * dense matrices. */
+/* Above the dense limit the implicit methods factor with KLU: 5001 lags
+ * x' = -x + 1 from 0, whose backward-Euler values at h = 0.5 are
+ * 1 - (2/3)^k. */
 static void test_implicit_limit(void **state) {
   (void)state;
   problem p;
@@ -440,12 +444,12 @@ static void test_implicit_limit(void **state) {
   static record rec;
   memset(&rec, 0, sizeof rec);
   deco_drive_opts o = opts(1.0, 0.5, 0.5);
-  assert_int_equal(drive(&p, "backward-euler", &o, &rec, NULL), DECO_EUNSUPPORTED);
-  assert_string_equal(deco_ctx_message(p.ctx),
-                      "implicit methods use dense LU up to 5000 states; sparse KLU comes with "
-                      "the decomposition work");
-  assert_int_equal(rec.count, 0);
-  /* The explicit methods take it. */
+  assert_int_equal(drive(&p, "backward-euler", &o, &rec, NULL), DECO_OK);
+  assert_int_equal(rec.count, 3);
+  assert_close(rec.x0[1], 1.0 / 3.0, 1e-15, 0.0);
+  assert_close(rec.x0[2], 5.0 / 9.0, 1e-15, 0.0);
+  /* The explicit methods take it too. */
+  memset(&rec, 0, sizeof rec);
   assert_int_equal(drive(&p, "euler", &o, &rec, NULL), DECO_OK);
   assert_int_equal(rec.count, 3);
   problem_free(&p);

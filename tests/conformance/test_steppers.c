@@ -187,7 +187,10 @@ typedef struct measure {
   double maxerr, maxabs;
 } measure;
 
-static int on_sample(void *user, size_t k, double t, const double *x, const double *u) {
+static int on_sample(void *user, const deco_sample *smp) {
+  size_t k = smp->k;
+  double t = smp->t;
+  const double *x = smp->x, *u = smp->u;
   (void)k;
   (void)u;
   measure *m = user;

@@ -47,7 +47,10 @@ typedef struct store {
 } store;
 
 /* y = C x + D u, each row in column order (as the experiment). */
-static int keep_sample(void *user, size_t k, double t, const double *x, const double *u) {
+static int keep_sample(void *user, const deco_sample *smp) {
+  size_t k = smp->k;
+  double t = smp->t;
+  const double *x = smp->x, *u = smp->u;
   store *s = user;
   (void)t;
   deco_csr C = deco_system_C(s->sys), D = deco_system_D(s->sys);
@@ -69,7 +72,7 @@ static double *whole_run(loaded *l, const char *method, double h, int precision)
              NULL};
   s.Y = calloc(s.nt * (size_t)s.p, sizeof(double));
   assert_non_null(s.Y);
-  deco_backend *b = deco_backend_alloc(l->ctx, deco_backend_type_lookup("serial"), l->sys);
+  deco_backend *b = deco_backend_alloc(l->ctx, deco_backend_type_lookup("serial"), l->sys, NULL);
   assert_non_null(b);
   deco_drive_opts o;
   memset(&o, 0, sizeof o);

@@ -206,10 +206,10 @@ static double dense_error(double h, double theta, double *at0, double *at1, doub
   deco_field_set_step(&f, 0.0, h);
   assert_int_equal(type->try_step(ctx, st, &f, 0.0, h, &x, &xnew, &err), DECO_OK);
   assert_true(err >= 0.0);
-  type->accept(st, &x, &xnew, h);
-  type->dense(st, theta, &out);
-  type->dense(st, 0.0, at0);
-  type->dense(st, 1.0, at1);
+  type->accept(st, &f, &x, &xnew, h);
+  type->dense(st, &f, theta, &out);
+  type->dense(st, &f, 0.0, at0);
+  type->dense(st, &f, 1.0, at1);
   *x1 = xnew;
   type->free(st);
   deco_field_clear(&f);

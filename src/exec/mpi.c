@@ -1,0 +1,998 @@
+/* The mpi and hybrid backends: the subsystems on MPI ranks (hybrid: and on
+ * OpenMP threads inside each rank), rank 0 the central node.
+ *
+ * Rank 0 holds the whole system and no states of the run: it does the
+ * analysis and the reference, sends each rank the run to make (a job), and
+ * gathers the samples (deco_gather, integrate.h), which go through the same
+ * checks and outputs as a serial run's.  Ranks 1 .. P-1 each hold a
+ * contiguous run of subsystems (deco_partition_place over the compute ranks
+ * times their threads) and run deco_drive on their slice: the same driver
+ * and steppers as serial, with this file's products and reductions.
+ *
+ * Why the bits equal serial's:
+ *  - a product row sums its entries in the column order of the assembled
+ *    matrix, after every coupling value it reads has arrived: the values
+ *    travel into a ghost buffer (non-blocking point-to-point, only between
+ *    ranks that need them), and each entry reads its value from the slice
+ *    or from the buffer, in the row's own order;
+ *  - element-wise loops are per element (stepper_impl.h);
+ *  - a max norm is exact in any order (a NaN anywhere gives NaN); a sum is
+ *    taken per subsystem, then over the subsystems in order, after
+ *    gathering every subsystem's value on every rank;
+ *  - the outputs are computed on rank 0 from the states C reads (sent with
+ *    each sample) in column order, or for the series methods between their
+ *    steps from C x of rows that one rank holds whole, as serial does.
+ *
+ * Messages: rank 0 sends JOB (the method and the driver's options), STOP
+ * (its sink failed: the compute ranks agree at the next sample and end) and
+ * QUIT (the status to exit with).  Compute ranks send BATCH (up to
+ * BATCH_BYTES of samples) and END (status, message, statistics).  Rank 0
+ * and idle compute ranks wait by probing with a sleep in between, not in a
+ * blocking call (Open MPI's blocking calls poll: a spinning central node
+ * would take a core from the ranks that compute).  MPI is called only from
+ * the thread that initialised it (MPI_THREAD_FUNNELED). */
+#include "exec_impl.h"
+
+#ifdef DECO_HAVE_MPI
+
+#include <math.h>
+#include <mpi.h>
+#include <omp.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <string.h>
+#include <time.h>
+#include "decosim/partition.h"
+
+enum { TAG_JOB = 7101, TAG_QUIT, TAG_STOP, TAG_BATCH, TAG_END, TAG_HALO, TAG_MODEL };
+
+/* A batch of samples is sent once it holds this many bytes (or the run
+ * ends): few messages, and rank 0 never far behind. */
+#define BATCH_BYTES 65536
+/* The sleep between two probes of a waiting rank. */
+#define WAIT_NS 200000L
+
+typedef struct job_msg {
+  char method[64];
+  double t_end, dt_out, h, rtol, atol, center, halfwidth;
+  int fixed_step, precision, free_steps, outputs_only;
+} job_msg;
+
+typedef struct end_msg {
+  int status;
+  int h_adjusted;
+  long steps, rejected, rhs_evals;
+  double h_used;
+  char message[1024];
+} end_msg;
+
+/* What every rank knows of the placement. */
+typedef struct place {
+  int ncomp;         /* compute ranks: P - 1 */
+  int threads;       /* per compute rank */
+  int nsub;
+  size_t *sub_lo;    /* nsub + 1: the subsystems' first states */
+  int *worker_sub;   /* ncomp * threads + 1 */
+  size_t *rank_lo;   /* ncomp + 1: compute rank c holds [rank_lo[c], rank_lo[c + 1]) */
+  int *row_owner;    /* p: the compute rank whose states output row i reads, -1 when it
+                      * reads several ranks', -2 when none */
+  int *ncread;       /* ncomp: the states of rank c that C reads */
+  int *nowned;       /* ncomp: the output rows rank c holds whole */
+  int slot;          /* doubles per sample slot: 2 + the largest of those */
+  int per_batch;     /* samples per batch */
+} place;
+
+typedef struct mpib {
+  deco_rhs rhs;
+  MPI_Comm world, comp;
+  int rank, size;
+  const deco_system *sys;
+  place pl;
+  deco_backend *serial; /* rank 0: the products for runs made here (companions) */
+  MPI_Op op_max;
+  /* ---- a compute rank's slice ---- */
+  int c;            /* compute rank: rank - 1 */
+  size_t lo, nloc;
+  int nthreads;
+  int *thread_sub;  /* local: nthreads + 1 */
+  size_t *sub_first;/* local: nsub_loc + 1 */
+  size_t *tfirst;   /* nthreads + 1 */
+  int nsub_loc;
+  size_t *arow;     /* nloc + 1 */
+  int *acol;        /* own: local index >= 0; ghost g: -(g + 1) */
+  double *aval;
+  float *avalf;
+  size_t *brow;
+  int *bcol;
+  double *bval;
+  float *bvalf;
+  unsigned char *edge; /* per local row: 1 when it reads a ghost */
+  size_t *edges;
+  size_t nedges;
+  size_t nghost;
+  double *xg;
+  float *xgf;
+  int nnb;          /* neighbour ranks (world ranks) */
+  int *nb_rank;
+  int *send_off, *send_cnt, *recv_off, *recv_cnt; /* per neighbour, nnb + 1 offsets */
+  size_t *send_idx;
+  double *sendbuf;
+  float *sendbuff;
+  MPI_Request *req;
+  /* outputs: rows held whole, with local columns */
+  int nowned;
+  int *owned_row;
+  size_t *crow;
+  int *ccol;
+  double *cval;
+  int ncread;
+  size_t *cread;    /* local indices of the states C reads, increasing */
+  double *subsum_all; /* nsub */
+  int *sub_cnt, *sub_disp; /* ncomp: Allgatherv counts */
+  /* batches */
+  double *batch[2];
+  MPI_Request breq[2];
+  int bcur, bfill;
+} mpib;
+
+/* ---- Waiting without spinning ---- */
+
+static void nap(void) {
+  struct timespec ts = {0, WAIT_NS};
+  nanosleep(&ts, NULL);
+}
+
+/* Probe for a message from src (any tag) until one comes; DECO_EINTERRUPT
+ * when ctx's stop flag is set first (ctx may be NULL). */
+static int wait_probe(deco_ctx *ctx, MPI_Comm comm, int src, MPI_Status *st) {
+  for (;;) {
+    int flag = 0;
+    MPI_Iprobe(src, MPI_ANY_TAG, comm, &flag, st);
+    if (flag) return DECO_OK;
+    if (ctx && deco_ctx_stopping(ctx))
+      return DECO_RAISE(ctx, DECO_EINTERRUPT, "interrupted during integration");
+    nap();
+  }
+}
+
+/* ---- The placement every rank computes the same way ---- */
+
+static void place_clear(place *pl) {
+  deco_free(pl->sub_lo);
+  deco_free(pl->worker_sub);
+  deco_free(pl->rank_lo);
+  deco_free(pl->row_owner);
+  deco_free(pl->ncread);
+  deco_free(pl->nowned);
+  memset(pl, 0, sizeof *pl);
+}
+
+static int owner_of(const place *pl, size_t i) {
+  int a = 0, b = pl->ncomp;
+  while (b - a > 1) {
+    int m = (a + b) / 2;
+    if (pl->rank_lo[m] <= i) a = m;
+    else b = m;
+  }
+  return a;
+}
+
+static int place_build(deco_ctx *ctx, place *pl, const deco_system *sys, int ncomp, int threads) {
+  memset(pl, 0, sizeof *pl);
+  pl->ncomp = ncomp;
+  pl->threads = threads;
+  deco_partition *part = deco_partition_build(ctx, sys, 1);
+  if (!part) return deco_ctx_status(ctx);
+  int nsub = pl->nsub = deco_partition_nsub(part);
+  int workers = ncomp * threads, p = deco_system_noutputs(sys);
+  size_t *load = deco_alloc(ctx, (size_t)nsub + 1, sizeof(size_t));
+  pl->sub_lo = deco_alloc(ctx, (size_t)nsub + 1, sizeof(size_t));
+  pl->worker_sub = deco_alloc(ctx, (size_t)workers + 1, sizeof(int));
+  pl->rank_lo = deco_alloc(ctx, (size_t)ncomp + 1, sizeof(size_t));
+  pl->row_owner = deco_alloc(ctx, p > 0 ? (size_t)p : 1, sizeof(int));
+  pl->ncread = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  pl->nowned = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  int rc = DECO_OK;
+  if (!load || !pl->sub_lo || !pl->worker_sub || !pl->rank_lo || !pl->row_owner || !pl->ncread ||
+      !pl->nowned)
+    rc = DECO_ENOMEM;
+  for (int i = 0; rc == DECO_OK && i < nsub; i++) {
+    pl->sub_lo[i] = deco_partition_sub_first(part, i);
+    load[i] = deco_partition_sub_load(part, i);
+  }
+  if (rc == DECO_OK) pl->sub_lo[nsub] = deco_partition_nstates(part);
+  deco_partition_free(part);
+  if (rc == DECO_OK && workers > nsub)
+    rc = DECO_RAISE(ctx, DECO_ELIMIT,
+                    "%d workers (%d computing ranks x %d threads) but only %d subsystems; use "
+                    "fewer, or split a block into more subsystems (decompose BLOCK into N)",
+                    workers, ncomp, threads, nsub);
+  if (rc == DECO_OK) rc = deco_partition_place(ctx, load, nsub, workers, pl->worker_sub);
+  deco_free(load);
+  if (rc != DECO_OK) {
+    place_clear(pl);
+    return rc;
+  }
+  for (int c = 0; c <= ncomp; c++) pl->rank_lo[c] = pl->sub_lo[pl->worker_sub[c * threads]];
+  /* Which rank holds each output row whole, and what each rank sends. */
+  deco_csr C = deco_system_C(sys);
+  for (int i = 0; i < p; i++) {
+    int own = -2;
+    for (size_t k = C.rowptr[i]; k < C.rowptr[i + 1]; k++) {
+      int o = owner_of(pl, (size_t)C.col[k]);
+      own = own == -2 ? o : (own == o ? o : -1);
+    }
+    pl->row_owner[i] = own;
+    if (own >= 0) pl->nowned[own]++;
+  }
+  size_t n = deco_system_nstates(sys);
+  unsigned char *read = deco_alloc(ctx, n > 0 ? n : 1, 1);
+  if (!read) {
+    place_clear(pl);
+    return DECO_ENOMEM;
+  }
+  for (size_t k = 0; C.rowptr && k < C.rowptr[p]; k++) read[C.col[k]] = 1;
+  for (size_t i = 0; i < n; i++)
+    if (read[i]) pl->ncread[owner_of(pl, i)]++;
+  deco_free(read);
+  int most = 0;
+  for (int c = 0; c < ncomp; c++) {
+    if (pl->ncread[c] > most) most = pl->ncread[c];
+    if (pl->nowned[c] > most) most = pl->nowned[c];
+  }
+  pl->slot = 2 + most;
+  pl->per_batch = BATCH_BYTES / (8 * pl->slot);
+  if (pl->per_batch < 1) pl->per_batch = 1;
+  return DECO_OK;
+}
+
+/* ---- The slice of a compute rank ---- */
+
+/* The larger of a and b, NaN once either is: the rule of every max norm,
+ * as an MPI operation. */
+static void max_nan(void *in, void *inout, int *len, MPI_Datatype *type) {
+  (void)type;
+  const double *a = in;
+  double *b = inout;
+  for (int i = 0; i < *len; i++) {
+    if (b[i] != b[i]) continue;
+    if (a[i] != a[i] || a[i] > b[i]) b[i] = a[i];
+  }
+}
+
+static void reduce(void *self, int op, double *v, int m) {
+  mpib *b = self;
+  MPI_Allreduce(MPI_IN_PLACE, v, m, MPI_DOUBLE, op == DECO_REDUCE_MIN ? MPI_MIN : b->op_max,
+                b->comp);
+}
+
+static double sum_subsystems(void *self, const double *local) {
+  mpib *b = self;
+  MPI_Allgatherv(local, b->nsub_loc, MPI_DOUBLE, b->subsum_all, b->sub_cnt, b->sub_disp,
+                 MPI_DOUBLE, b->comp);
+  double s = 0.0;
+  for (int i = 0; i < b->pl.nsub; i++) s += b->subsum_all[i];
+  return s;
+}
+
+/* The outputs are rank 0's: nothing here (deco_rhs.remote_outputs). */
+static void no_outputs(void *self, const double *x, const double *u, double *y) {
+  const mpib *b = self;
+  (void)x;
+  (void)u;
+  for (int i = 0; i < deco_system_noutputs(b->sys); i++) y[i] = 0.0;
+}
+
+static void outputs_of(void *self, const double *v, double *cv) {
+  const mpib *b = self;
+  for (int j = 0; j < b->nowned; j++) {
+    double a = 0.0;
+    for (size_t k = b->crow[j]; k < b->crow[j + 1]; k++) a += b->cval[k] * v[b->ccol[k]];
+    cv[b->owned_row[j]] = a;
+  }
+}
+
+static void outputs_of_single(void *self, const float *v, double *cv) {
+  const mpib *b = self;
+  for (int j = 0; j < b->nowned; j++) {
+    double a = 0.0;
+    for (size_t k = b->crow[j]; k < b->crow[j + 1]; k++)
+      a += b->cval[k] * (double)v[b->ccol[k]];
+    cv[b->owned_row[j]] = a;
+  }
+}
+
+#define MK_REAL double
+#define MK_TYPE MPI_DOUBLE
+#define MK_APPLY apply
+#define MK_AV aval
+#define MK_BV bval
+#define MK_XG xg
+#define MK_SEND sendbuf
+#include "mpi_kernel.h"
+
+#define MK_REAL float
+#define MK_TYPE MPI_FLOAT
+#define MK_APPLY apply_single
+#define MK_AV avalf
+#define MK_BV bvalf
+#define MK_XG xgf
+#define MK_SEND sendbuff
+#include "mpi_kernel.h"
+
+static void mpib_free(void *self) {
+  mpib *b = self;
+  if (!b) return;
+  deco_backend_free(b->serial);
+  place_clear(&b->pl);
+  if (b->comp != MPI_COMM_NULL) MPI_Comm_free(&b->comp);
+  if (b->op_max != MPI_OP_NULL) MPI_Op_free(&b->op_max);
+  void *arrays[] = {b->thread_sub, b->sub_first, b->tfirst, b->arow, b->acol, b->aval,
+                    b->avalf, b->brow, b->bcol, b->bval, b->bvalf, b->edge, b->edges, b->xg,
+                    b->xgf, b->nb_rank, b->send_off, b->send_cnt, b->recv_off, b->recv_cnt,
+                    b->send_idx, b->sendbuf, b->sendbuff, b->req, b->owned_row, b->crow,
+                    b->ccol, b->cval, b->cread, b->subsum_all, b->sub_cnt, b->sub_disp,
+                    b->batch[0], b->batch[1]};
+  for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; i++) deco_free(arrays[i]);
+  deco_free(b);
+}
+
+/* The rows [lo, lo + nloc) of A and B with local columns, the ghosts and
+ * the exchange lists.  Every rank computes every rank's ghost needs from
+ * the whole system (which each holds while it sets up), so no message is
+ * needed to agree on them. */
+static int slice_build(deco_ctx *ctx, mpib *b) {
+  const place *pl = &b->pl;
+  deco_csr A = deco_system_A(b->sys), B = deco_system_B(b->sys), C = deco_system_C(b->sys);
+  size_t lo = b->lo, hi = pl->rank_lo[b->c + 1], nloc = b->nloc = hi - lo;
+  size_t n1 = nloc > 0 ? nloc : 1;
+  size_t annz = A.rowptr[hi] - A.rowptr[lo];
+  size_t bnnz = B.rowptr ? B.rowptr[hi] - B.rowptr[lo] : 0;
+  b->arow = deco_alloc(ctx, nloc + 1, sizeof(size_t));
+  b->acol = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(int));
+  b->aval = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(double));
+  b->avalf = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(float));
+  b->brow = deco_alloc(ctx, nloc + 1, sizeof(size_t));
+  b->bcol = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(int));
+  b->bval = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(double));
+  b->bvalf = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(float));
+  b->edge = deco_alloc(ctx, n1, 1);
+  b->edges = deco_alloc(ctx, n1, sizeof(size_t));
+  if (!b->arow || !b->acol || !b->aval || !b->avalf || !b->brow || !b->bcol || !b->bval ||
+      !b->bvalf || !b->edge || !b->edges)
+    return DECO_ENOMEM;
+  /* Ghosts: the columns outside the slice, in increasing global index (so
+   * that those of one owner are one run of the buffer). */
+  size_t n = deco_system_nstates(b->sys);
+  unsigned char *mark = deco_alloc(ctx, n > 0 ? n : 1, 1);
+  if (!mark) return DECO_ENOMEM;
+  for (size_t k = A.rowptr[lo]; k < A.rowptr[hi]; k++) {
+    size_t j = (size_t)A.col[k];
+    if (j < lo || j >= hi) mark[j] = 1;
+  }
+  size_t ng = 0;
+  for (size_t j = 0; j < n; j++) ng += mark[j];
+  b->nghost = ng;
+  size_t *ghost = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(size_t));
+  b->xg = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(double));
+  b->xgf = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(float));
+  if (!ghost || !b->xg || !b->xgf) {
+    deco_free(mark);
+    deco_free(ghost);
+    return DECO_ENOMEM;
+  }
+  for (size_t j = 0, g = 0; j < n; j++)
+    if (mark[j]) ghost[g++] = j;
+  deco_free(mark);
+  /* Local rows, entries in their original order. */
+  b->arow[0] = 0;
+  b->brow[0] = 0;
+  for (size_t i = 0; i < nloc; i++) {
+    size_t r = lo + i, out = b->arow[i];
+    b->edge[i] = 0;
+    for (size_t k = A.rowptr[r]; k < A.rowptr[r + 1]; k++, out++) {
+      size_t j = (size_t)A.col[k];
+      if (j >= lo && j < hi) {
+        b->acol[out] = (int)(j - lo);
+      } else {
+        size_t a = 0, z = ng;
+        while (z - a > 1) {
+          size_t m = (a + z) / 2;
+          if (ghost[m] <= j) a = m;
+          else z = m;
+        }
+        b->acol[out] = -(int)a - 1;
+        b->edge[i] = 1;
+      }
+      b->aval[out] = A.val[k];
+      b->avalf[out] = (float)A.val[k];
+    }
+    b->arow[i + 1] = out;
+    size_t bo = b->brow[i];
+    if (B.rowptr)
+      for (size_t k = B.rowptr[r]; k < B.rowptr[r + 1]; k++, bo++) {
+        b->bcol[bo] = B.col[k];
+        b->bval[bo] = B.val[k];
+        b->bvalf[bo] = (float)B.val[k];
+      }
+    b->brow[i + 1] = bo;
+    if (b->edge[i]) b->edges[b->nedges++] = i;
+  }
+  /* Exchange lists: what I receive from each owner (runs of ghost), and
+   * what each other rank receives from me (its ghosts inside my slice,
+   * found from its rows of A). */
+  int ncomp = pl->ncomp;
+  b->nb_rank = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  b->send_off = deco_alloc(ctx, (size_t)ncomp + 1, sizeof(int));
+  b->send_cnt = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  b->recv_off = deco_alloc(ctx, (size_t)ncomp + 1, sizeof(int));
+  b->recv_cnt = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  b->req = deco_alloc(ctx, 2 * (size_t)ncomp + 1, sizeof(MPI_Request));
+  unsigned char *need = deco_alloc(ctx, n1, 1);
+  if (!b->nb_rank || !b->send_off || !b->send_cnt || !b->recv_off || !b->recv_cnt || !b->req ||
+      !need) {
+    deco_free(ghost);
+    deco_free(need);
+    return DECO_ENOMEM;
+  }
+  size_t total_send = 0;
+  int nnb = 0;
+  b->send_off[0] = b->recv_off[0] = 0;
+  /* First pass counts, second fills the indices. */
+  size_t *sidx = NULL;
+  for (int pass = 0; pass < 2; pass++) {
+    nnb = 0;
+    size_t sent = 0, g = 0;
+    for (int q = 0; q < ncomp; q++) {
+      if (q == b->c) continue;
+      size_t qlo = pl->rank_lo[q], qhi = pl->rank_lo[q + 1];
+      size_t g0 = g;
+      while (g < ng && ghost[g] < qhi) g++;
+      int rcnt = (int)(g - g0);
+      (void)qlo;
+      memset(need, 0, n1);
+      for (size_t k = A.rowptr[qlo]; k < A.rowptr[qhi]; k++) {
+        size_t j = (size_t)A.col[k];
+        if (j >= lo && j < hi) need[j - lo] = 1;
+      }
+      int scnt = 0;
+      for (size_t i = 0; i < nloc; i++)
+        if (need[i]) {
+          if (pass == 1) sidx[sent + (size_t)scnt] = i;
+          scnt++;
+        }
+      if (rcnt == 0 && scnt == 0) continue;
+      if (pass == 1) {
+        b->nb_rank[nnb] = q + 1;
+        b->recv_cnt[nnb] = rcnt;
+        b->recv_off[nnb] = (int)g0;
+        b->send_cnt[nnb] = scnt;
+        b->send_off[nnb] = (int)sent;
+      }
+      sent += (size_t)scnt;
+      nnb++;
+    }
+    if (pass == 0) {
+      total_send = sent;
+      sidx = deco_alloc(ctx, total_send > 0 ? total_send : 1, sizeof(size_t));
+      if (!sidx) {
+        deco_free(ghost);
+        deco_free(need);
+        return DECO_ENOMEM;
+      }
+    }
+  }
+  b->nnb = nnb;
+  b->send_idx = sidx;
+  deco_free(ghost);
+  deco_free(need);
+  b->sendbuf = deco_alloc(ctx, total_send > 0 ? total_send : 1, sizeof(double));
+  b->sendbuff = deco_alloc(ctx, total_send > 0 ? total_send : 1, sizeof(float));
+  if (!b->sendbuf || !b->sendbuff) return DECO_ENOMEM;
+  /* The output rows held whole here, and the states C reads. */
+  int p = deco_system_noutputs(b->sys);
+  b->nowned = pl->nowned[b->c];
+  b->owned_row = deco_alloc(ctx, b->nowned > 0 ? (size_t)b->nowned : 1, sizeof(int));
+  b->crow = deco_alloc(ctx, (size_t)b->nowned + 1, sizeof(size_t));
+  size_t cn = 0;
+  for (int i = 0; i < p; i++)
+    if (pl->row_owner[i] == b->c) cn += C.rowptr[i + 1] - C.rowptr[i];
+  b->ccol = deco_alloc(ctx, cn > 0 ? cn : 1, sizeof(int));
+  b->cval = deco_alloc(ctx, cn > 0 ? cn : 1, sizeof(double));
+  b->ncread = pl->ncread[b->c];
+  b->cread = deco_alloc(ctx, b->ncread > 0 ? (size_t)b->ncread : 1, sizeof(size_t));
+  unsigned char *rd = deco_alloc(ctx, n1, 1);
+  if (!b->owned_row || !b->crow || !b->ccol || !b->cval || !b->cread || !rd) {
+    deco_free(rd);
+    return DECO_ENOMEM;
+  }
+  b->crow[0] = 0;
+  for (int i = 0, j = 0; i < p; i++) {
+    for (size_t k = C.rowptr[i]; k < C.rowptr[i + 1]; k++)
+      if ((size_t)C.col[k] >= lo && (size_t)C.col[k] < hi) rd[(size_t)C.col[k] - lo] = 1;
+    if (pl->row_owner[i] != b->c) continue;
+    b->owned_row[j] = i;
+    size_t o = b->crow[j];
+    for (size_t k = C.rowptr[i]; k < C.rowptr[i + 1]; k++, o++) {
+      b->ccol[o] = (int)((size_t)C.col[k] - lo);
+      b->cval[o] = C.val[k];
+    }
+    b->crow[++j] = o;
+  }
+  for (size_t i = 0, j = 0; i < nloc; i++)
+    if (rd[i]) b->cread[j++] = i;
+  deco_free(rd);
+  return DECO_OK;
+}
+
+/* The local layout: subsystems of the slice and the threads' runs. */
+static int layout_build(deco_ctx *ctx, mpib *b) {
+  const place *pl = &b->pl;
+  int T = pl->threads, w0 = b->c * T;
+  int s0 = pl->worker_sub[w0], s1 = pl->worker_sub[w0 + T];
+  b->nsub_loc = s1 - s0;
+  b->nthreads = T;
+  b->sub_first = deco_alloc(ctx, (size_t)b->nsub_loc + 1, sizeof(size_t));
+  b->thread_sub = deco_alloc(ctx, (size_t)T + 1, sizeof(int));
+  b->tfirst = deco_alloc(ctx, (size_t)T + 1, sizeof(size_t));
+  b->subsum_all = deco_alloc(ctx, (size_t)pl->nsub + 1, sizeof(double));
+  b->sub_cnt = deco_alloc(ctx, (size_t)pl->ncomp, sizeof(int));
+  b->sub_disp = deco_alloc(ctx, (size_t)pl->ncomp, sizeof(int));
+  if (!b->sub_first || !b->thread_sub || !b->tfirst || !b->subsum_all || !b->sub_cnt ||
+      !b->sub_disp)
+    return DECO_ENOMEM;
+  for (int i = 0; i <= b->nsub_loc; i++) b->sub_first[i] = pl->sub_lo[s0 + i] - b->lo;
+  for (int w = 0; w <= T; w++) {
+    b->thread_sub[w] = pl->worker_sub[w0 + w] - s0;
+    b->tfirst[w] = b->sub_first[b->thread_sub[w]];
+  }
+  for (int c = 0; c < pl->ncomp; c++) {
+    b->sub_disp[c] = pl->worker_sub[c * T];
+    b->sub_cnt[c] = pl->worker_sub[(c + 1) * T] - pl->worker_sub[c * T];
+  }
+  deco_rhs *r = &b->rhs;
+  r->self = b;
+  r->n = b->nloc;
+  r->ninputs = deco_system_ninputs(b->sys);
+  r->nsub = b->nsub_loc;
+  r->sub_first = b->sub_first;
+  r->nthreads = T;
+  r->thread_sub = b->thread_sub;
+  r->outputs = no_outputs;
+  r->remote_outputs = 1;
+  r->first = b->lo;
+  r->reduce = reduce;
+  r->sum_subsystems = sum_subsystems;
+  r->outputs_of = outputs_of;
+  r->outputs_of_single = outputs_of_single;
+  r->apply = apply;
+  r->apply_single = apply_single;
+  size_t slots = (size_t)pl->per_batch * (size_t)pl->slot + 1;
+  b->batch[0] = deco_alloc(ctx, slots, sizeof(double));
+  b->batch[1] = deco_alloc(ctx, slots, sizeof(double));
+  b->breq[0] = b->breq[1] = MPI_REQUEST_NULL;
+  return b->batch[0] && b->batch[1] ? DECO_OK : DECO_ENOMEM;
+}
+
+static void *mpib_alloc(deco_ctx *ctx, const deco_system *sys, const deco_backend_opts *o,
+                        int threads) {
+  int inited = 0;
+  MPI_Initialized(&inited);
+  if (!inited) {
+    DECO_RAISE(ctx, DECO_EUNSUPPORTED,
+               "the mpi backends need the process started by mpirun (mpirun -np P decosim run "
+               "--backend mpi MODEL)");
+    return NULL;
+  }
+  mpib *b = deco_alloc(ctx, 1, sizeof *b);
+  if (!b) return NULL;
+  b->comp = MPI_COMM_NULL;
+  b->op_max = MPI_OP_NULL;
+  b->world = o && o->comm ? *(const MPI_Comm *)o->comm : MPI_COMM_WORLD;
+  b->sys = sys;
+  MPI_Comm_rank(b->world, &b->rank);
+  MPI_Comm_size(b->world, &b->size);
+  if (b->size < 2) {
+    DECO_RAISE(ctx, DECO_EUNSUPPORTED,
+               "the mpi backends need at least 2 ranks (rank 0 gathers, the others "
+               "compute); this job has 1");
+    mpib_free(b);
+    return NULL;
+  }
+  deco_blas_one_thread();
+  MPI_Op_create(max_nan, 1, &b->op_max);
+  /* The computing ranks' communicator, made among them alone
+   * (MPI_Comm_create_group is collective over the group only): rank 0 sets
+   * its backend up after the analysis, and the others must not wait for it
+   * in a collective that polls. */
+  if (b->rank > 0) {
+    MPI_Group all, comp;
+    MPI_Comm_group(b->world, &all);
+    int range[1][3] = {{1, b->size - 1, 1}};
+    MPI_Group_range_incl(all, 1, range, &comp);
+    MPI_Comm_create_group(b->world, comp, TAG_MODEL, &b->comp);
+    MPI_Group_free(&comp);
+    MPI_Group_free(&all);
+  }
+  int rc = place_build(ctx, &b->pl, sys, b->size - 1, threads);
+  if (rc == DECO_OK && b->rank == 0) {
+    deco_backend_opts so = {1, NULL};
+    b->serial = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys, &so);
+    if (!b->serial) rc = deco_ctx_status(ctx);
+    else b->rhs = *deco_backend_rhs(b->serial);
+  }
+  if (rc == DECO_OK && b->rank > 0) {
+    b->c = b->rank - 1;
+    b->lo = b->pl.rank_lo[b->c];
+    rc = slice_build(ctx, b);
+    if (rc == DECO_OK) rc = layout_build(ctx, b);
+  }
+  if (rc != DECO_OK) {
+    if (deco_ctx_status(ctx) == DECO_OK) DECO_RAISE(ctx, rc, "mpi: setting up the slice failed");
+    mpib_free(b);
+    return NULL;
+  }
+  return b;
+}
+
+static void *mpi_alloc(deco_ctx *ctx, const deco_system *sys, const deco_backend_opts *o) {
+  return mpib_alloc(ctx, sys, o, 1);
+}
+
+/* hybrid: threads per computing rank; 0 is 2 (the seed's dual-core nodes).
+ * A slice too small to share runs on one thread, by the rule of openmp
+ * (deco_omp_min_states), with a warning; the results are the same. */
+static void *hybrid_alloc(deco_ctx *ctx, const deco_system *sys, const deco_backend_opts *o) {
+  int t = o && o->threads > 0 ? o->threads : 2;
+  int size = 2, inited = 0;
+  MPI_Initialized(&inited);
+  if (inited) MPI_Comm_size(o && o->comm ? *(const MPI_Comm *)o->comm : MPI_COMM_WORLD, &size);
+  size_t least = deco_omp_min_states(), n = deco_system_nstates(sys);
+  size_t per_rank = size > 1 ? n / (size_t)(size - 1) : n;
+  if (t > 1 && least > 0 && per_rank / least < (size_t)t) {
+    int fit = per_rank / least < 1 ? 1 : (int)(per_rank / least);
+    deco_ctx_warn(ctx, DECO_NOLOC,
+                  "hybrid: about %zu states a rank are too few for %d threads (a thread takes "
+                  "at least %zu: DECOSIM_OMP_MIN_STATES); running %d, with the same results",
+                  per_rank, t, least, fit);
+    t = fit;
+  }
+  return mpib_alloc(ctx, sys, o, t);
+}
+
+static const deco_rhs *mpib_rhs(const void *self) { return &((const mpib *)self)->rhs; }
+static int mpib_workers(const void *self) {
+  const mpib *b = self;
+  return b->pl.ncomp * b->pl.threads;
+}
+
+/* ---- A compute rank's run ---- */
+
+static void batch_flush(mpib *b) {
+  if (b->bfill == 0) return;
+  double *buf = b->batch[b->bcur];
+  buf[0] = (double)b->bfill;
+  MPI_Isend(buf, 1 + b->bfill * b->pl.slot, MPI_DOUBLE, 0, TAG_BATCH, b->world,
+            &b->breq[b->bcur]);
+  b->bcur ^= 1;
+  MPI_Wait(&b->breq[b->bcur], MPI_STATUS_IGNORE);
+  b->bfill = 0;
+}
+
+/* Rank 0 asked to stop (its sink failed): agreed by every computing rank
+ * at the same sample, so that none waits for a product the others left. */
+static int stop_asked(mpib *b) {
+  int flag = 0;
+  MPI_Status st;
+  MPI_Iprobe(0, TAG_STOP, b->world, &flag, &st);
+  if (flag) {
+    int dummy;
+    MPI_Recv(&dummy, 1, MPI_INT, 0, TAG_STOP, b->world, MPI_STATUS_IGNORE);
+  }
+  MPI_Allreduce(MPI_IN_PLACE, &flag, 1, MPI_INT, MPI_MAX, b->comp);
+  return flag;
+}
+
+static int pack_sample(void *user, const deco_sample *s) {
+  mpib *b = user;
+  if (stop_asked(b)) return DECO_EINTERRUPT;
+  double *slot = b->batch[b->bcur] + 1 + (size_t)b->bfill * (size_t)b->pl.slot;
+  slot[0] = (double)s->k;
+  if (s->x) {
+    slot[1] = 0.0;
+    for (int j = 0; j < b->ncread; j++) slot[2 + j] = s->x[b->cread[j]];
+  } else {
+    slot[1] = 1.0;
+    for (int j = 0; j < b->nowned; j++) slot[2 + j] = s->cx[b->owned_row[j]];
+  }
+  if (++b->bfill == b->pl.per_batch) batch_flush(b);
+  return DECO_OK;
+}
+
+static int run_job(deco_ctx *ctx, mpib *b, const deco_env *env, const job_msg *j) {
+  end_msg e;
+  memset(&e, 0, sizeof e);
+  const deco_stepper_type *type = deco_stepper_type_lookup(j->method);
+  deco_drive_opts o;
+  memset(&o, 0, sizeof o);
+  o.t_end = j->t_end;
+  o.dt_out = j->dt_out;
+  o.h = j->h;
+  o.rtol = j->rtol;
+  o.atol = j->atol;
+  o.fixed_step = j->fixed_step;
+  o.precision = j->precision;
+  o.free_steps = j->free_steps;
+  o.outputs_only = j->outputs_only;
+  o.spectrum_center = j->center;
+  o.spectrum_halfwidth = j->halfwidth;
+  deco_drive_stats st;
+  memset(&st, 0, sizeof st);
+  b->bfill = 0;
+  int rc = type ? deco_drive(ctx, type, b->sys, env, &b->rhs, &o, pack_sample, b, &st)
+                : DECO_RAISE(ctx, DECO_EINVAL, "mpi: no method %s", j->method);
+  batch_flush(b);
+  MPI_Wait(&b->breq[0], MPI_STATUS_IGNORE);
+  MPI_Wait(&b->breq[1], MPI_STATUS_IGNORE);
+  e.status = rc;
+  e.steps = st.steps;
+  e.rejected = st.rejected;
+  e.rhs_evals = st.rhs_evals;
+  e.h_used = st.h_used;
+  e.h_adjusted = st.h_adjusted;
+  if (rc != DECO_OK) snprintf(e.message, sizeof e.message, "%s", deco_ctx_message(ctx));
+  MPI_Send(&e, (int)sizeof e, MPI_BYTE, 0, TAG_END, b->world);
+  deco_ctx_clear(ctx);
+  return DECO_OK;
+}
+
+int deco_backend_serve(deco_ctx *ctx, deco_backend *be, const deco_env *env, int *status) {
+  if (!be || be->type->drive == NULL || be->type->alloc == NULL)
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_backend_serve: not an mpi backend");
+  mpib *b = be->self;
+  if (b->rank == 0)
+    return DECO_RAISE(ctx, DECO_EINVAL, "deco_backend_serve: rank 0 is the central node");
+  for (;;) {
+    MPI_Status st;
+    wait_probe(NULL, b->world, 0, &st);
+    if (st.MPI_TAG == TAG_JOB) {
+      job_msg j;
+      MPI_Recv(&j, (int)sizeof j, MPI_BYTE, 0, TAG_JOB, b->world, MPI_STATUS_IGNORE);
+      j.method[sizeof j.method - 1] = '\0';
+      run_job(ctx, b, env, &j);
+    } else if (st.MPI_TAG == TAG_QUIT) {
+      MPI_Recv(status, 1, MPI_INT, 0, TAG_QUIT, b->world, MPI_STATUS_IGNORE);
+      return DECO_OK;
+    } else {
+      /* A stop that came after the run had ended. */
+      int dummy;
+      MPI_Recv(&dummy, 1, MPI_INT, 0, st.MPI_TAG, b->world, MPI_STATUS_IGNORE);
+    }
+  }
+}
+
+/* ---- Rank 0: the central node ---- */
+
+static int refuse(deco_ctx *ctx, const mpib *b, const deco_stepper_type *type,
+                  const deco_drive_opts *opts) {
+  unsigned fl = deco_stepper_type_flags(type);
+  if (fl & (DECO_STEPPER_IMPLICIT | DECO_STEPPER_EXACT))
+    return DECO_RAISE(ctx, DECO_EUNSUPPORTED,
+                      "%s solves over all states at once: on mpi and hybrid it needs coupling "
+                      "= jacobi, which this build lacks (run it on serial or openmp)",
+                      deco_stepper_type_name(type));
+  if (opts->outputs_only)
+    for (int i = 0; i < deco_system_noutputs(b->sys); i++)
+      if (b->pl.row_owner[i] == -1)
+        return DECO_RAISE(ctx, DECO_EUNSUPPORTED,
+                          "output %s reads states of two computing ranks: %s on mpi needs "
+                          "each output within one rank's subsystems",
+                          deco_system_output_name(b->sys, i), deco_stepper_type_name(type));
+  return DECO_OK;
+}
+
+/* After a failure here: every computing rank is told to stop and its end
+ * awaited (dropping its batches), unless a signal ended the wait. */
+static void drain(deco_ctx *ctx, mpib *b, int *ended) {
+  int one = 1;
+  for (int c = 0; c < b->pl.ncomp; c++)
+    if (!ended[c]) MPI_Send(&one, 1, MPI_INT, c + 1, TAG_STOP, b->world);
+  for (int c = 0; c < b->pl.ncomp; c++) {
+    while (!ended[c]) {
+      MPI_Status st;
+      if (wait_probe(ctx, b->world, c + 1, &st) != DECO_OK) return;
+      int cnt = 0;
+      MPI_Get_count(&st, MPI_BYTE, &cnt);
+      char *junk = deco_alloc(ctx, cnt > 0 ? (size_t)cnt : 1, 1);
+      if (!junk) return;
+      MPI_Recv(junk, cnt, MPI_BYTE, c + 1, st.MPI_TAG, b->world, MPI_STATUS_IGNORE);
+      deco_free(junk);
+      if (st.MPI_TAG == TAG_END) ended[c] = 1;
+    }
+  }
+}
+
+static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *type,
+                         const deco_system *sys, const deco_env *env,
+                         const deco_drive_opts *opts, deco_sample_fn sample, void *user,
+                         deco_drive_stats *stats) {
+  mpib *b = self;
+  deco_drive_stats local;
+  if (!stats) stats = &local;
+  memset(stats, 0, sizeof *stats);
+  if (b->rank != 0)
+    return DECO_RAISE(ctx, DECO_EINVAL, "mpi: a computing rank serves (deco_backend_serve)");
+  int rc = refuse(ctx, b, type, opts);
+  if (rc != DECO_OK) return rc;
+  const place *pl = &b->pl;
+  int ncomp = pl->ncomp, p = deco_system_noutputs(sys);
+  size_t n = deco_system_nstates(sys);
+  deco_gather *g = deco_gather_alloc(ctx, sys, env, opts, sample, user);
+  double *x = deco_alloc(ctx, n > 0 ? n : 1, sizeof(double));
+  double *cx = deco_alloc(ctx, p > 0 ? (size_t)p : 1, sizeof(double));
+  double **buf = deco_alloc(ctx, (size_t)ncomp, sizeof(double *));
+  int *ended = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  size_t **cread = deco_alloc(ctx, (size_t)ncomp, sizeof(size_t *));
+  int **owned = deco_alloc(ctx, (size_t)ncomp, sizeof(int *));
+  size_t bsize = (size_t)pl->per_batch * (size_t)pl->slot + 1;
+  if (!g || !x || !cx || !buf || !ended || !cread || !owned) rc = DECO_ENOMEM;
+  for (int c = 0; rc == DECO_OK && c < ncomp; c++) {
+    buf[c] = deco_alloc(ctx, bsize, sizeof(double));
+    cread[c] = deco_alloc(ctx, pl->ncread[c] > 0 ? (size_t)pl->ncread[c] : 1, sizeof(size_t));
+    owned[c] = deco_alloc(ctx, pl->nowned[c] > 0 ? (size_t)pl->nowned[c] : 1, sizeof(int));
+    if (!buf[c] || !cread[c] || !owned[c]) rc = DECO_ENOMEM;
+  }
+  if (rc == DECO_OK) {
+    /* Each rank's C-read states and whole rows, in the order it sends them. */
+    deco_csr C = deco_system_C(sys);
+    unsigned char *rd = deco_alloc(ctx, n > 0 ? n : 1, 1);
+    int *fill = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+    if (!rd || !fill) rc = DECO_ENOMEM;
+    for (size_t k = 0; rc == DECO_OK && C.rowptr && k < C.rowptr[p]; k++) rd[C.col[k]] = 1;
+    for (size_t i = 0; rc == DECO_OK && i < n; i++)
+      if (rd[i]) {
+        int c = owner_of(pl, i);
+        cread[c][fill[c]++] = i;
+      }
+    for (int c = 0; fill && c < ncomp; c++) fill[c] = 0;
+    for (int i = 0; rc == DECO_OK && i < p; i++)
+      if (pl->row_owner[i] >= 0) owned[pl->row_owner[i]][fill[pl->row_owner[i]]++] = i;
+    deco_free(rd);
+    deco_free(fill);
+  }
+  if (rc != DECO_OK) {
+    if (rc == DECO_ENOMEM) DECO_RAISE(ctx, DECO_ENOMEM, "mpi: out of memory");
+    goto done;
+  }
+  job_msg j;
+  memset(&j, 0, sizeof j);
+  snprintf(j.method, sizeof j.method, "%s", deco_stepper_type_name(type));
+  j.t_end = opts->t_end;
+  j.dt_out = opts->dt_out;
+  j.h = opts->h;
+  j.rtol = opts->rtol;
+  j.atol = opts->atol;
+  j.center = opts->spectrum_center;
+  j.halfwidth = opts->spectrum_halfwidth;
+  j.fixed_step = opts->fixed_step;
+  j.precision = opts->precision;
+  j.free_steps = opts->free_steps;
+  j.outputs_only = opts->outputs_only;
+  for (int c = 0; c < ncomp; c++) MPI_Send(&j, (int)sizeof j, MPI_BYTE, c + 1, TAG_JOB, b->world);
+  size_t count = deco_gather_count(g), k = 0;
+  end_msg e;
+  int got_stats = 0;
+  while (rc == DECO_OK) {
+    int nb = -1, finished = 0;
+    for (int c = 0; rc == DECO_OK && c < ncomp && !finished; c++) {
+      MPI_Status st;
+      if ((rc = wait_probe(ctx, b->world, c + 1, &st)) != DECO_OK) break;
+      if (st.MPI_TAG == TAG_END) {
+        MPI_Recv(&e, (int)sizeof e, MPI_BYTE, c + 1, TAG_END, b->world, MPI_STATUS_IGNORE);
+        ended[c] = 1;
+        e.message[sizeof e.message - 1] = '\0';
+        if (e.status != DECO_OK) {
+          rc = DECO_RAISE(ctx, e.status, "%s", e.message);
+        } else if (k < count) {
+          rc = DECO_RAISE(ctx, DECO_EINVAL, "mpi: rank %d ended after %zu of %zu samples", c + 1,
+                          k, count);
+        } else {
+          finished = 1;
+          if (!got_stats) {
+            stats->steps = e.steps;
+            stats->rejected = e.rejected;
+            stats->rhs_evals = e.rhs_evals;
+            stats->h_used = e.h_used;
+            stats->h_adjusted = e.h_adjusted;
+            got_stats = 1;
+          }
+        }
+        continue;
+      }
+      MPI_Recv(buf[c], (int)bsize, MPI_DOUBLE, c + 1, TAG_BATCH, b->world, MPI_STATUS_IGNORE);
+      int m = (int)buf[c][0];
+      if (nb >= 0 && m != nb)
+        rc = DECO_RAISE(ctx, DECO_EINVAL, "mpi: batches of %d and %d samples", nb, m);
+      nb = m;
+    }
+    if (rc != DECO_OK) break;
+    if (finished) {
+      /* The others' ends. */
+      for (int c = 0; rc == DECO_OK && c < ncomp; c++) {
+        if (ended[c]) continue;
+        MPI_Status st;
+        if ((rc = wait_probe(ctx, b->world, c + 1, &st)) != DECO_OK) break;
+        MPI_Recv(&e, (int)sizeof e, MPI_BYTE, c + 1, TAG_END, b->world, MPI_STATUS_IGNORE);
+        ended[c] = 1;
+        if (e.status != DECO_OK) {
+          e.message[sizeof e.message - 1] = '\0';
+          rc = DECO_RAISE(ctx, e.status, "%s", e.message);
+        }
+      }
+      break;
+    }
+    for (int s = 0; rc == DECO_OK && s < nb; s++) {
+      int kind = -1;
+      size_t ks = 0;
+      for (int c = 0; c < ncomp; c++) {
+        const double *slot = buf[c] + 1 + (size_t)s * (size_t)pl->slot;
+        ks = (size_t)slot[0];
+        kind = (int)slot[1];
+        if (kind == 0)
+          for (int q = 0; q < pl->ncread[c]; q++) x[cread[c][q]] = slot[2 + q];
+        else
+          for (int q = 0; q < pl->nowned[c]; q++) cx[owned[c][q]] = slot[2 + q];
+      }
+      if (kind == 1)
+        for (int i = 0; i < p; i++)
+          if (pl->row_owner[i] == -2) cx[i] = 0.0;
+      if (ks != k) {
+        rc = DECO_RAISE(ctx, DECO_EINVAL, "mpi: sample %zu came for %zu", ks, k);
+        break;
+      }
+      rc = deco_gather_sample(g, k, kind == 0 ? x : NULL, cx);
+      k++;
+    }
+  }
+  if (rc != DECO_OK && rc != DECO_EINTERRUPT) drain(ctx, b, ended);
+done:
+  for (int c = 0; buf && c < ncomp; c++) deco_free(buf[c]);
+  for (int c = 0; cread && c < ncomp; c++) deco_free(cread[c]);
+  for (int c = 0; owned && c < ncomp; c++) deco_free(owned[c]);
+  deco_free(buf);
+  deco_free(cread);
+  deco_free(owned);
+  deco_free(ended);
+  deco_free(x);
+  deco_free(cx);
+  deco_gather_free(g);
+  return rc;
+}
+
+const deco_backend_type deco_backend_mpi = {
+    "mpi", mpi_alloc, mpib_free, mpib_rhs, mpib_workers, central_drive,
+};
+const deco_backend_type deco_backend_hybrid = {
+    "hybrid", hybrid_alloc, mpib_free, mpib_rhs, mpib_workers, central_drive,
+};
+
+void deco_backend_release(int status) {
+  int size = 1, inited = 0;
+  MPI_Initialized(&inited);
+  if (!inited) return;
+  MPI_Comm_size(MPI_COMM_WORLD, &size);
+  for (int r = 1; r < size; r++) MPI_Send(&status, 1, MPI_INT, r, TAG_QUIT, MPI_COMM_WORLD);
+}
+
+#else
+
+void deco_backend_release(int status) { (void)status; }
+
+int deco_backend_serve(deco_ctx *ctx, deco_backend *be, const deco_env *env, int *status) {
+  (void)be;
+  (void)env;
+  (void)status;
+  return DECO_RAISE(ctx, DECO_EUNSUPPORTED, "this decosim is built without MPI");
+}
+
+#endif
