@@ -23,6 +23,7 @@ FUZZ_SECONDS ?= 60
 # it makes every strtod scan to the end of its buffer, and the Matrix Market and CSV
 # readers parse whole files with strtod, so a 1.5 M-entry test becomes quadratic.
 SANITIZER_ENV = ASAN_OPTIONS=detect_leaks=1:abort_on_error=0 \
+                LSAN_OPTIONS=suppressions=$(CURDIR)/tests/lsan.supp \
                 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
 
 .PHONY: all deps build demo test fuzz bench clean

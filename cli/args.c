@@ -495,6 +495,20 @@ static void print_methods(FILE *out) {
   fputs(n == 0 ? "(none)\n" : "\n", out);
 }
 
+/* The backends this build has (deco_backend_types), on the --backend line. */
+static void print_backends(FILE *out) {
+  int n = 0;
+  const deco_backend_type *const *t = deco_backend_types(&n);
+  fputs("  --backend B          ", out);
+  for (int i = 0; i < n; i++)
+    fprintf(out, "%s%s%s", i ? (i + 1 == n ? " or " : ", ") : "", deco_backend_type_name(t[i]),
+            i == 0 ? " (default)" : "");
+  fputs("; every backend gives\n"
+        "                       serial's bits; mpi and hybrid run under mpirun (rank 0\n"
+        "                       gathers, the others compute)\n",
+        out);
+}
+
 void cli_print_run_help(FILE *out) {
   fputs("Usage: decosim run MODEL [options]\n"
         "\n"
@@ -522,10 +536,11 @@ void cli_print_run_help(FILE *out) {
         "  --reference R        exact, estimate or none (default exact where feasible)\n"
         "  --precision P        double (default) or single: the state's type and its\n"
         "                       arithmetic; a single run also shows its round-off\n"
-        "  --backend B          serial (default) or openmp; every backend gives the\n"
-        "                       same bits\n"
-        "  --threads T          openmp threads (default: cores, at most one per\n"
-        "                       subsystem)\n"
+        , out);
+  print_backends(out);
+  fputs("  --threads T          openmp: threads (default: cores, at most one per\n"
+        "                       subsystem); hybrid: threads per computing rank\n"
+        "                       (default 2)\n"
         "  --coupling stage     the only coupling in this build\n"
         "  -o, --output FILE    write every sample to FILE as CSV ('-': standard output;\n"
         "                       the summary then goes to standard error)\n"

@@ -157,6 +157,10 @@ int cli_mpi_share_model(char **buf, size_t *len, int fail);
 /* The end of the command on every rank (rank 0 releases the others with
  * rc); returns rc. */
 int cli_mpi_end(int rc);
+/* A computing rank after a signal: about 2 s of sleep, in which mpirun
+ * (which sent the signal to every rank) kills it, before it ends by the
+ * signal itself. */
+void cli_mpi_linger(void);
 /* `decosim check`: the whole command (cli/check.c); returns the exit status. */
 int cli_check(int argc, char **argv);
 
@@ -167,6 +171,12 @@ int cli_study(int argc, char **argv);
  * (cli/decompose.c); returns the exit status. */
 int cli_decompose(int argc, char **argv);
 void cli_print_decompose_help(FILE *out);
+
+/* `decosim compare`: the whole command, its options and its help
+ * (cli/compare.c, its child processes through cli/child.c); returns the exit
+ * status. */
+int cli_compare(int argc, char **argv);
+void cli_print_compare_help(FILE *out);
 
 /* Name of a reference mode (enum deco_reference) as the JSON writes it. */
 const char *cli_reference_name(int ref);

@@ -14,7 +14,7 @@ typedef struct command {
 
 static const command commands[] = {
     {"run", cli_run},      {"check", cli_check}, {"study", cli_study},
-    {"compare", NULL},     {"decompose", cli_decompose}, {"plot", NULL},
+    {"compare", cli_compare}, {"decompose", cli_decompose}, {"plot", NULL},
 };
 
 static const command *find_command(const char *name) {
@@ -35,6 +35,7 @@ static int help(int argc, char **argv) {
   if (c->fn == cli_check) cli_print_check_help(stdout);
   else if (c->fn == cli_study) cli_print_study_help(stdout);
   else if (c->fn == cli_decompose) cli_print_decompose_help(stdout);
+  else if (c->fn == cli_compare) cli_print_compare_help(stdout);
   else cli_print_run_help(stdout);
   return CLI_OK;
 }

@@ -7,9 +7,14 @@
  * Rank 0 runs the command as without mpirun, its backend sending the run to
  * the computing ranks; those serve it (deco_backend_serve) and exit with the
  * status rank 0 sends at its end.  Only rank 0 prints: the others' standard
- * output and error are discarded, and they take SIGINT and SIGTERM by the
- * default action (mpirun sends SIGTERM to every rank), so that they end at
- * once and silently. */
+ * output and error are discarded.
+ *
+ * Signals: mpirun, sent SIGINT or SIGTERM, sends SIGTERM to every rank and
+ * SIGKILL about a second later (Open MPI 4.1).  A computing rank that died
+ * of the SIGTERM at once made mpirun kill rank 0 at once too, before it had
+ * cut its partial file; so a computing rank stops computing, waits out
+ * that second (cli_mpi_linger) and only then ends by the signal, while rank
+ * 0 cleans up and ends by it as without mpirun. */
 #include "cli.h"
 
 #include "decosim/exec.h"
@@ -18,6 +23,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 #ifdef DECO_HAVE_MPI
 #include <mpi.h>
@@ -56,14 +62,10 @@ int cli_mpi_start(int *rank, int *size) {
   *rank = rank_;
   *size = size_;
   if (rank_ > 0) {
-    /* Only rank 0 prints; the others end by the default action of a
-     * signal. */
+    /* Only rank 0 prints. */
     if (!freopen("/dev/null", "w", stdout) || !freopen("/dev/null", "w", stderr)) {
       /* Nothing to report to: carry on, printing where we can. */
     }
-    signal(SIGINT, SIG_DFL);
-    signal(SIGTERM, SIG_DFL);
-    signal(SIGHUP, SIG_DFL);
   }
   if (provided < MPI_THREAD_FUNNELED && rank_ == 0)
     fputs("decosim: warning: this MPI gives no thread support; hybrid threads still only "
@@ -98,6 +100,10 @@ int cli_mpi_share_model(char **buf, size_t *len, int fail) {
  * everyone finalises.  A computing rank passes its own status. */
 int cli_mpi_end(int rc) {
   if (!started) return rc;
+  /* After a signal the other ranks are gone or going (mpirun sent them
+   * SIGTERM too): no message to them and no MPI_Finalize, which would wait
+   * for them; main re-raises the signal. */
+  if (cli_signal_caught()) return rc;
   if (rank_ == 0) {
     if (!model_shared) {
       size_t none = 0;
@@ -112,7 +118,16 @@ int cli_mpi_end(int rc) {
   return rc;
 }
 
+void cli_mpi_linger(void) {
+  for (int i = 0; i < 20; i++) {
+    struct timespec ts = {0, 100000000L};
+    nanosleep(&ts, NULL);
+  }
+}
+
 #else
+
+void cli_mpi_linger(void) {}
 
 int cli_mpi_start(int *rank, int *size) {
   *rank = 0;

@@ -419,17 +419,32 @@ static int compute_rank(run_state *r) {
   int rc = cli_model_load(&r->m);
   if (rc == CLI_OK) rc = settings(r);
   if (rc == CLI_OK) rc = assemble(r);
-  if (rc != CLI_OK) return rc;
-  deco_system *split = deco_experiment_split(r->ctx, r->sys);
-  if (!split && deco_ctx_status(r->ctx) != DECO_OK) return CLI_FAILED;
-  const deco_settings *set = &r->m.settings;
-  deco_backend_opts bo = {set->threads, NULL};
-  deco_backend *b = deco_backend_alloc(r->ctx, deco_backend_type_lookup(set->backend),
-                                       split ? split : r->sys, &bo);
-  int status = CLI_FAILED;
-  if (b && deco_backend_serve(r->ctx, b, r->m.env, &status) != DECO_OK) status = CLI_FAILED;
+  deco_system *split = NULL;
+  deco_backend *b = NULL;
+  if (rc == CLI_OK) {
+    split = deco_experiment_split(r->ctx, r->sys);
+    if (split || deco_ctx_status(r->ctx) == DECO_OK) {
+      const deco_settings *set = &r->m.settings;
+      deco_backend_opts bo = {set->threads, NULL};
+      b = deco_backend_alloc(r->ctx, deco_backend_type_lookup(set->backend),
+                             split ? split : r->sys, &bo);
+    }
+  }
+  /* Whatever failed here fails on rank 0 too (the same model, the same
+   * placement), which reports it: wait for its word rather than leave the
+   * job with a rank lost. */
+  int status = rc != CLI_OK ? rc : CLI_FAILED;
+  if (b) {
+    if (deco_backend_serve(r->ctx, b, r->m.env, &status) != DECO_OK) status = CLI_FAILED;
+  } else if (deco_backend_await_release(r->ctx, &status) != DECO_OK) {
+    status = CLI_FAILED;
+  }
   deco_backend_free(b);
   deco_system_free(split);
+  if (cli_signal_caught()) {
+    cli_mpi_linger();
+    return CLI_INTERRUPT;
+  }
   return status;
 }
 

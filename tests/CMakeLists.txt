@@ -39,6 +39,12 @@ foreach(script errors/run_errors.py golden/run_golden.py check_layering.py check
   endif()
 endforeach()
 
+# The sanitizer build compares the small models' bits; the METIS chain runs
+# in Release (tests/cli/run_backends.py).
+if(DECO_SANITIZE AND TEST run_backends)
+  set_tests_properties(run_backends PROPERTIES ENVIRONMENT DECO_SANITIZED=1)
+endif()
+
 # The whole-path fuzz target (tests/fuzz/fuzz_whole.c) as a plain program, run
 # over the committed corpus and the examples, so that what the fuzzer found
 # stays fixed (under the sanitizers in the ASan build).

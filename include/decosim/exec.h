@@ -63,6 +63,13 @@ int deco_backend_serve(deco_ctx *ctx, deco_backend *b, const deco_env *env, int 
  * returns from deco_backend_serve with this status.  Nothing when MPI is
  * not initialised (or not built). */
 void deco_backend_release(int status);
+/* A computing rank that could not set its backend up: waits for rank 0's
+ * release and gives its status in *status (answering any job with a
+ * failure), so that the job ends with rank 0's message and status rather
+ * than with a rank lost.  DECO_EUNSUPPORTED when MPI is not running,
+ * DECO_EINTERRUPT when ctx's stop flag ends the wait (as it ends
+ * deco_backend_serve's). */
+int deco_backend_await_release(deco_ctx *ctx, int *status);
 
 #ifdef __cplusplus
 }

@@ -754,7 +754,9 @@ int deco_backend_serve(deco_ctx *ctx, deco_backend *be, const deco_env *env, int
     return DECO_RAISE(ctx, DECO_EINVAL, "deco_backend_serve: rank 0 is the central node");
   for (;;) {
     MPI_Status st;
-    wait_probe(NULL, b->world, 0, &st);
+    /* A signal (mpirun's SIGTERM) ends the wait: the caller lingers. */
+    int rc = wait_probe(ctx, b->world, 0, &st);
+    if (rc != DECO_OK) return rc;
     if (st.MPI_TAG == TAG_JOB) {
       job_msg j;
       MPI_Recv(&j, (int)sizeof j, MPI_BYTE, 0, TAG_JOB, b->world, MPI_STATUS_IGNORE);
@@ -976,6 +978,35 @@ const deco_backend_type deco_backend_hybrid = {
     "hybrid", hybrid_alloc, mpib_free, mpib_rhs, mpib_workers, central_drive,
 };
 
+int deco_backend_await_release(deco_ctx *ctx, int *status) {
+  int inited = 0;
+  MPI_Initialized(&inited);
+  if (!inited) return DECO_EUNSUPPORTED;
+  for (;;) {
+    MPI_Status st;
+    int rc = wait_probe(ctx, MPI_COMM_WORLD, 0, &st);
+    if (rc != DECO_OK) return rc;
+    int cnt = 0;
+    MPI_Get_count(&st, MPI_BYTE, &cnt);
+    char buf[sizeof(job_msg) + 16];
+    char *in = (size_t)cnt <= sizeof buf ? buf : NULL;
+    if (!in) return DECO_EINVAL;
+    MPI_Recv(in, cnt, MPI_BYTE, 0, st.MPI_TAG, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
+    if (st.MPI_TAG == TAG_QUIT) {
+      memcpy(status, in, sizeof *status);
+      return DECO_OK;
+    }
+    if (st.MPI_TAG == TAG_JOB) {
+      /* A rank that could not set up answers every job with a failure. */
+      end_msg e;
+      memset(&e, 0, sizeof e);
+      e.status = DECO_EINVAL;
+      snprintf(e.message, sizeof e.message, "a computing rank could not set its slice up");
+      MPI_Send(&e, (int)sizeof e, MPI_BYTE, 0, TAG_END, MPI_COMM_WORLD);
+    }
+  }
+}
+
 void deco_backend_release(int status) {
   int size = 1, inited = 0;
   MPI_Initialized(&inited);
@@ -987,6 +1018,12 @@ void deco_backend_release(int status) {
 #else
 
 void deco_backend_release(int status) { (void)status; }
+
+int deco_backend_await_release(deco_ctx *ctx, int *status) {
+  (void)ctx;
+  (void)status;
+  return DECO_EUNSUPPORTED;
+}
 
 int deco_backend_serve(deco_ctx *ctx, deco_backend *be, const deco_env *env, int *status) {
   (void)be;

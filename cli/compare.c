@@ -1,0 +1,923 @@
+/* `decosim compare`: run one model on every backend this decosim has, in
+ * each precision, and print the seed paper's Table 1 for it (each output's
+ * value at t_end per backend, the exact value, the largest differences) with
+ * the check the paper could not make: whether every backend's run is
+ * serial's, bit for bit, over every sample.
+ *
+ * Each run is `decosim run` of this very binary (child.c: /proc/self/exe,
+ * never PATH), started as a child process with posix_spawn; mpi and hybrid
+ * go through the mpirun found on PATH.  Running the real command, rather
+ * than calling the library here, is the point: mpi and hybrid need a job of
+ * their own (MPI_Init, one process per rank), and the bits compared are the
+ * bits `decosim run` writes, CSV against CSV, byte for byte.  Every run
+ * writes its CSV, JSON and output into a private directory (mkdtemp), which
+ * is removed at the end whatever happens, a caught signal included: the
+ * child's process group is killed first (child_run).
+ *
+ * The model is read, built, assembled and its settings resolved here first,
+ * as run does it, so that bad input is reported once, with its place, before
+ * any child starts (exit 2); the children then see the same flags and
+ * resolve the same settings.  The subsystem count fits the default worker
+ * counts (--threads 2 on a one-block model would be refused by openmp); a
+ * count given that cannot fit is a usage error.
+ *
+ * Options are parsed here, in the manner of args.c and decompose.c (a value
+ * as '--opt VALUE' or '--opt=VALUE', each valued option once, "--" ending the
+ * options, one MODEL), because compare shares only a few of run's: the
+ * numbers are parsed as run parses them and passed on to each child as
+ * written. */
+#include "child.h"
+#include "cli.h"
+#include "diag.h"
+#include "load.h"
+
+#include <errno.h>
+#include <jansson.h>
+#include <limits.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "decosim/exec.h"
+#include "decosim/observe.h"
+#include "decosim/partition.h"
+
+#define MAX_BACKENDS 8
+#define MAX_RUNS (2 * MAX_BACKENDS)
+#define MAX_COUNT 9999 /* --threads and --ranks, as run's --threads */
+#define DEFAULT_THREADS 2
+#define DEFAULT_RANKS 3
+#define MAX_ARGS 40
+#define MAX_RELAYED 64
+#define TAIL_LINES 20
+#define TAIL_BYTES 4096
+#define SCAN_BYTES 65536 /* of a child's output, searched for mpirun's refusals */
+#define NUM_MAX 32
+
+/* ---- Options ---- */
+
+enum opt_id {
+  OPT_METHOD,
+  OPT_STEP,
+  OPT_T_END,
+  OPT_DT_OUT,
+  OPT_PRECISION,
+  OPT_THREADS,
+  OPT_RANKS,
+  OPT_HYBRID_RANKS,
+  OPT_HYBRID_THREADS,
+  OPT_JSON,
+  NVALUED, /* the options above take a value */
+  OPT_QUIET = NVALUED,
+  OPT_HELP,
+  OPT_VERSION,
+  NOPTS
+};
+
+static const char *const opt_names[NOPTS] = {
+    "--method",  "--step",         "--t-end",          "--dt-out", "--precision",
+    "--threads", "--ranks",        "--hybrid-ranks",   "--hybrid-threads",
+    "--json",    "--quiet",        "--help",           "--version"};
+
+/* Options of run that compare does not take: named as such, not as unknown. */
+static const char *const run_only[] = {
+    "--rtol",  "--atol", "--target",   "--reference", "--fixed-step", "--output",
+    "-o",      "--coupling", "--coupling-step", "--plot", "--live", "--live-hold",
+    "--realtime", "--overrun", "--workers", "--csv-exact", "--set", "--progress"};
+
+typedef struct compare_opts {
+  const char *model;         /* MODEL, borrowed from argv */
+  const char *text[NVALUED]; /* each valued option's argument as given, or NULL */
+  double number[NVALUED];    /* --step, --t-end, --dt-out */
+  int count[NVALUED];        /* --threads ... --hybrid-threads; 0: not given */
+  int quiet;
+} compare_opts;
+
+void cli_print_compare_help(FILE *out) {
+  fputs("Usage: decosim compare MODEL [options]\n"
+        "\n"
+        "Run MODEL on every computing environment this decosim has (serial, openmp,\n"
+        "mpi, hybrid), in double and in single precision, and print each output's\n"
+        "value at t_end on each, the exact value, the largest differences from\n"
+        "serial and from the exact value, and whether each backend's run is\n"
+        "bitwise identical to serial's (every sample of every output, the CSV files\n"
+        "compared byte for byte).  Each run is 'decosim run' of this decosim as a\n"
+        "child process; mpi and hybrid run through the mpirun found on PATH (without\n"
+        "one they are skipped, with the reason).\n"
+        "\n"
+        "  --method M           integration method (default: the model's, else rk4)\n"
+        "  --step H             step in seconds (default: the model's, else dt_out)\n"
+        "  --t-end T            end time in seconds (needed unless the model gives it)\n"
+        "  --dt-out T           output interval in seconds (default t_end/1000)\n"
+        "  --precision P        double or single (default: both, double first; also\n"
+        "                       the model's precision = when it gives one)\n"
+        "  --threads T          openmp threads (default 2)\n"
+        "  --ranks P            mpi ranks: rank 0 gathers, P - 1 compute (default 3,\n"
+        "                       at least 2)\n"
+        "  --hybrid-ranks P     hybrid ranks, as --ranks (default 3)\n"
+        "  --hybrid-threads T   threads of each computing hybrid rank (default 2)\n"
+        "  --json FILE          write the comparison as JSON to FILE ('-': standard\n"
+        "                       output; the tables then go to standard error)\n"
+        "  --quiet              print no tables (warnings and errors still appear)\n"
+        "  -h, --help           show this help\n"
+        "  --version            show the version\n"
+        "\n"
+        "A backend runs at most one worker per subsystem: a default that would need\n"
+        "more is lowered to fit the model, a count given that does not fit is an\n"
+        "error.  mpirun gets --oversubscribe when the job's processes (ranks; ranks x\n"
+        "threads for hybrid) exceed the cores.  Open MPI's mpirun refuses to run as\n"
+        "root unless OMPI_ALLOW_RUN_AS_ROOT=1 and OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 are\n"
+        "in the environment.  Threads run on small models only with\n"
+        "DECOSIM_OMP_MIN_STATES=0 (else on fewer, with a warning; the bits are the\n"
+        "same either way).\n"
+        "The JSON file is written as the run's is (see 'decosim run --help').\n"
+        "Exit status: 0 success (a backend that differs from serial is reported, not a\n"
+        "failure), 1 a run failed, 2 bad input or usage (also mpirun refusing to run as\n"
+        "root); a signal stops the run in progress and ends decosim by that signal\n"
+        "(130, 143, 129 in a shell).\n",
+        out);
+}
+
+/* --step, --t-end, --dt-out: as run reads them (the whole argument one
+ * decimal number, finite, positive). */
+static int parse_number(const char *name, const char *val, double *v) {
+  int kind = deco_number_read(val, strlen(val), v);
+  if (kind == DECO_NUMBER_SYNTAX)
+    return cli_usage_error("%s needs a number, not '%s'", name, val);
+  if (kind == DECO_NUMBER_SUBNORMAL)
+    fprintf(stderr, "decosim: warning: %s '%s' %s\n", name, val, deco_number_problem(kind));
+  else if (kind != DECO_NUMBER_OK)
+    return cli_usage_error("%s: '%s' %s", name, val, deco_number_problem(kind));
+  if (!(*v > 0.0))
+    return cli_usage_error("%s must be positive, not '%s'", name, val);
+  return CLI_CONTINUE;
+}
+
+/* Threads and ranks: a whole decimal number, least..MAX_COUNT. */
+static int parse_count(const char *name, const char *val, int least, int *out) {
+  size_t n = strlen(val);
+  int ok = n >= 1 && n <= 4;
+  for (size_t i = 0; ok && i < n; i++)
+    ok = val[i] >= '0' && val[i] <= '9';
+  int v = ok ? atoi(val) : 0;
+  if (ok && v >= 1 && v < least)
+    return cli_usage_error("%s needs at least %d (rank 0 gathers, the others compute), not '%s'",
+                           name, least, val);
+  if (!ok || v < least)
+    return cli_usage_error("%s needs a whole number from %d to %d, not '%s'", name, least,
+                           MAX_COUNT, val);
+  *out = v;
+  return CLI_CONTINUE;
+}
+
+static int parse_value(compare_opts *o, int k, const char *val) {
+  const char *name = opt_names[k];
+  o->text[k] = val;
+  switch (k) {
+  case OPT_STEP:
+  case OPT_T_END:
+  case OPT_DT_OUT:
+    return parse_number(name, val, &o->number[k]);
+  case OPT_THREADS:
+  case OPT_HYBRID_THREADS:
+    return parse_count(name, val, 1, &o->count[k]);
+  case OPT_RANKS:
+  case OPT_HYBRID_RANKS:
+    return parse_count(name, val, 2, &o->count[k]);
+  case OPT_PRECISION:
+    if (strcmp(val, "double") != 0 && strcmp(val, "single") != 0)
+      return cli_usage_error("unknown --precision '%s' (known: double, single)", val);
+    return CLI_CONTINUE;
+  case OPT_METHOD:
+    if (!val[0])
+      return cli_usage_error("--method needs a value");
+    if (strlen(val) >= DECO_WORD_MAX)
+      return cli_usage_error("--method: '%.40s...' is too long", val);
+    return CLI_CONTINUE; /* known or not: the settings say (as for run) */
+  default:
+    if (!val[0])
+      return cli_usage_error("--json needs a file name or '-'");
+    return CLI_CONTINUE;
+  }
+}
+
+static int refuse_run_option(const char *arg, size_t n) {
+  for (size_t i = 0; i < sizeof run_only / sizeof *run_only; i++)
+    if (strlen(run_only[i]) == n && strncmp(run_only[i], arg, n) == 0)
+      return cli_usage_error("%s is an option of run, not of compare", run_only[i]);
+  if (n == 9 && strncmp(arg, "--backend", n) == 0)
+    return cli_usage_error("--backend is an option of run: compare runs every backend");
+  return cli_usage_error("unknown option '%s'", arg);
+}
+
+/* The option at argv[*i] (name up to '=' for long options). */
+static int one_option(int argc, char **argv, int *i, compare_opts *o, unsigned char *seen) {
+  const char *arg = argv[*i];
+  const char *eq = arg[1] == '-' ? strchr(arg, '=') : NULL;
+  size_t n = eq ? (size_t)(eq - arg) : strlen(arg);
+  int k = -1;
+  for (int j = 0; j < NOPTS; j++)
+    if (strlen(opt_names[j]) == n && strncmp(opt_names[j], arg, n) == 0)
+      k = j;
+  if (k < 0 && strcmp(arg, "-h") == 0)
+    k = OPT_HELP;
+  if (k < 0)
+    return refuse_run_option(arg, n);
+  if (k >= NVALUED) {
+    if (eq)
+      return cli_usage_error("%s takes no value", opt_names[k]);
+    if (k == OPT_QUIET) {
+      o->quiet = 1;
+      return CLI_CONTINUE;
+    }
+    if (k == OPT_HELP)
+      cli_print_compare_help(stdout);
+    else
+      cli_print_version(stdout);
+    return CLI_OK;
+  }
+  if (seen[k]++)
+    return cli_usage_error("%s is given twice: it takes one value", opt_names[k]);
+  const char *val = eq ? eq + 1 : NULL;
+  if (!val) {
+    if (*i + 1 >= argc)
+      return cli_usage_error("%s needs a value", opt_names[k]);
+    val = argv[++*i];
+  }
+  return parse_value(o, k, val);
+}
+
+static int parse(int argc, char **argv, compare_opts *o) {
+  memset(o, 0, sizeof *o);
+  unsigned char seen[NVALUED] = {0};
+  int only_positional = 0;
+  for (int i = 1; i < argc; i++) {
+    const char *arg = argv[i];
+    if (!only_positional && strcmp(arg, "--") == 0) {
+      only_positional = 1;
+    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
+      int rc = one_option(argc, argv, &i, o, seen);
+      if (rc != CLI_CONTINUE)
+        return rc;
+    } else if (o->model) {
+      return cli_usage_error("unexpected argument '%s' (compare takes one MODEL)", arg);
+    } else {
+      o->model = arg;
+    }
+  }
+  if (!o->model)
+    return cli_usage_error("compare needs a MODEL file (decosim compare MODEL [options])");
+  return CLI_CONTINUE;
+}
+
+/* ---- The backends ---- */
+
+/* How compare runs a backend: the options that set its ranks (under mpirun)
+ * and its threads.  A backend of the registry that is not listed runs as
+ * serial does, or under mpirun with the default ranks when it is an MPI one
+ * (cli_mpi_backend). */
+typedef struct recipe {
+  const char *name;
+  int ranks_opt;   /* enum opt_id, or -1 */
+  int threads_opt; /* enum opt_id, or -1: no --threads */
+} recipe;
+
+static const recipe recipes[] = {
+    {"serial", -1, -1},
+    {"openmp", -1, OPT_THREADS},
+    {"mpi", OPT_RANKS, -1},
+    {"hybrid", OPT_HYBRID_RANKS, OPT_HYBRID_THREADS},
+};
+
+/* One backend as it will run. */
+typedef struct lane {
+  const char *name; /* from the registry */
+  const recipe *r;  /* NULL: none listed */
+  int mpi;          /* through mpirun */
+  int ranks;        /* mpirun -np (mpi) */
+  int threads;      /* --threads, 0: not passed */
+  int oversubscribe;
+  const char *skip; /* why it does not run, or NULL */
+  char refusal[256]; /* the error of a run it refused, which skip then names */
+} lane;
+
+/* One run: a backend in a precision. */
+typedef struct run_rec {
+  lane *lane;
+  int prec;    /* index into compare_state.prec */
+  json_t *doc; /* its JSON summary */
+  int identical;
+} run_rec;
+
+typedef struct compare_state {
+  const compare_opts *o;
+  deco_ctx *ctx;
+  cli_model mf;
+  deco_system *sys;
+  int nsub; /* subsystems of the system a run uses */
+  int nprec;
+  const char *prec[2]; /* "double", "single", in run order */
+  lane lanes[MAX_BACKENDS];
+  int nlanes;
+  run_rec runs[MAX_RUNS];
+  int nruns;
+  char exe[PATH_MAX];
+  char mpirun[PATH_MAX];
+  char dir[PATH_MAX]; /* the private directory, "" until made */
+  char *relayed[MAX_RELAYED]; /* the children's warnings printed so far */
+  int nrelayed;
+  cli_outputs outs;
+  deco_outfile *json_out; /* --json, borrowed from outs */
+} compare_state;
+
+static const recipe *recipe_of(const char *name) {
+  for (size_t i = 0; i < sizeof recipes / sizeof *recipes; i++)
+    if (strcmp(recipes[i].name, name) == 0)
+      return &recipes[i];
+  return NULL;
+}
+
+/* The counts of l from the options, the defaults lowered to the model's
+ * subsystems (threads first, then ranks); a count given that cannot fit is a
+ * usage error naming it. */
+static int fit_lane(compare_state *c, lane *l) {
+  const compare_opts *o = c->o;
+  int ro = l->r ? l->r->ranks_opt : -1, to = l->r ? l->r->threads_opt : -1;
+  int ranks_given = ro >= 0 && o->count[ro] > 0, threads_given = to >= 0 && o->count[to] > 0;
+  if (l->mpi)
+    l->ranks = ranks_given ? o->count[ro] : DEFAULT_RANKS;
+  if (to >= 0)
+    l->threads = threads_given ? o->count[to] : DEFAULT_THREADS;
+  if (c->nsub == 0) {
+    /* No states: nothing to place on a worker.  openmp runs it on one. */
+    if (l->mpi)
+      l->skip = "the model has no states: nothing to place on computing ranks";
+    else if (l->threads > 0)
+      l->threads = 1;
+    return CLI_OK;
+  }
+  int computing = l->mpi ? l->ranks - 1 : 1;
+  if (lane_workers(l) > c->nsub && to >= 0 && !threads_given)
+    l->threads = c->nsub / computing > 1 ? c->nsub / computing : 1;
+  if (lane_workers(l) > c->nsub && l->mpi && !ranks_given)
+    l->ranks = c->nsub / (l->threads > 0 ? l->threads : 1) + 1;
+  if (lane_workers(l) <= c->nsub)
+    return CLI_OK;
+  char what[64];
+  describe_workers(l, what, sizeof what);
+  const char *given = ranks_given && threads_given ? "fewer ranks or threads"
+                      : ranks_given               ? "fewer ranks"
+                                                  : "fewer threads";
+  char workers[96];
+  if (l->mpi)
+    snprintf(workers, sizeof workers, "%d workers (%s)", lane_workers(l), what);
+  else
+    snprintf(workers, sizeof workers, "%s", what);
+  return cli_usage_error("%s would run %s but %s has only %d subsystem%s: give %s (at most one "
+                         "worker a subsystem)",
+                         l->name, workers, o->model, c->nsub, c->nsub == 1 ? "" : "s", given);
+}
+
+/* Every backend of the registry, serial first (deco_backend_types). */
+static int plan_lanes(compare_state *c) {
+  int n = 0;
+  const deco_backend_type *const *types = deco_backend_types(&n);
+  int have_mpirun = child_find_on_path("mpirun", c->mpirun, sizeof c->mpirun);
+  long cores = sysconf(_SC_NPROCESSORS_ONLN);
+  if (cores < 1)
+    cores = 1;
+  for (int i = 0; i < n && c->nlanes < MAX_BACKENDS; i++) {
+    lane *l = &c->lanes[c->nlanes++];
+    memset(l, 0, sizeof *l);
+    l->name = deco_backend_type_name(types[i]);
+    l->r = recipe_of(l->name);
+    l->mpi = cli_mpi_backend(l->name);
+    int rc = fit_lane(c, l);
+    if (rc != CLI_OK)
+      return rc;
+    if (l->mpi && !l->skip && !have_mpirun)
+      l->skip = "mpirun is not on PATH";
+    /* Open MPI refuses more ranks than slots (cores) unless told; a hybrid
+     * job's threads count too, as they want cores of their own. */
+    long procs = (long)l->ranks * (l->threads > 0 ? l->threads : 1);
+    l->oversubscribe = l->mpi && procs > cores;
+  }
+  return CLI_OK;
+}
+
+/* ---- Stages before the runs ---- */
+
+static int report(compare_state *c, int about_model) {
+  if (!cli_signal_caught() && deco_ctx_status(c->ctx) != DECO_EINTERRUPT)
+    cli_model_report(&c->mf, about_model);
+  return cli_exit_status(deco_ctx_status(c->ctx), 0);
+}
+
+static int plan_json(compare_state *c) {
+  return cli_outputs_plan(&c->outs, c->ctx, c->o->text[OPT_JSON],
+                          "--json", DECO_OUTFILE_WHOLE, &c->json_out);
+}
+
+/* Each run reads the model again: a pipe or a device would give the first
+ * its bytes and the others nothing. */
+static int read_model(compare_state *c) {
+  struct stat st;
+  if (stat(c->o->model, &st) == 0 && !S_ISREG(st.st_mode) && !S_ISDIR(st.st_mode)) {
+    fprintf(stderr,
+            "decosim: '%s' is not a regular file: compare runs the model once for every "
+            "backend and precision, so it must be a file that can be read again\n",
+            c->o->model);
+    return CLI_USAGE;
+  }
+  deco_ctx_set_phase(c->ctx, DECO_PHASE_READING);
+  int rc = cli_model_read(&c->mf, c->ctx, c->o->model);
+  return rc == CLI_OK ? cli_outputs_check_inputs(&c->outs, c->ctx) : rc;
+}
+
+static int load(compare_state *c) {
+  int rc = cli_model_load(&c->mf);
+  return rc == CLI_OK ? cli_outputs_check_inputs(&c->outs, c->ctx) : rc;
+}
+
+static void give(deco_settings *s, int key) {
+  s->given |= 1u << key;
+  s->loc[key] = DECO_NOLOC;
+}
+
+/* The flags over the model's simulate line, resolved as run resolves them;
+ * an error at no place is about a flag (a usage error). */
+static int settings(compare_state *c) {
+  deco_settings *s = &c->mf.settings;
+  const compare_opts *o = c->o;
+  if (o->text[OPT_T_END]) {
+    s->t_end = o->number[OPT_T_END];
+    give(s, DECO_KEY_T_END);
+  }
+  if (o->text[OPT_STEP]) {
+    s->h = o->number[OPT_STEP];
+    give(s, DECO_KEY_H);
+  }
+  if (o->text[OPT_DT_OUT]) {
+    s->dt_out = o->number[OPT_DT_OUT];
+    give(s, DECO_KEY_DT_OUT);
+  }
+  if (o->text[OPT_METHOD]) {
+    snprintf(s->method, sizeof s->method, "%s", o->text[OPT_METHOD]);
+    give(s, DECO_KEY_METHOD);
+  }
+  if (o->text[OPT_PRECISION]) {
+    snprintf(s->precision, sizeof s->precision, "%s", o->text[OPT_PRECISION]);
+    give(s, DECO_KEY_PRECISION);
+  }
+  if (deco_settings_resolve(c->ctx, s) != DECO_OK) {
+    if (deco_ctx_loc(c->ctx).file)
+      return report(c, 1);
+    cli_model_warnings(&c->mf);
+    return cli_usage_error("%s", deco_ctx_message(c->ctx));
+  }
+  cli_model_warnings(&c->mf);
+  /* As study: both precisions unless a flag or the model names one. */
+  if (s->given & (1u << DECO_KEY_PRECISION)) {
+    c->nprec = 1;
+    c->prec[0] = strcmp(s->precision, "single") == 0 ? "single" : "double";
+  } else {
+    c->nprec = 2;
+    c->prec[0] = "double";
+    c->prec[1] = "single";
+  }
+  return CLI_OK;
+}
+
+/* The system as a run splits it (decompose BLOCK into N), for its
+ * subsystems: the workers a backend may have. */
+static int assemble(compare_state *c) {
+  if (!(c->sys = deco_system_assemble(c->ctx, c->mf.model)))
+    return report(c, 1);
+  cli_model_warnings(&c->mf);
+  deco_ctx_set_phase(c->ctx, DECO_PHASE_ANALYSIS);
+  deco_system *split = deco_experiment_split(c->ctx, c->sys);
+  if (!split && deco_ctx_status(c->ctx) != DECO_OK)
+    return report(c, 1);
+  deco_partition *p = deco_partition_build(c->ctx, split ? split : c->sys, 1);
+  deco_system_free(split);
+  if (!p)
+    return report(c, 1);
+  c->nsub = deco_partition_nsub(p);
+  deco_partition_free(p);
+  return plan_lanes(c);
+}
+
+static int prepare(compare_state *c) {
+  int err = child_self_exe(c->exe, sizeof c->exe);
+  if (err) {
+    fprintf(stderr, "decosim: error: cannot find this decosim's own binary to run it again "
+                    "(/proc/self/exe): %s\n",
+            err == ENOENT ? "it was removed or replaced while it ran" : strerror(err));
+    return CLI_FAILED;
+  }
+  int rc = cli_outputs_create(&c->outs, c->ctx);
+  if (rc != CLI_OK)
+    return rc;
+  err = child_tmpdir_make("compare", c->dir, sizeof c->dir);
+  if (err) {
+    fprintf(stderr, "decosim: error: cannot make a temporary directory under %s: %s\n",
+            getenv("TMPDIR") && getenv("TMPDIR")[0] ? getenv("TMPDIR") : "/tmp",
+            strerror(err));
+    c->dir[0] = '\0';
+    return CLI_FAILED;
+  }
+  deco_ctx_set_phase(c->ctx, DECO_PHASE_INTEGRATION);
+  return CLI_OK;
+}
+
+/* ---- One run ---- */
+
+typedef struct child_cmd {
+  char *argv[MAX_ARGS];
+  int argc;
+  char np[16], threads[16];
+  char csv[PATH_MAX], json[PATH_MAX], log[PATH_MAX];
+} child_cmd;
+
+static void add(child_cmd *k, const char *arg) {
+  if (k->argc < MAX_ARGS - 1)
+    k->argv[k->argc++] = (char *)arg;
+  k->argv[k->argc] = NULL;
+}
+
+static int file_in_dir(const compare_state *c, char *buf, const run_rec *r, const char *ext) {
+  int n = snprintf(buf, PATH_MAX, "%s/%s-%s.%s", c->dir, r->lane->name, c->prec[r->prec], ext);
+  return n > 0 && n < PATH_MAX;
+}
+
+/* `[mpirun [--oversubscribe] -np P] decosim run --backend B --precision P
+ * [the settings given] [--threads T] -o CSV --json JSON --quiet -- MODEL`:
+ * the model last, after "--", whatever its name. */
+static int build_cmd(const compare_state *c, const run_rec *r, child_cmd *k) {
+  const lane *l = r->lane;
+  memset(k, 0, sizeof *k);
+  if (!file_in_dir(c, k->csv, r, "csv") || !file_in_dir(c, k->json, r, "json") ||
+      !file_in_dir(c, k->log, r, "log"))
+    return 0;
+  if (l->mpi) {
+    add(k, c->mpirun);
+    if (l->oversubscribe)
+      add(k, "--oversubscribe");
+    snprintf(k->np, sizeof k->np, "%d", l->ranks);
+    add(k, "-np");
+    add(k, k->np);
+  }
+  add(k, c->exe);
+  add(k, "run");
+  add(k, "--backend");
+  add(k, l->name);
+  add(k, "--precision");
+  add(k, c->prec[r->prec]);
+  static const int passed[] = {OPT_METHOD, OPT_STEP, OPT_T_END, OPT_DT_OUT};
+  for (size_t i = 0; i < sizeof passed / sizeof *passed; i++)
+    if (c->o->text[passed[i]]) {
+      add(k, opt_names[passed[i]]);
+      add(k, c->o->text[passed[i]]);
+    }
+  if (l->threads > 0) {
+    snprintf(k->threads, sizeof k->threads, "%d", l->threads);
+    add(k, "--threads");
+    add(k, k->threads);
+  }
+  add(k, "-o");
+  add(k, k->csv);
+  add(k, "--json");
+  add(k, k->json);
+  add(k, "--quiet");
+  add(k, "--");
+  add(k, c->o->model);
+  return 1;
+}
+
+/* Whether the first SCAN_BYTES of the file at path contain any of needles
+ * (NULL-terminated). */
+static int mentions(const char *path, const char *const *needles) {
+  FILE *f = fopen(path, "rb");
+  if (!f)
+    return 0;
+  char *buf = malloc(SCAN_BYTES + 1);
+  size_t n = buf ? fread(buf, 1, SCAN_BYTES, f) : 0;
+  fclose(f);
+  if (!buf)
+    return 0;
+  buf[n] = '\0';
+  int hit = 0;
+  for (int i = 0; needles[i] && !hit; i++)
+    hit = strstr(buf, needles[i]) != NULL;
+  free(buf);
+  return hit;
+}
+
+static void print_command(const child_cmd *k) {
+  fputs("decosim: the command was:", stderr);
+  for (int i = 0; i < k->argc; i++)
+    fprintf(stderr, " %s", k->argv[i]);
+  fputc('\n', stderr);
+}
+
+static void print_tail(const child_cmd *k) {
+  char tail[TAIL_BYTES];
+  child_tail(k->log, TAIL_LINES, tail, sizeof tail);
+  if (!tail[0]) {
+    fputs("  (it printed nothing)\n", stderr);
+    return;
+  }
+  for (char *line = tail; line;) {
+    char *nl = strchr(line, '\n');
+    if (nl)
+      *nl = '\0';
+    fprintf(stderr, "  %s\n", line);
+    line = nl ? nl + 1 : NULL;
+  }
+}
+
+/* The message of the first error line of a run's output ("decosim: error:
+ * MSG", or a usage error "decosim: MSG"), else its first line. */
+static void first_error(const char *log, char *buf, size_t size) {
+  FILE *f = fopen(log, "r");
+  char line[1024];
+  buf[0] = '\0';
+  while (f && fgets(line, sizeof line, f)) {
+    line[strcspn(line, "\n")] = '\0';
+    const char *msg = strncmp(line, "decosim: error: ", 16) == 0 ? line + 16
+                      : strncmp(line, "decosim: ", 9) == 0    ? line + 9
+                                                              : NULL;
+    if (msg || !buf[0])
+      snprintf(buf, size, "%s", msg ? msg : line);
+    if (msg)
+      break;
+  }
+  if (f)
+    fclose(f);
+  if (!buf[0])
+    snprintf(buf, size, "it refused the run (exit status 2) and said nothing");
+}
+
+/* A run that ended otherwise than with status 0.  Returns CLI_CONTINUE when
+ * the backend is to be skipped. */
+static int run_failed(const compare_state *c, run_rec *r, const child_cmd *k, int end,
+                      int code) {
+  const char *b = r->lane->name, *p = c->prec[r->prec];
+  static const char *const root[] = {"OMPI_ALLOW_RUN_AS_ROOT", "allow-run-as-root", NULL};
+  if (r->lane->mpi && end == CHILD_EXITED && mentions(k->log, root)) {
+    fprintf(stderr,
+            "decosim: error: mpirun refuses to run as root (the %s run, %s); to allow it:\n"
+            "  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1\n"
+            "and run compare again\n",
+            b, p);
+    return CLI_USAGE;
+  }
+  if (end == CHILD_NOT_STARTED) {
+    fprintf(stderr, "decosim: error: cannot start the %s run (%s): %s\n", b, p,
+            strerror(code));
+    print_command(k);
+    return CLI_FAILED;
+  }
+  /* Status 2 after serial took the same input: what this backend cannot
+   * run (an implicit method on mpi), a fact about it rather than a failure;
+   * from serial, bad input the checks here missed. */
+  if (end == CHILD_EXITED && code == CLI_USAGE && r->lane != &c->lanes[0]) {
+    first_error(k->log, r->lane->refusal, sizeof r->lane->refusal);
+    r->lane->skip = r->lane->refusal;
+    return CLI_CONTINUE;
+  }
+  if (end == CHILD_SIGNALLED)
+    fprintf(stderr, "decosim: error: the %s run (%s) was ended by signal %d (%s); its last "
+                    "output:\n",
+            b, p, code, strsignal(code));
+  else if (code == CLI_USAGE)
+    fprintf(stderr, "decosim: error: the serial run (%s) refused its input (exit status 2):\n",
+            p);
+  else
+    fprintf(stderr, "decosim: error: the %s run (%s) failed (exit status %d); its last output:\n",
+            b, p, code);
+  print_tail(k);
+  print_command(k);
+  return end == CHILD_EXITED && code == CLI_USAGE ? CLI_USAGE : CLI_FAILED;
+}
+
+/* Whether the message of a warning line was printed already: by this
+ * process (the model's own warnings, which every run repeats) or relayed
+ * from an earlier run. */
+static int said_before(const compare_state *c, const char *msg) {
+  for (int i = 0; i < deco_ctx_nwarnings(c->ctx); i++)
+    if (strcmp(deco_ctx_warning_message(c->ctx, i), msg) == 0)
+      return 1;
+  for (int i = 0; i < c->nrelayed; i++)
+    if (strcmp(c->relayed[i], msg) == 0)
+      return 1;
+  return 0;
+}
+
+/* The warnings of a run that succeeded (one line each: "decosim: warning:
+ * ..." or "FILE:LINE:COL: warning: ..."), each message once: a backend's own
+ * (fewer threads than asked) says why its workers differ. */
+static void relay_warnings(compare_state *c, const char *log) {
+  FILE *f = fopen(log, "r");
+  if (!f)
+    return;
+  char line[1024];
+  while (fgets(line, sizeof line, f)) {
+    line[strcspn(line, "\n")] = '\0';
+    const char *w = line[0] != ' ' ? strstr(line, ": warning: ") : NULL;
+    if (!w)
+      continue;
+    const char *msg = w + strlen(": warning: ");
+    if (said_before(c, msg))
+      continue;
+    fprintf(stderr, "%s\n", line);
+    if (c->nrelayed < MAX_RELAYED) {
+      char *copy = malloc(strlen(msg) + 1);
+      if (copy)
+        c->relayed[c->nrelayed++] = strcpy(copy, msg);
+    }
+  }
+  fclose(f);
+}
+
+/* The fields compare reads, each of its type: the summary of a run of this
+ * same binary, so a mismatch is a bug, reported rather than trusted. */
+static int summary_ok(const json_t *doc, const run_rec *serial) {
+  json_t *outs = json_object_get(doc, "outputs");
+  if (!json_is_string(json_object_get(doc, "method")) ||
+      !json_is_number(json_object_get(doc, "h")) ||
+      !json_is_number(json_object_get(doc, "t_end")) ||
+      !json_is_integer(json_object_get(doc, "workers")) ||
+      !number_or_null(json_object_get(doc, "wall_s")) || !json_is_array(outs))
+    return 0;
+  if (serial && json_array_size(outs) != (size_t)noutputs(serial))
+    return 0;
+  for (size_t i = 0; i < json_array_size(outs); i++) {
+    json_t *o = json_array_get(outs, i);
+    const char *name = json_string_value(json_object_get(o, "name"));
+    if (!name || !number_or_null(json_object_get(o, "final")) ||
+        !number_or_null(json_object_get(o, "exact_final")))
+      return 0;
+    if (serial && strcmp(name, output_name(serial, (int)i)) != 0)
+      return 0;
+  }
+  return 1;
+}
+
+/* 1: the two files hold the same bytes; 0: they differ; -1: one cannot be
+ * read. */
+static int same_bytes(const char *a, const char *b) {
+  FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
+  int same = fa && fb ? 1 : -1;
+  static char ba[65536], bb[65536];
+  while (same == 1) {
+    size_t na = fread(ba, 1, sizeof ba, fa), nb = fread(bb, 1, sizeof bb, fb);
+    if (na != nb || memcmp(ba, bb, na) != 0)
+      same = 0;
+    else if (na == 0)
+      break;
+  }
+  if (same >= 0 && (ferror(fa) || ferror(fb)))
+    same = -1;
+  if (fa)
+    fclose(fa);
+  if (fb)
+    fclose(fb);
+  return same;
+}
+
+/* Reads the summary of a run that succeeded and compares its CSV with
+ * serial's of the same precision. */
+static int take_result(compare_state *c, run_rec *r, const child_cmd *k) {
+  json_error_t jerr;
+  run_rec *serial = serial_of(c, r->prec);
+  r->doc = json_load_file(k->json, 0, &jerr);
+  if (!r->doc || !summary_ok(r->doc, serial == r ? NULL : serial)) {
+    fprintf(stderr, "decosim: error: the %s run (%s) wrote a summary compare cannot read%s%s\n",
+            r->lane->name, c->prec[r->prec], r->doc ? "" : ": ", r->doc ? "" : jerr.text);
+    print_command(k);
+    return CLI_FAILED;
+  }
+  relay_warnings(c, k->log);
+  if (serial == r) {
+    r->identical = 1;
+    return CLI_OK;
+  }
+  child_cmd sk;
+  if (!build_cmd(c, serial, &sk))
+    return CLI_FAILED;
+  int same = same_bytes(sk.csv, k->csv);
+  if (same < 0) {
+    fprintf(stderr, "decosim: error: cannot read the CSV of the %s run (%s) or of serial's: %s\n",
+            r->lane->name, c->prec[r->prec], strerror(errno ? errno : EIO));
+    return CLI_FAILED;
+  }
+  r->identical = same;
+  return CLI_OK;
+}
+
+static int run_one(compare_state *c, run_rec *r) {
+  child_cmd k;
+  if (!build_cmd(c, r, &k)) {
+    fprintf(stderr, "decosim: error: the temporary directory's path is too long: %s\n", c->dir);
+    return CLI_FAILED;
+  }
+  int code = 0, end = child_run(k.argv, k.log, &code);
+  static const char *const slots[] = {"not enough slots", NULL};
+  if (end == CHILD_EXITED && code != 0 && r->lane->mpi && !r->lane->oversubscribe &&
+      mentions(k.log, slots)) {
+    /* Open MPI counts cores, not the hardware threads that sysconf counts:
+     * on a machine with two threads a core it may still want the flag. */
+    r->lane->oversubscribe = 1;
+    unlink(k.log);
+    if (!build_cmd(c, r, &k))
+      return CLI_FAILED;
+    end = child_run(k.argv, k.log, &code);
+  }
+  if (end == CHILD_INTERRUPTED)
+    return CLI_INTERRUPT;
+  if (end != CHILD_EXITED || code != 0)
+    return run_failed(c, r, &k, end, code);
+  return take_result(c, r, &k);
+}
+
+/* Per precision, serial first, then every other backend. */
+static int run_all(compare_state *c) {
+  for (int q = 0; q < c->nprec; q++)
+    for (int i = 0; i < c->nlanes; i++) {
+      if (c->lanes[i].skip)
+        continue;
+      if (cli_signal_caught())
+        return CLI_INTERRUPT;
+      run_rec *r = &c->runs[c->nruns];
+      memset(r, 0, sizeof *r);
+      r->lane = &c->lanes[i];
+      r->prec = q;
+      int rc = run_one(c, r);
+      if (rc == CLI_CONTINUE)
+        continue; /* the backend refused it: skipped, with its reason */
+      c->nruns++;
+      if (rc != CLI_OK)
+        return rc;
+    }
+  return CLI_OK;
+}
+
+static int present(compare_state *c) {
+  FILE *out = deco_outfile_is_stdout(c->json_out) ? stderr : stdout;
+  if (!c->o->quiet)
+    print_tables(out, c);
+  deco_ctx_set_phase(c->ctx, DECO_PHASE_WRITING);
+  return cli_outputs_write_json(c->ctx, c->json_out, write_json_to, c);
+}
+
+/* ---- The command ---- */
+
+static void cleanup(compare_state *c) {
+  if (c->dir[0]) {
+    int err = child_tmpdir_remove(c->dir);
+    if (err)
+      fprintf(stderr, "decosim: warning: cannot remove the temporary directory %s: %s\n",
+              c->dir, strerror(err));
+  }
+  for (int i = 0; i < c->nruns; i++)
+    json_decref(c->runs[i].doc);
+  for (int i = 0; i < c->nrelayed; i++)
+    free(c->relayed[i]);
+  cli_outputs_free(&c->outs);
+  deco_system_free(c->sys);
+  cli_model_clear(&c->mf);
+  deco_ctx_free(c->ctx);
+}
+
+int cli_compare(int argc, char **argv) {
+  compare_opts o;
+  int rc = parse(argc, argv, &o);
+  if (rc != CLI_CONTINUE)
+    return rc;
+  /* Its runs start mpirun jobs of their own; inside one they would see this
+   * job's environment and take themselves for its ranks. */
+  if (cli_mpi_launched())
+    return cli_usage_error("compare starts mpirun itself: run it without mpirun");
+  compare_state c;
+  memset(&c, 0, sizeof c);
+  c.o = &o;
+  if (!(c.ctx = deco_ctx_alloc())) {
+    fputs("decosim: error: out of memory\n", stderr);
+    return CLI_FAILED;
+  }
+  deco_ctx_watch(c.ctx, cli_watch());
+  int (*const stages[])(compare_state *) = {plan_json, read_model, load,    settings,
+                                            assemble,  prepare,    run_all, present};
+  rc = CLI_OK;
+  for (size_t i = 0; rc == CLI_OK && i < sizeof stages / sizeof *stages; i++) {
+    rc = stages[i](&c);
+    if (rc == CLI_OK && cli_signal_caught())
+      rc = CLI_INTERRUPT;
+  }
+  cleanup(&c);
+  return rc;
+}
