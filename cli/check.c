@@ -24,6 +24,7 @@
 #include <string.h>
 
 #include "decosim/analysis.h"
+#include "decosim/partition.h"
 #include "decosim/integrate.h"
 
 #define MAX_METHODS 16
@@ -65,6 +66,13 @@ typedef struct check_state {
   cli_outputs outs;
   deco_outfile *json_out; /* --json, borrowed from outs */
   int running;            /* the analysis has started (exit codes) */
+  /* The subsystems (deco_partition) and the eigenvalues of each one's own
+   * diagonal block of A, without the coupling: NULL poles above the dense
+   * limit. */
+  int nsub;
+  char **sub_name;
+  size_t *sub_states;
+  deco_root **sub_poles;
 } check_state;
 
 
@@ -183,6 +191,58 @@ static int analyse_blocks(check_state *c) {
   return DECO_OK;
 }
 
+/* Each subsystem's own poles: the eigenvalues of its diagonal block of A
+ * (in the renumbered system when a block is split). */
+static int analyse_subsystems(check_state *c) {
+  deco_partition *part = deco_partition_build(c->ctx, c->sys, 1);
+  if (!part)
+    return deco_ctx_status(c->ctx);
+  deco_system *ps = deco_partition_system(c->ctx, part, c->sys);
+  int rc = ps ? DECO_OK : deco_ctx_status(c->ctx);
+  int nsub = deco_partition_nsub(part);
+  size_t ns = nsub > 0 ? (size_t)nsub : 1;
+  c->sub_name = deco_alloc(c->ctx, ns, sizeof *c->sub_name);
+  c->sub_states = deco_alloc(c->ctx, ns, sizeof *c->sub_states);
+  c->sub_poles = deco_alloc(c->ctx, ns, sizeof *c->sub_poles);
+  if (rc == DECO_OK && (!c->sub_name || !c->sub_states || !c->sub_poles))
+    rc = DECO_ENOMEM;
+  if (rc == DECO_OK)
+    c->nsub = nsub;
+  deco_csr A = ps ? deco_system_A(ps) : (deco_csr){0};
+  for (int i = 0; rc == DECO_OK && i < nsub; i++) {
+    const char *name = deco_partition_sub_name(part, i);
+    size_t len = strlen(name), first = deco_partition_sub_first(part, i);
+    size_t cnt = deco_partition_sub_count(part, i);
+    c->sub_name[i] = deco_alloc(c->ctx, len + 1, 1);
+    if (!c->sub_name[i]) {
+      rc = DECO_ENOMEM;
+      break;
+    }
+    memcpy(c->sub_name[i], name, len + 1);
+    c->sub_states[i] = cnt;
+    if (cnt == 0 || cnt > DECO_DENSE_MAX)
+      continue;
+    double *a = deco_alloc(c->ctx, cnt * cnt, sizeof *a);
+    c->sub_poles[i] = deco_alloc(c->ctx, cnt, sizeof **c->sub_poles);
+    if (!a || !c->sub_poles[i]) {
+      deco_free(a);
+      rc = DECO_ENOMEM;
+      break;
+    }
+    for (size_t r = 0; r < cnt; r++)
+      for (size_t k = A.rowptr[first + r]; k < A.rowptr[first + r + 1]; k++) {
+        size_t j = (size_t)A.col[k];
+        if (j >= first && j < first + cnt)
+          a[(j - first) * cnt + r] = A.val[k];
+      }
+    rc = deco_analysis_eig(c->ctx, (int)cnt, a, c->sub_poles[i]);
+    deco_free(a);
+  }
+  deco_system_free(ps);
+  deco_partition_free(part);
+  return rc;
+}
+
 static int analyse(check_state *c) {
   c->n = deco_system_nstates(c->sys);
   c->p = deco_system_noutputs(c->sys);
@@ -191,6 +251,8 @@ static int analyse(check_state *c) {
   int rc = analyse_poles(c);
   if (rc == DECO_OK)
     rc = analyse_blocks(c);
+  if (rc == DECO_OK)
+    rc = analyse_subsystems(c);
   if (rc == DECO_OK) {
     c->G = deco_alloc(c->ctx, pm, sizeof *c->G);
     c->note = deco_alloc(c->ctx, pm, sizeof *c->note);
@@ -506,6 +568,26 @@ static json_t *outputs_array(const check_state *c, int *ok) {
   return arr;
 }
 
+static json_t *subsystems_array(const check_state *c, int *ok) {
+  json_t *arr = json_array();
+  if (!arr)
+    *ok = 0;
+  for (int i = 0; arr && i < c->nsub; i++) {
+    json_t *o = json_object();
+    if (o) {
+      put(o, "index", json_integer(i + 1), ok);
+      put(o, "name", json_string(c->sub_name[i]), ok);
+      put(o, "states", json_integer((json_int_t)c->sub_states[i]), ok);
+      put(o, "poles",
+          c->sub_poles[i] ? roots_array(c->sub_poles[i], c->sub_states[i], NULL, NULL, ok)
+                          : json_null(),
+          ok);
+    }
+    append(arr, o, ok);
+  }
+  return arr;
+}
+
 static json_t *check_object(const check_state *c) {
   json_t *o = json_object();
   int ok = o != NULL;
@@ -527,6 +609,7 @@ static json_t *check_object(const check_state *c) {
       &ok);
   put(o, "stable", known ? json_boolean(c->stability == DECO_STABLE) : json_null(), &ok);
   put(o, "blocks", blocks_array(c, &ok), &ok);
+  put(o, "subsystems", subsystems_array(c, &ok), &ok);
   put(o, "stable_step", steps_object(c, &ok), &ok);
   put(o, "outputs", outputs_array(c, &ok), &ok);
   if (!ok) {
@@ -570,6 +653,13 @@ static void cleanup(check_state *c) {
     deco_free(c->blocks[k].p);
   }
   deco_free(c->blocks);
+  for (int i = 0; i < c->nsub; i++) {
+    deco_free(c->sub_name[i]);
+    deco_free(c->sub_poles[i]);
+  }
+  deco_free(c->sub_name);
+  deco_free(c->sub_states);
+  deco_free(c->sub_poles);
   deco_free(c->poles);
   deco_free(c->G);
   deco_free(c->note);

@@ -26,15 +26,13 @@
  * options, one MODEL), because compare shares only a few of run's: the
  * numbers are parsed as run parses them and passed on to each child as
  * written. */
+#include "compare.h"
 #include "child.h"
 #include "cli.h"
-#include "diag.h"
 #include "load.h"
 
 #include <errno.h>
 #include <jansson.h>
-#include <limits.h>
-#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -45,39 +43,13 @@
 #include "decosim/observe.h"
 #include "decosim/partition.h"
 
-#define MAX_BACKENDS 8
-#define MAX_RUNS (2 * MAX_BACKENDS)
 #define MAX_COUNT 9999 /* --threads and --ranks, as run's --threads */
 #define DEFAULT_THREADS 2
 #define DEFAULT_RANKS 3
-#define MAX_ARGS 40
-#define MAX_RELAYED 64
-#define TAIL_LINES 20
-#define TAIL_BYTES 4096
-#define SCAN_BYTES 65536 /* of a child's output, searched for mpirun's refusals */
-#define NUM_MAX 32
 
 /* ---- Options ---- */
 
-enum opt_id {
-  OPT_METHOD,
-  OPT_STEP,
-  OPT_T_END,
-  OPT_DT_OUT,
-  OPT_PRECISION,
-  OPT_THREADS,
-  OPT_RANKS,
-  OPT_HYBRID_RANKS,
-  OPT_HYBRID_THREADS,
-  OPT_JSON,
-  NVALUED, /* the options above take a value */
-  OPT_QUIET = NVALUED,
-  OPT_HELP,
-  OPT_VERSION,
-  NOPTS
-};
-
-static const char *const opt_names[NOPTS] = {
+const char *const compare_opt_names[NOPTS] = {
     "--method",  "--step",         "--t-end",          "--dt-out", "--precision",
     "--threads", "--ranks",        "--hybrid-ranks",   "--hybrid-threads",
     "--json",    "--quiet",        "--help",           "--version"};
@@ -87,14 +59,6 @@ static const char *const run_only[] = {
     "--rtol",  "--atol", "--target",   "--reference", "--fixed-step", "--output",
     "-o",      "--coupling", "--coupling-step", "--plot", "--live", "--live-hold",
     "--realtime", "--overrun", "--workers", "--csv-exact", "--set", "--progress"};
-
-typedef struct compare_opts {
-  const char *model;         /* MODEL, borrowed from argv */
-  const char *text[NVALUED]; /* each valued option's argument as given, or NULL */
-  double number[NVALUED];    /* --step, --t-end, --dt-out */
-  int count[NVALUED];        /* --threads ... --hybrid-threads; 0: not given */
-  int quiet;
-} compare_opts;
 
 void cli_print_compare_help(FILE *out) {
   fputs("Usage: decosim compare MODEL [options]\n"
@@ -174,7 +138,7 @@ static int parse_count(const char *name, const char *val, int least, int *out) {
 }
 
 static int parse_value(compare_opts *o, int k, const char *val) {
-  const char *name = opt_names[k];
+  const char *name = compare_opt_names[k];
   o->text[k] = val;
   switch (k) {
   case OPT_STEP:
@@ -220,7 +184,7 @@ static int one_option(int argc, char **argv, int *i, compare_opts *o, unsigned c
   size_t n = eq ? (size_t)(eq - arg) : strlen(arg);
   int k = -1;
   for (int j = 0; j < NOPTS; j++)
-    if (strlen(opt_names[j]) == n && strncmp(opt_names[j], arg, n) == 0)
+    if (strlen(compare_opt_names[j]) == n && strncmp(compare_opt_names[j], arg, n) == 0)
       k = j;
   if (k < 0 && strcmp(arg, "-h") == 0)
     k = OPT_HELP;
@@ -228,7 +192,7 @@ static int one_option(int argc, char **argv, int *i, compare_opts *o, unsigned c
     return refuse_run_option(arg, n);
   if (k >= NVALUED) {
     if (eq)
-      return cli_usage_error("%s takes no value", opt_names[k]);
+      return cli_usage_error("%s takes no value", compare_opt_names[k]);
     if (k == OPT_QUIET) {
       o->quiet = 1;
       return CLI_CONTINUE;
@@ -240,11 +204,11 @@ static int one_option(int argc, char **argv, int *i, compare_opts *o, unsigned c
     return CLI_OK;
   }
   if (seen[k]++)
-    return cli_usage_error("%s is given twice: it takes one value", opt_names[k]);
+    return cli_usage_error("%s is given twice: it takes one value", compare_opt_names[k]);
   const char *val = eq ? eq + 1 : NULL;
   if (!val) {
     if (*i + 1 >= argc)
-      return cli_usage_error("%s needs a value", opt_names[k]);
+      return cli_usage_error("%s needs a value", compare_opt_names[k]);
     val = argv[++*i];
   }
   return parse_value(o, k, val);
@@ -275,65 +239,18 @@ static int parse(int argc, char **argv, compare_opts *o) {
 
 /* ---- The backends ---- */
 
-/* How compare runs a backend: the options that set its ranks (under mpirun)
- * and its threads.  A backend of the registry that is not listed runs as
+/* How each backend runs (the options that set its ranks under mpirun and
+ * its threads).  A backend of the registry that is not listed runs as
  * serial does, or under mpirun with the default ranks when it is an MPI one
  * (cli_mpi_backend). */
-typedef struct recipe {
-  const char *name;
-  int ranks_opt;   /* enum opt_id, or -1 */
-  int threads_opt; /* enum opt_id, or -1: no --threads */
-} recipe;
-
-static const recipe recipes[] = {
+static const compare_recipe recipes[] = {
     {"serial", -1, -1},
     {"openmp", -1, OPT_THREADS},
     {"mpi", OPT_RANKS, -1},
     {"hybrid", OPT_HYBRID_RANKS, OPT_HYBRID_THREADS},
 };
 
-/* One backend as it will run. */
-typedef struct lane {
-  const char *name; /* from the registry */
-  const recipe *r;  /* NULL: none listed */
-  int mpi;          /* through mpirun */
-  int ranks;        /* mpirun -np (mpi) */
-  int threads;      /* --threads, 0: not passed */
-  int oversubscribe;
-  const char *skip; /* why it does not run, or NULL */
-  char refusal[256]; /* the error of a run it refused, which skip then names */
-} lane;
-
-/* One run: a backend in a precision. */
-typedef struct run_rec {
-  lane *lane;
-  int prec;    /* index into compare_state.prec */
-  json_t *doc; /* its JSON summary */
-  int identical;
-} run_rec;
-
-typedef struct compare_state {
-  const compare_opts *o;
-  deco_ctx *ctx;
-  cli_model mf;
-  deco_system *sys;
-  int nsub; /* subsystems of the system a run uses */
-  int nprec;
-  const char *prec[2]; /* "double", "single", in run order */
-  lane lanes[MAX_BACKENDS];
-  int nlanes;
-  run_rec runs[MAX_RUNS];
-  int nruns;
-  char exe[PATH_MAX];
-  char mpirun[PATH_MAX];
-  char dir[PATH_MAX]; /* the private directory, "" until made */
-  char *relayed[MAX_RELAYED]; /* the children's warnings printed so far */
-  int nrelayed;
-  cli_outputs outs;
-  deco_outfile *json_out; /* --json, borrowed from outs */
-} compare_state;
-
-static const recipe *recipe_of(const char *name) {
+static const compare_recipe *recipe_of(const char *name) {
   for (size_t i = 0; i < sizeof recipes / sizeof *recipes; i++)
     if (strcmp(recipes[i].name, name) == 0)
       return &recipes[i];
@@ -343,7 +260,7 @@ static const recipe *recipe_of(const char *name) {
 /* The counts of l from the options, the defaults lowered to the model's
  * subsystems (threads first, then ranks); a count given that cannot fit is a
  * usage error naming it. */
-static int fit_lane(compare_state *c, lane *l) {
+static int fit_lane(compare_state *c, compare_lane *l) {
   const compare_opts *o = c->o;
   int ro = l->r ? l->r->ranks_opt : -1, to = l->r ? l->r->threads_opt : -1;
   int ranks_given = ro >= 0 && o->count[ro] > 0, threads_given = to >= 0 && o->count[to] > 0;
@@ -360,20 +277,20 @@ static int fit_lane(compare_state *c, lane *l) {
     return CLI_OK;
   }
   int computing = l->mpi ? l->ranks - 1 : 1;
-  if (lane_workers(l) > c->nsub && to >= 0 && !threads_given)
+  if (compare_lane_workers(l) > c->nsub && to >= 0 && !threads_given)
     l->threads = c->nsub / computing > 1 ? c->nsub / computing : 1;
-  if (lane_workers(l) > c->nsub && l->mpi && !ranks_given)
+  if (compare_lane_workers(l) > c->nsub && l->mpi && !ranks_given)
     l->ranks = c->nsub / (l->threads > 0 ? l->threads : 1) + 1;
-  if (lane_workers(l) <= c->nsub)
+  if (compare_lane_workers(l) <= c->nsub)
     return CLI_OK;
   char what[64];
-  describe_workers(l, what, sizeof what);
+  compare_describe_workers(l, what, sizeof what);
   const char *given = ranks_given && threads_given ? "fewer ranks or threads"
                       : ranks_given               ? "fewer ranks"
                                                   : "fewer threads";
   char workers[96];
   if (l->mpi)
-    snprintf(workers, sizeof workers, "%d workers (%s)", lane_workers(l), what);
+    snprintf(workers, sizeof workers, "%d workers (%s)", compare_lane_workers(l), what);
   else
     snprintf(workers, sizeof workers, "%s", what);
   return cli_usage_error("%s would run %s but %s has only %d subsystem%s: give %s (at most one "
@@ -389,8 +306,8 @@ static int plan_lanes(compare_state *c) {
   long cores = sysconf(_SC_NPROCESSORS_ONLN);
   if (cores < 1)
     cores = 1;
-  for (int i = 0; i < n && c->nlanes < MAX_BACKENDS; i++) {
-    lane *l = &c->lanes[c->nlanes++];
+  for (int i = 0; i < n && c->nlanes < COMPARE_MAX_BACKENDS; i++) {
+    compare_lane *l = &c->lanes[c->nlanes++];
     memset(l, 0, sizeof *l);
     l->name = deco_backend_type_name(types[i]);
     l->r = recipe_of(l->name);
@@ -533,345 +450,12 @@ static int prepare(compare_state *c) {
   return CLI_OK;
 }
 
-/* ---- One run ---- */
-
-typedef struct child_cmd {
-  char *argv[MAX_ARGS];
-  int argc;
-  char np[16], threads[16];
-  char csv[PATH_MAX], json[PATH_MAX], log[PATH_MAX];
-} child_cmd;
-
-static void add(child_cmd *k, const char *arg) {
-  if (k->argc < MAX_ARGS - 1)
-    k->argv[k->argc++] = (char *)arg;
-  k->argv[k->argc] = NULL;
-}
-
-static int file_in_dir(const compare_state *c, char *buf, const run_rec *r, const char *ext) {
-  int n = snprintf(buf, PATH_MAX, "%s/%s-%s.%s", c->dir, r->lane->name, c->prec[r->prec], ext);
-  return n > 0 && n < PATH_MAX;
-}
-
-/* `[mpirun [--oversubscribe] -np P] decosim run --backend B --precision P
- * [the settings given] [--threads T] -o CSV --json JSON --quiet -- MODEL`:
- * the model last, after "--", whatever its name. */
-static int build_cmd(const compare_state *c, const run_rec *r, child_cmd *k) {
-  const lane *l = r->lane;
-  memset(k, 0, sizeof *k);
-  if (!file_in_dir(c, k->csv, r, "csv") || !file_in_dir(c, k->json, r, "json") ||
-      !file_in_dir(c, k->log, r, "log"))
-    return 0;
-  if (l->mpi) {
-    add(k, c->mpirun);
-    if (l->oversubscribe)
-      add(k, "--oversubscribe");
-    snprintf(k->np, sizeof k->np, "%d", l->ranks);
-    add(k, "-np");
-    add(k, k->np);
-  }
-  add(k, c->exe);
-  add(k, "run");
-  add(k, "--backend");
-  add(k, l->name);
-  add(k, "--precision");
-  add(k, c->prec[r->prec]);
-  static const int passed[] = {OPT_METHOD, OPT_STEP, OPT_T_END, OPT_DT_OUT};
-  for (size_t i = 0; i < sizeof passed / sizeof *passed; i++)
-    if (c->o->text[passed[i]]) {
-      add(k, opt_names[passed[i]]);
-      add(k, c->o->text[passed[i]]);
-    }
-  if (l->threads > 0) {
-    snprintf(k->threads, sizeof k->threads, "%d", l->threads);
-    add(k, "--threads");
-    add(k, k->threads);
-  }
-  add(k, "-o");
-  add(k, k->csv);
-  add(k, "--json");
-  add(k, k->json);
-  add(k, "--quiet");
-  add(k, "--");
-  add(k, c->o->model);
-  return 1;
-}
-
-/* Whether the first SCAN_BYTES of the file at path contain any of needles
- * (NULL-terminated). */
-static int mentions(const char *path, const char *const *needles) {
-  FILE *f = fopen(path, "rb");
-  if (!f)
-    return 0;
-  char *buf = malloc(SCAN_BYTES + 1);
-  size_t n = buf ? fread(buf, 1, SCAN_BYTES, f) : 0;
-  fclose(f);
-  if (!buf)
-    return 0;
-  buf[n] = '\0';
-  int hit = 0;
-  for (int i = 0; needles[i] && !hit; i++)
-    hit = strstr(buf, needles[i]) != NULL;
-  free(buf);
-  return hit;
-}
-
-static void print_command(const child_cmd *k) {
-  fputs("decosim: the command was:", stderr);
-  for (int i = 0; i < k->argc; i++)
-    fprintf(stderr, " %s", k->argv[i]);
-  fputc('\n', stderr);
-}
-
-static void print_tail(const child_cmd *k) {
-  char tail[TAIL_BYTES];
-  child_tail(k->log, TAIL_LINES, tail, sizeof tail);
-  if (!tail[0]) {
-    fputs("  (it printed nothing)\n", stderr);
-    return;
-  }
-  for (char *line = tail; line;) {
-    char *nl = strchr(line, '\n');
-    if (nl)
-      *nl = '\0';
-    fprintf(stderr, "  %s\n", line);
-    line = nl ? nl + 1 : NULL;
-  }
-}
-
-/* The message of the first error line of a run's output ("decosim: error:
- * MSG", or a usage error "decosim: MSG"), else its first line. */
-static void first_error(const char *log, char *buf, size_t size) {
-  FILE *f = fopen(log, "r");
-  char line[1024];
-  buf[0] = '\0';
-  while (f && fgets(line, sizeof line, f)) {
-    line[strcspn(line, "\n")] = '\0';
-    const char *msg = strncmp(line, "decosim: error: ", 16) == 0 ? line + 16
-                      : strncmp(line, "decosim: ", 9) == 0    ? line + 9
-                                                              : NULL;
-    if (msg || !buf[0])
-      snprintf(buf, size, "%s", msg ? msg : line);
-    if (msg)
-      break;
-  }
-  if (f)
-    fclose(f);
-  if (!buf[0])
-    snprintf(buf, size, "it refused the run (exit status 2) and said nothing");
-}
-
-/* A run that ended otherwise than with status 0.  Returns CLI_CONTINUE when
- * the backend is to be skipped. */
-static int run_failed(const compare_state *c, run_rec *r, const child_cmd *k, int end,
-                      int code) {
-  const char *b = r->lane->name, *p = c->prec[r->prec];
-  static const char *const root[] = {"OMPI_ALLOW_RUN_AS_ROOT", "allow-run-as-root", NULL};
-  if (r->lane->mpi && end == CHILD_EXITED && mentions(k->log, root)) {
-    fprintf(stderr,
-            "decosim: error: mpirun refuses to run as root (the %s run, %s); to allow it:\n"
-            "  export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1\n"
-            "and run compare again\n",
-            b, p);
-    return CLI_USAGE;
-  }
-  if (end == CHILD_NOT_STARTED) {
-    fprintf(stderr, "decosim: error: cannot start the %s run (%s): %s\n", b, p,
-            strerror(code));
-    print_command(k);
-    return CLI_FAILED;
-  }
-  /* Status 2 after serial took the same input: what this backend cannot
-   * run (an implicit method on mpi), a fact about it rather than a failure;
-   * from serial, bad input the checks here missed. */
-  if (end == CHILD_EXITED && code == CLI_USAGE && r->lane != &c->lanes[0]) {
-    first_error(k->log, r->lane->refusal, sizeof r->lane->refusal);
-    r->lane->skip = r->lane->refusal;
-    return CLI_CONTINUE;
-  }
-  if (end == CHILD_SIGNALLED)
-    fprintf(stderr, "decosim: error: the %s run (%s) was ended by signal %d (%s); its last "
-                    "output:\n",
-            b, p, code, strsignal(code));
-  else if (code == CLI_USAGE)
-    fprintf(stderr, "decosim: error: the serial run (%s) refused its input (exit status 2):\n",
-            p);
-  else
-    fprintf(stderr, "decosim: error: the %s run (%s) failed (exit status %d); its last output:\n",
-            b, p, code);
-  print_tail(k);
-  print_command(k);
-  return end == CHILD_EXITED && code == CLI_USAGE ? CLI_USAGE : CLI_FAILED;
-}
-
-/* Whether the message of a warning line was printed already: by this
- * process (the model's own warnings, which every run repeats) or relayed
- * from an earlier run. */
-static int said_before(const compare_state *c, const char *msg) {
-  for (int i = 0; i < deco_ctx_nwarnings(c->ctx); i++)
-    if (strcmp(deco_ctx_warning_message(c->ctx, i), msg) == 0)
-      return 1;
-  for (int i = 0; i < c->nrelayed; i++)
-    if (strcmp(c->relayed[i], msg) == 0)
-      return 1;
-  return 0;
-}
-
-/* The warnings of a run that succeeded (one line each: "decosim: warning:
- * ..." or "FILE:LINE:COL: warning: ..."), each message once: a backend's own
- * (fewer threads than asked) says why its workers differ. */
-static void relay_warnings(compare_state *c, const char *log) {
-  FILE *f = fopen(log, "r");
-  if (!f)
-    return;
-  char line[1024];
-  while (fgets(line, sizeof line, f)) {
-    line[strcspn(line, "\n")] = '\0';
-    const char *w = line[0] != ' ' ? strstr(line, ": warning: ") : NULL;
-    if (!w)
-      continue;
-    const char *msg = w + strlen(": warning: ");
-    if (said_before(c, msg))
-      continue;
-    fprintf(stderr, "%s\n", line);
-    if (c->nrelayed < MAX_RELAYED) {
-      char *copy = malloc(strlen(msg) + 1);
-      if (copy)
-        c->relayed[c->nrelayed++] = strcpy(copy, msg);
-    }
-  }
-  fclose(f);
-}
-
-/* The fields compare reads, each of its type: the summary of a run of this
- * same binary, so a mismatch is a bug, reported rather than trusted. */
-static int summary_ok(const json_t *doc, const run_rec *serial) {
-  json_t *outs = json_object_get(doc, "outputs");
-  if (!json_is_string(json_object_get(doc, "method")) ||
-      !json_is_number(json_object_get(doc, "h")) ||
-      !json_is_number(json_object_get(doc, "t_end")) ||
-      !json_is_integer(json_object_get(doc, "workers")) ||
-      !number_or_null(json_object_get(doc, "wall_s")) || !json_is_array(outs))
-    return 0;
-  if (serial && json_array_size(outs) != (size_t)noutputs(serial))
-    return 0;
-  for (size_t i = 0; i < json_array_size(outs); i++) {
-    json_t *o = json_array_get(outs, i);
-    const char *name = json_string_value(json_object_get(o, "name"));
-    if (!name || !number_or_null(json_object_get(o, "final")) ||
-        !number_or_null(json_object_get(o, "exact_final")))
-      return 0;
-    if (serial && strcmp(name, output_name(serial, (int)i)) != 0)
-      return 0;
-  }
-  return 1;
-}
-
-/* 1: the two files hold the same bytes; 0: they differ; -1: one cannot be
- * read. */
-static int same_bytes(const char *a, const char *b) {
-  FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
-  int same = fa && fb ? 1 : -1;
-  static char ba[65536], bb[65536];
-  while (same == 1) {
-    size_t na = fread(ba, 1, sizeof ba, fa), nb = fread(bb, 1, sizeof bb, fb);
-    if (na != nb || memcmp(ba, bb, na) != 0)
-      same = 0;
-    else if (na == 0)
-      break;
-  }
-  if (same >= 0 && (ferror(fa) || ferror(fb)))
-    same = -1;
-  if (fa)
-    fclose(fa);
-  if (fb)
-    fclose(fb);
-  return same;
-}
-
-/* Reads the summary of a run that succeeded and compares its CSV with
- * serial's of the same precision. */
-static int take_result(compare_state *c, run_rec *r, const child_cmd *k) {
-  json_error_t jerr;
-  run_rec *serial = serial_of(c, r->prec);
-  r->doc = json_load_file(k->json, 0, &jerr);
-  if (!r->doc || !summary_ok(r->doc, serial == r ? NULL : serial)) {
-    fprintf(stderr, "decosim: error: the %s run (%s) wrote a summary compare cannot read%s%s\n",
-            r->lane->name, c->prec[r->prec], r->doc ? "" : ": ", r->doc ? "" : jerr.text);
-    print_command(k);
-    return CLI_FAILED;
-  }
-  relay_warnings(c, k->log);
-  if (serial == r) {
-    r->identical = 1;
-    return CLI_OK;
-  }
-  child_cmd sk;
-  if (!build_cmd(c, serial, &sk))
-    return CLI_FAILED;
-  int same = same_bytes(sk.csv, k->csv);
-  if (same < 0) {
-    fprintf(stderr, "decosim: error: cannot read the CSV of the %s run (%s) or of serial's: %s\n",
-            r->lane->name, c->prec[r->prec], strerror(errno ? errno : EIO));
-    return CLI_FAILED;
-  }
-  r->identical = same;
-  return CLI_OK;
-}
-
-static int run_one(compare_state *c, run_rec *r) {
-  child_cmd k;
-  if (!build_cmd(c, r, &k)) {
-    fprintf(stderr, "decosim: error: the temporary directory's path is too long: %s\n", c->dir);
-    return CLI_FAILED;
-  }
-  int code = 0, end = child_run(k.argv, k.log, &code);
-  static const char *const slots[] = {"not enough slots", NULL};
-  if (end == CHILD_EXITED && code != 0 && r->lane->mpi && !r->lane->oversubscribe &&
-      mentions(k.log, slots)) {
-    /* Open MPI counts cores, not the hardware threads that sysconf counts:
-     * on a machine with two threads a core it may still want the flag. */
-    r->lane->oversubscribe = 1;
-    unlink(k.log);
-    if (!build_cmd(c, r, &k))
-      return CLI_FAILED;
-    end = child_run(k.argv, k.log, &code);
-  }
-  if (end == CHILD_INTERRUPTED)
-    return CLI_INTERRUPT;
-  if (end != CHILD_EXITED || code != 0)
-    return run_failed(c, r, &k, end, code);
-  return take_result(c, r, &k);
-}
-
-/* Per precision, serial first, then every other backend. */
-static int run_all(compare_state *c) {
-  for (int q = 0; q < c->nprec; q++)
-    for (int i = 0; i < c->nlanes; i++) {
-      if (c->lanes[i].skip)
-        continue;
-      if (cli_signal_caught())
-        return CLI_INTERRUPT;
-      run_rec *r = &c->runs[c->nruns];
-      memset(r, 0, sizeof *r);
-      r->lane = &c->lanes[i];
-      r->prec = q;
-      int rc = run_one(c, r);
-      if (rc == CLI_CONTINUE)
-        continue; /* the backend refused it: skipped, with its reason */
-      c->nruns++;
-      if (rc != CLI_OK)
-        return rc;
-    }
-  return CLI_OK;
-}
-
 static int present(compare_state *c) {
   FILE *out = deco_outfile_is_stdout(c->json_out) ? stderr : stdout;
   if (!c->o->quiet)
-    print_tables(out, c);
+    compare_print_tables(out, c);
   deco_ctx_set_phase(c->ctx, DECO_PHASE_WRITING);
-  return cli_outputs_write_json(c->ctx, c->json_out, write_json_to, c);
+  return cli_outputs_write_json(c->ctx, c->json_out, compare_write_json, c);
 }
 
 /* ---- The command ---- */
@@ -911,7 +495,7 @@ int cli_compare(int argc, char **argv) {
   }
   deco_ctx_watch(c.ctx, cli_watch());
   int (*const stages[])(compare_state *) = {plan_json, read_model, load,    settings,
-                                            assemble,  prepare,    run_all, present};
+                                            assemble,  prepare,    compare_run_all, present};
   rc = CLI_OK;
   for (size_t i = 0; rc == CLI_OK && i < sizeof stages / sizeof *stages; i++) {
     rc = stages[i](&c);

@@ -66,7 +66,8 @@ simulate t_end = 5000, h = 1, dt_out = 1, method = euler, reference = none
 """
 
 CHECK_FIELDS = ["poles", "poles_complete", "poles_method", "poles_accurate",
-                "poles_accurate_note", "stability", "stable", "blocks", "stable_step", "outputs"]
+                "poles_accurate_note", "stability", "stable", "blocks", "subsystems", "stable_step",
+                "outputs"]
 OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info"]
 STEP_FIELDS = ["steady_state", "rise_time", "settling_time", "overshoot_pct", "peak",
                "peak_time"]
@@ -116,6 +117,14 @@ def check_json(r, aircraft, ref):
     nz = [len(b["zeros"]) for b in doc["blocks"]]
     check("block zero counts 3, 1, 2, 3", nz == [3, 1, 2, 3], str(nz))
     check("every block has D's four poles", all(len(b["poles"]) == 4 for b in doc["blocks"]))
+    subs = doc["subsystems"]
+    check("four subsystems, one per block, 1-based",
+          [(x["index"], x["name"], x["states"]) for x in subs] ==
+          [(1, "A11", 4), (2, "A12", 4), (3, "A21", 4), (4, "A22", 4)], str(subs))
+    for x in subs:
+        own = [complex(p["re"], p["im"]) for p in x["poles"]]
+        check("subsystem %s's poles are D's four" % x["name"], len(own) == 4 and
+              all(any(abs(q - p) <= 1e-9 * abs(p) for q in own) for p in ref["pole"]), str(own))
     steps = doc["stable_step"]
     check("stable_step lists every method in order", list(steps) == METHODS, str(list(steps)))
     for m in ["euler", "heun", "rk4", "ab2", "ab3", "dopri5"]:
