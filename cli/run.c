@@ -154,6 +154,23 @@ static int target_refused(const char *why) {
   return cli_usage_error("--target: %s", why);
 }
 
+/* The flags of the method of that name (0 for auto or an unknown name):
+ * methods are told apart by what they are, not by their names. */
+static unsigned method_flags(const char *name) {
+  const deco_stepper_type *t = deco_stepper_type_lookup(name);
+  return t ? deco_stepper_type_flags(t) : 0u;
+}
+
+static int is_series(const char *name) { return (method_flags(name) & DECO_STEPPER_SERIES) != 0; }
+/* taylor: the series without a segment. */
+static int is_taylor(const char *name) {
+  unsigned f = method_flags(name);
+  return (f & DECO_STEPPER_SERIES) && !(f & DECO_STEPPER_SEGMENT);
+}
+static int needs_segment(const char *name) {
+  return (method_flags(name) & DECO_STEPPER_SEGMENT) != 0;
+}
+
 /* A model above the dense limit has no exact reference to search against:
  * method auto (or taylor) takes the taylor plan from the extreme poles
  * (deco_plan_taylor), and the run's estimate says whether it met the
@@ -164,8 +181,7 @@ static int choose_large(run_state *r) {
     return target_refused("above the dense limit a target is checked against the estimate: "
                           "use reference = estimate or the default");
   r->large = 1;
-  if (!r->auto_method && strcmp(s->method, "taylor") != 0 &&
-      strcmp(s->method, "chebyshev") != 0) {
+  if (!r->auto_method && !is_series(s->method)) {
     /* A named fixed-step method: the pilot run with step halving. */
     double h = 0.0, e = 0.0;
     int free_steps = 0;
@@ -187,20 +203,20 @@ static int choose_large(run_state *r) {
   }
   double h = 0.0, rtol = 0.0;
   const char *method = "taylor";
-  if (strcmp(s->method, "taylor") != 0) {
+  if (!is_taylor(s->method)) {
     /* auto or chebyshev: chebyshev when the extreme poles say the spectrum
      * is oscillatory (beta h products a step against taylor's e rho h). */
     int cheb = 0;
     if (deco_plan_chebyshev(r->ctx, r->sys, r->m.env, s->t_end, s->target, &h, &rtol,
                             &s->spectrum_center, &s->spectrum_halfwidth, &cheb) != DECO_OK)
       return report(r, 0, 1);
-    if (cheb || strcmp(s->method, "chebyshev") == 0) method = "chebyshev";
+    if (cheb || needs_segment(s->method)) method = "chebyshev";
   }
-  if (strcmp(method, "taylor") == 0 &&
+  if (is_taylor(method) &&
       deco_plan_taylor(r->ctx, r->sys, s->t_end, s->target, &h, &rtol, &r->rho,
                        &r->rho_bound) != DECO_OK)
     return report(r, 0, 1);
-  r->cheb = strcmp(method, "chebyshev") == 0;
+  r->cheb = needs_segment(method);
   deco_study_entry *e = &r->choice;
   memset(e, 0, sizeof *e);
   snprintf(e->method, sizeof e->method, "%s", method);
@@ -218,7 +234,7 @@ static int choose_step(run_state *r) {
   deco_settings *s = &r->m.settings;
   if (!((s->given >> DECO_KEY_TARGET) & 1u)) return CLI_OK;
   r->has_target = 1;
-  if (strcmp(s->method, "exact") == 0)
+  if (method_flags(s->method) & DECO_STEPPER_EXACT)
     return target_refused("method exact is the exact solution itself: it has no step to choose");
   r->auto_method = strcmp(s->method, "auto") == 0;
   size_t dim = deco_system_nstates(r->sys) + (size_t)deco_env_exo_dim(r->m.env);
@@ -230,7 +246,7 @@ static int choose_step(run_state *r) {
   if (!st) return report(r, 0, 0);
   deco_study_set_precision(st, strcmp(s->precision, "single") == 0 ? DECO_PRECISION_SINGLE
                                                                     : DECO_PRECISION_DOUBLE);
-  int series = strcmp(s->method, "taylor") == 0 || strcmp(s->method, "chebyshev") == 0;
+  int series = is_series(s->method);
   int rc = r->auto_method ? deco_study_choose(r->ctx, st, s->target, &r->choice)
            : series ? deco_study_series(r->ctx, st, s->method, s->target, &r->choice)
                     : deco_study_method(r->ctx, st, s->method, s->target, DECO_STUDY_TO_TARGET,
@@ -303,7 +319,7 @@ static void print_target(FILE *out, const run_state *r) {
   else if (isfinite(e->rtol_for_target))
     fprintf(out, "chosen     %s%s, h = %g (%s), rtol %g, from %d search runs\n", e->method, why,
             s->h,
-            strcmp(e->method, "chebyshev") == 0 ? "100 / the spectrum's imaginary half-width"
+            needs_segment(e->method) ? "100 / the spectrum's imaginary half-width"
                                                 : "8 / spectral radius",
             s->rtol, e->nruns);
   else if (s->free_steps)

@@ -111,8 +111,12 @@ enum deco_stepper_flags {
   DECO_STEPPER_MULTISTEP = 1u << 2, /* keeps a history; restarts with rk4 */
   DECO_STEPPER_ADAPTIVE = 1u << 3,  /* embedded error estimate and dense output */
   DECO_STEPPER_EXACT = 1u << 4,     /* e^{M h} of model plus exosystems */
-  DECO_STEPPER_FREE = 1u << 5       /* steps not cut by the output grid: samples
+  DECO_STEPPER_FREE = 1u << 5,      /* steps not cut by the output grid: samples
                                      * between step ends from its dense output */
+  DECO_STEPPER_SERIES = 1u << 6,    /* a matrix-free series (taylor, chebyshev): its
+                                     * tolerance, not its step, sets its error */
+  DECO_STEPPER_SEGMENT = 1u << 7    /* needs the spectrum's enclosing segment
+                                     * (deco_drive_opts.spectrum_*): chebyshev */
 };
 
 /* Lookup by name ("euler", "backward-euler", "trapezoid", "heun", "rk4",

@@ -508,7 +508,7 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   if ((rc = open_sinks(ctx, sys, nt, sinks, nsinks, &opened))) goto fail;
 
   deco_ctx_set_phase(ctx, DECO_PHASE_ANALYSIS);
-  if (strcmp(s->method, "chebyshev") == 0 && !(local.spectrum_halfwidth > 0.0)) {
+  if ((deco_stepper_type_flags(type) & DECO_STEPPER_SEGMENT) && !(local.spectrum_halfwidth > 0.0)) {
     double spread = 0.0;
     if ((rc = deco_analysis_enclosure(ctx, sys, env, &local.spectrum_center,
                                       &local.spectrum_halfwidth, &spread)))

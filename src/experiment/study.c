@@ -482,8 +482,10 @@ int deco_study_series(deco_ctx *ctx, deco_study *st, const char *method, double 
   e->rtol_for_target = NAN;
   if (!(target > 0.0) || !isfinite(target))
     return DECO_RAISE(ctx, DECO_EINVAL, "the target must be a positive number (got %g)", target);
-  int cheb = strcmp(method, "chebyshev") == 0;
-  if (!cheb && strcmp(method, "taylor") != 0)
+  const deco_stepper_type *t = deco_stepper_type_lookup(method);
+  unsigned fl = t ? deco_stepper_type_flags(t) : 0u;
+  int cheb = (fl & DECO_STEPPER_SEGMENT) != 0;
+  if (!(fl & DECO_STEPPER_SERIES))
     return DECO_RAISE(ctx, DECO_EINVAL, "deco_study_series: %s is not a series method", method);
   snprintf(e->method, sizeof e->method, "%s", method);
   e->precision = st->precision;
@@ -544,9 +546,11 @@ int deco_study_choose(deco_ctx *ctx, deco_study *st, double target, deco_study_e
   }
   /* The series methods too: their cost is their products, like the others'
    * evaluations. */
-  static const char *const series[] = {"taylor", "chebyshev"};
-  for (int i = 0; i < 2; i++) {
-    int rc = deco_study_series(ctx, st, series[i], target, &cur);
+  int ntypes = 0;
+  const deco_stepper_type *const *all = deco_stepper_types(&ntypes);
+  for (int i = 0; i < ntypes; i++) {
+    if (!(deco_stepper_type_flags(all[i]) & DECO_STEPPER_SERIES)) continue;
+    int rc = deco_study_series(ctx, st, deco_stepper_type_name(all[i]), target, &cur);
     if (rc != DECO_OK) return rc;
     runs += cur.nruns;
     if (cur.found && (!e->found || cur.rhs_evals_at_step < e->rhs_evals_at_step)) *e = cur;

@@ -305,5 +305,5 @@ static void cheb_dense_outputs(const void *p, double theta, double *cx) {
 }
 
 const deco_stepper_type deco_stepper_chebyshev = {
-    "chebyshev", 0, DECO_STEPPER_FREE, NULL, 0.0, cheb_alloc, cheb_free, cheb_reset, cheb_step,
+    "chebyshev", 0, DECO_STEPPER_FREE | DECO_STEPPER_SERIES | DECO_STEPPER_SEGMENT, NULL, 0.0, cheb_alloc, cheb_free, cheb_reset, cheb_step,
     NULL, NULL, cheb_dense, cheb_dense_outputs, NULL};

@@ -215,5 +215,5 @@ static void taylor_dense_outputs(const void *p, double theta, double *cx) {
 }
 
 const deco_stepper_type deco_stepper_taylor = {
-    "taylor", 0, DECO_STEPPER_FREE, NULL, 0.0, taylor_alloc, taylor_free, taylor_reset,
+    "taylor", 0, DECO_STEPPER_FREE | DECO_STEPPER_SERIES, NULL, 0.0, taylor_alloc, taylor_free, taylor_reset,
     taylor_step, NULL, NULL, taylor_dense, taylor_dense_outputs, NULL};
