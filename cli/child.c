@@ -173,8 +173,8 @@ static int spawn_attrs(posix_spawnattr_t *at) {
 static int spawn_files(posix_spawn_file_actions_t *fa, const char *log) {
   int err = posix_spawn_file_actions_addopen(fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
   if (!err)
-    err = posix_spawn_file_actions_addopen(fa, STDOUT_FILENO, log,
-                                           O_WRONLY | O_CREAT | O_APPEND, 0600);
+    err = posix_spawn_file_actions_addopen(fa, STDOUT_FILENO, log, O_WRONLY | O_CREAT | O_APPEND,
+                                           0600);
   if (!err)
     err = posix_spawn_file_actions_adddup2(fa, STDOUT_FILENO, STDERR_FILENO);
   return err;

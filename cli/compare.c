@@ -50,15 +50,15 @@
 /* ---- Options ---- */
 
 const char *const compare_opt_names[NOPTS] = {
-    "--method",  "--step",         "--t-end",          "--dt-out", "--precision",
-    "--threads", "--ranks",        "--hybrid-ranks",   "--hybrid-threads",
-    "--json",    "--quiet",        "--help",           "--version"};
+    "--method",  "--step",  "--t-end",        "--dt-out",         "--precision",
+    "--threads", "--ranks", "--hybrid-ranks", "--hybrid-threads", "--json",
+    "--quiet",   "--help",  "--version"};
 
 /* Options of run that compare does not take: named as such, not as unknown. */
 static const char *const run_only[] = {
-    "--rtol",  "--atol", "--target",   "--reference", "--fixed-step", "--output",
-    "-o",      "--coupling", "--coupling-step", "--plot", "--live", "--live-hold",
-    "--realtime", "--overrun", "--workers", "--csv-exact", "--set", "--progress"};
+    "--rtol",     "--atol",     "--target",        "--reference", "--fixed-step", "--output",
+    "-o",         "--coupling", "--coupling-step", "--plot",      "--live",       "--live-hold",
+    "--realtime", "--overrun",  "--workers",       "--csv-exact", "--set",        "--progress"};
 
 void cli_print_compare_help(FILE *out) {
   fputs("Usage: decosim compare MODEL [options]\n"
@@ -286,8 +286,8 @@ static int fit_lane(compare_state *c, compare_lane *l) {
   char what[64];
   compare_describe_workers(l, what, sizeof what);
   const char *given = ranks_given && threads_given ? "fewer ranks or threads"
-                      : ranks_given               ? "fewer ranks"
-                                                  : "fewer threads";
+                      : ranks_given                ? "fewer ranks"
+                                                   : "fewer threads";
   char workers[96];
   if (l->mpi)
     snprintf(workers, sizeof workers, "%d workers (%s)", compare_lane_workers(l), what);
@@ -334,8 +334,8 @@ static int report(compare_state *c, int about_model) {
 }
 
 static int plan_json(compare_state *c) {
-  return cli_outputs_plan(&c->outs, c->ctx, c->o->text[OPT_JSON],
-                          "--json", DECO_OUTFILE_WHOLE, &c->json_out);
+  return cli_outputs_plan(&c->outs, c->ctx, c->o->text[OPT_JSON], "--json", DECO_OUTFILE_WHOLE,
+                          &c->json_out);
 }
 
 /* Each run reads the model again: a pipe or a device would give the first
@@ -430,8 +430,9 @@ static int assemble(compare_state *c) {
 static int prepare(compare_state *c) {
   int err = child_self_exe(c->exe, sizeof c->exe);
   if (err) {
-    fprintf(stderr, "decosim: error: cannot find this decosim's own binary to run it again "
-                    "(/proc/self/exe): %s\n",
+    fprintf(stderr,
+            "decosim: error: cannot find this decosim's own binary to run it again "
+            "(/proc/self/exe): %s\n",
             err == ENOENT ? "it was removed or replaced while it ran" : strerror(err));
     return CLI_FAILED;
   }
@@ -441,8 +442,7 @@ static int prepare(compare_state *c) {
   err = child_tmpdir_make("compare", c->dir, sizeof c->dir);
   if (err) {
     fprintf(stderr, "decosim: error: cannot make a temporary directory under %s: %s\n",
-            getenv("TMPDIR") && getenv("TMPDIR")[0] ? getenv("TMPDIR") : "/tmp",
-            strerror(err));
+            getenv("TMPDIR") && getenv("TMPDIR")[0] ? getenv("TMPDIR") : "/tmp", strerror(err));
     c->dir[0] = '\0';
     return CLI_FAILED;
   }
@@ -464,8 +464,8 @@ static void cleanup(compare_state *c) {
   if (c->dir[0]) {
     int err = child_tmpdir_remove(c->dir);
     if (err)
-      fprintf(stderr, "decosim: warning: cannot remove the temporary directory %s: %s\n",
-              c->dir, strerror(err));
+      fprintf(stderr, "decosim: warning: cannot remove the temporary directory %s: %s\n", c->dir,
+              strerror(err));
   }
   for (int i = 0; i < c->nruns; i++)
     json_decref(c->runs[i].doc);
@@ -494,8 +494,8 @@ int cli_compare(int argc, char **argv) {
     return CLI_FAILED;
   }
   deco_ctx_watch(c.ctx, cli_watch());
-  int (*const stages[])(compare_state *) = {plan_json, read_model, load,    settings,
-                                            assemble,  prepare,    compare_run_all, present};
+  int (*const stages[])(compare_state *) = {plan_json, read_model,      load,   settings, assemble,
+                                            prepare,   compare_run_all, present};
   rc = CLI_OK;
   for (size_t i = 0; rc == CLI_OK && i < sizeof stages / sizeof *stages; i++) {
     rc = stages[i](&c);

@@ -57,21 +57,21 @@ typedef struct compare_recipe {
 
 /* One backend as it will run. */
 typedef struct compare_lane {
-  const char *name;           /* from the registry */
-  const compare_recipe *r;    /* NULL: none listed */
-  int mpi;                    /* through mpirun */
-  int ranks;                  /* mpirun -np (mpi) */
-  int threads;                /* --threads, 0: not passed */
-  int oversubscribe;          /* mpirun --oversubscribe */
-  const char *skip;           /* why it does not run, or NULL */
-  char refusal[256];          /* the error of a run it refused, which skip then names */
+  const char *name;        /* from the registry */
+  const compare_recipe *r; /* NULL: none listed */
+  int mpi;                 /* through mpirun */
+  int ranks;               /* mpirun -np (mpi) */
+  int threads;             /* --threads, 0: not passed */
+  int oversubscribe;       /* mpirun --oversubscribe */
+  const char *skip;        /* why it does not run, or NULL */
+  char refusal[256];       /* the error of a run it refused, which skip then names */
 } compare_lane;
 
 /* One run: a backend in a precision. */
 typedef struct compare_run {
   compare_lane *lane;
-  int prec;    /* index into compare_state.prec */
-  json_t *doc; /* its JSON summary (`decosim run --json`), owned */
+  int prec;      /* index into compare_state.prec */
+  json_t *doc;   /* its JSON summary (`decosim run --json`), owned */
   int identical; /* its CSV is serial's, byte for byte */
 } compare_run;
 
@@ -82,14 +82,14 @@ typedef struct compare_state {
   deco_system *sys;
   int nsub; /* subsystems of the system a run uses */
   int nprec;
-  const char *prec[2]; /* "double", "single", in run order */
+  const char *prec[2];                      /* "double", "single", in run order */
   compare_lane lanes[COMPARE_MAX_BACKENDS]; /* serial first */
   int nlanes;
   compare_run runs[COMPARE_MAX_RUNS]; /* in run order */
   int nruns;
-  char exe[PATH_MAX];    /* this binary */
-  char mpirun[PATH_MAX]; /* found on PATH */
-  char dir[PATH_MAX];    /* the private directory, "" until made */
+  char exe[PATH_MAX];                 /* this binary */
+  char mpirun[PATH_MAX];              /* found on PATH */
+  char dir[PATH_MAX];                 /* the private directory, "" until made */
   char *relayed[COMPARE_MAX_RELAYED]; /* the children's warnings printed so far */
   int nrelayed;
   cli_outputs outs;

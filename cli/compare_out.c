@@ -18,8 +18,8 @@ void compare_describe_workers(const compare_lane *l, char *buf, size_t size) {
   if (!l->mpi)
     snprintf(buf, size, "%d thread%s", t, t == 1 ? "" : "s");
   else if (l->threads > 0)
-    snprintf(buf, size, "%d computing rank%s x %d thread%s", l->ranks - 1,
-             l->ranks == 2 ? "" : "s", t, t == 1 ? "" : "s");
+    snprintf(buf, size, "%d computing rank%s x %d thread%s", l->ranks - 1, l->ranks == 2 ? "" : "s",
+             t, t == 1 ? "" : "s");
   else
     snprintf(buf, size, "%d computing rank%s", l->ranks - 1, l->ranks == 2 ? "" : "s");
 }
@@ -49,15 +49,12 @@ static double doc_real(const compare_run *r, const char *key) {
   return json_is_number(v) ? json_number_value(v) : NAN;
 }
 
-
-
 const compare_run *compare_serial_of(const compare_state *c, int q) {
   for (int i = 0; i < c->nruns; i++)
     if (c->runs[i].prec == q && c->runs[i].lane == &c->lanes[0])
       return &c->runs[i];
   return NULL;
 }
-
 
 /* ---- The tables ---- */
 
@@ -70,9 +67,10 @@ static void fmt(char *buf, double v, int digits) {
 
 /* The largest |final - serial's final| and |final - exact| of output i over
  * the runs of precision q (NaN when no pair is known). */
-static void largest_diffs(const compare_state *c, const compare_run *serial, int i, double *d_serial,
-                          double *d_exact) {
-  double s = compare_output_real(serial, i, "final"), e = compare_output_real(serial, i, "exact_final");
+static void largest_diffs(const compare_state *c, const compare_run *serial, int i,
+                          double *d_serial, double *d_exact) {
+  double s = compare_output_real(serial, i, "final"),
+         e = compare_output_real(serial, i, "exact_final");
   *d_serial = *d_exact = NAN;
   for (int k = 0; k < c->nruns; k++) {
     const compare_run *r = &c->runs[k];
@@ -104,8 +102,8 @@ static void print_lane(FILE *out, const compare_state *c, const compare_lane *l)
   compare_describe_workers(l, what, sizeof what);
   fprintf(out, "%d worker%s", w, w == 1 ? "" : "s");
   if (l->mpi)
-    fprintf(out, ": mpirun%s -np %d (rank 0 gathers), %s", l->oversubscribe ? " --oversubscribe" : "",
-            l->ranks, what);
+    fprintf(out, ": mpirun%s -np %d (rank 0 gathers), %s",
+            l->oversubscribe ? " --oversubscribe" : "", l->ranks, what);
   else if (l->threads > 0)
     fprintf(out, ": %s asked", what);
   if (w != compare_lane_workers(l))
@@ -128,12 +126,11 @@ static void print_header(FILE *out, const compare_state *c) {
 
 #define MAX_COLS (COMPARE_MAX_BACKENDS + 4)
 
-/* The cells of output i's row (name, exact, each run's final, the two
- * largest differences); returns the number of cells. */
+/* The numbers of output i's row (exact, each run's final, the two largest
+ * differences); returns how many. */
 static int row_cells(const compare_state *c, const compare_run *serial, int i,
                      char cells[MAX_COLS][NUM_MAX]) {
   int n = 0;
-  snprintf(cells[n++], NUM_MAX, "%s", compare_output_name(serial, i));
   fmt(cells[n++], compare_output_real(serial, i, "exact_final"), 15);
   for (int k = 0; k < c->nruns; k++)
     if (c->runs[k].prec == serial->prec)
@@ -186,10 +183,12 @@ static void print_table(FILE *out, const compare_state *c, int q) {
     w[j] = strlen(head[j]);
   int p = compare_noutputs(serial);
   for (int i = 0; i < p; i++) {
+    if (strlen(compare_output_name(serial, i)) > w[0])
+      w[0] = strlen(compare_output_name(serial, i));
     int n = row_cells(c, serial, i, cells);
     for (int j = 0; j < n; j++)
-      if (strlen(cells[j]) > w[j])
-        w[j] = strlen(cells[j]);
+      if (strlen(cells[j]) > w[j + 1])
+        w[j + 1] = strlen(cells[j]);
   }
   fprintf(out, "\nprecision %s\n", c->prec[q]);
   fprintf(out, "%-*s", (int)w[0], head[0]);
@@ -198,9 +197,9 @@ static void print_table(FILE *out, const compare_state *c, int q) {
   fputc('\n', out);
   for (int i = 0; i < p; i++) {
     int n = row_cells(c, serial, i, cells);
-    fprintf(out, "%-*s", (int)w[0], cells[0]);
-    for (int j = 1; j < n; j++)
-      fprintf(out, "  %*s", (int)w[j], cells[j]);
+    fprintf(out, "%-*s", (int)w[0], compare_output_name(serial, i));
+    for (int j = 0; j < n; j++)
+      fprintf(out, "  %*s", (int)w[j + 1], cells[j]);
     fputc('\n', out);
   }
   print_bitwise(out, c, q);
@@ -344,5 +343,3 @@ int compare_write_json(FILE *f, const void *arg) {
   json_decref(o);
   return rc != 0 || fputc('\n', f) == EOF ? -1 : 0;
 }
-
-

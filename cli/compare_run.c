@@ -1,8 +1,8 @@
 /* `decosim compare`: the runs (see compare.h).  Each is `decosim run` of
  * this binary as a child process (child.c), with its CSV, JSON and output in
  * the private directory; mpi and hybrid through mpirun. */
-#include "compare.h"
 #include "child.h"
+#include "compare.h"
 
 #include <errno.h>
 #include <jansson.h>
@@ -99,10 +99,28 @@ static int mentions(const char *path, const char *const *needles) {
   return hit;
 }
 
+/* The command as a shell would take it back: an argument with anything
+ * but letters, digits and ,./:=@_+- in single quotes. */
 static void print_command(const child_cmd *k) {
   fputs("decosim: the command was:", stderr);
-  for (int i = 0; i < k->argc; i++)
-    fprintf(stderr, " %s", k->argv[i]);
+  for (int i = 0; i < k->argc; i++) {
+    const char *a = k->argv[i];
+    int plain = a[0] != '\0';
+    for (const char *p = a; *p && plain; p++)
+      plain = (*p >= 'a' && *p <= 'z') || (*p >= 'A' && *p <= 'Z') || (*p >= '0' && *p <= '9') ||
+              strchr(",./:=@_+-", *p) != NULL;
+    if (plain) {
+      fprintf(stderr, " %s", a);
+      continue;
+    }
+    fputs(" '", stderr);
+    for (const char *p = a; *p; p++)
+      if (*p == '\'')
+        fputs("'\\''", stderr);
+      else
+        fputc(*p, stderr);
+    fputc('\'', stderr);
+  }
   fputc('\n', stderr);
 }
 
@@ -135,8 +153,8 @@ static void first_error(const char *log, char *buf, size_t size) {
   while (f && fgets(line, sizeof line, f)) {
     line[strcspn(line, "\n")] = '\0';
     const char *msg = strncmp(line, "decosim: error: ", 16) == 0 ? line + 16
-                      : strncmp(line, "decosim: ", 9) == 0    ? line + 9
-                                                              : NULL;
+                      : strncmp(line, "decosim: ", 9) == 0       ? line + 9
+                                                                 : NULL;
     if (msg || !buf[0]) {
       /* Cut to the buffer: a reason, not the whole story (the table shows it). */
       const char *src = msg ? msg : line;
@@ -168,8 +186,7 @@ static int run_failed(const compare_state *c, compare_run *r, const child_cmd *k
     return CLI_USAGE;
   }
   if (end == CHILD_NOT_STARTED) {
-    fprintf(stderr, "decosim: error: cannot start the %s run (%s): %s\n", b, p,
-            strerror(code));
+    fprintf(stderr, "decosim: error: cannot start the %s run (%s): %s\n", b, p, strerror(code));
     print_command(k);
     return CLI_FAILED;
   }
@@ -182,12 +199,12 @@ static int run_failed(const compare_state *c, compare_run *r, const child_cmd *k
     return CLI_CONTINUE;
   }
   if (end == CHILD_SIGNALLED)
-    fprintf(stderr, "decosim: error: the %s run (%s) was ended by signal %d (%s); its last "
-                    "output:\n",
+    fprintf(stderr,
+            "decosim: error: the %s run (%s) was ended by signal %d (%s); its last "
+            "output:\n",
             b, p, code, strsignal(code));
   else if (code == CLI_USAGE)
-    fprintf(stderr, "decosim: error: the serial run (%s) refused its input (exit status 2):\n",
-            p);
+    fprintf(stderr, "decosim: error: the serial run (%s) refused its input (exit status 2):\n", p);
   else
     fprintf(stderr, "decosim: error: the %s run (%s) failed (exit status %d); its last output:\n",
             b, p, code);
@@ -266,6 +283,7 @@ static int summary_ok(const json_t *doc, const compare_run *serial) {
 /* 1: the two files hold the same bytes; 0: they differ; -1: one cannot be
  * read. */
 static int same_bytes(const char *a, const char *b) {
+  errno = 0;
   FILE *fa = fopen(a, "rb"), *fb = fopen(b, "rb");
   int same = fa && fb ? 1 : -1;
   static char ba[65536], bb[65536];
@@ -365,4 +383,3 @@ int compare_run_all(compare_state *c) {
     }
   return CLI_OK;
 }
-

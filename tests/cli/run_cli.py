@@ -71,7 +71,7 @@ def test_help_version(r):
     check("--help exits 0", rc == 0, err)
     check("--help names the run command and its form", "run MODEL" in out, out)
     check("--help lists no command of a later issue",
-          not re.search(r"^\s+(compare|plot)\b", out, re.M), out)
+          not re.search(r"^\s+plot\b", out, re.M), out)
     rc, out, err = r.run("-h")
     check("-h exits 0", rc == 0 and "run MODEL" in out)
     rc, out, err = r.run("run", "--help")
@@ -118,9 +118,11 @@ def test_usage_errors(r, lag):
 
 
 def test_later_features(r, lag):
-    for cmd in ["compare", "plot"]:
-        rc, out, err = r.run(cmd, lag)
-        check(cmd + " is refused", rc == 2 and "'%s' is not available" % cmd in err, err)
+    rc, out, err = r.run("plot", lag)
+    check("plot is refused", rc == 2 and "'plot' is not available" in err, err)
+    # compare is there now (tests/cli/run_compare.py runs it).
+    rc, out, err = r.run("compare", "--help")
+    check("compare is available", rc == 0 and "Usage: decosim compare MODEL" in out, err)
     later = [["--coupling", "jacobi"], ["--coupling-step", "0.1"], ["--plot", "x.png"],
              ["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--realtime"],
              ["--overrun", "skip"], ["--workers", "4"]]
