@@ -100,9 +100,9 @@ def main():
                   (rep, name, doc["wall_s"], wall, rss), flush=True)
         if a.peers:
             for tool, args in (("hand_O2", ["hand_O2", "chain", str(a.n), "rk4", "1e-3"]),
-                               ("ark_rk4pad omp2", ["sundials:ark_rk4pad", "chain", str(a.n),
-                                                    "rk4", "1e-3", "2"])):
-                p = subprocess.run([sys.executable, os.path.join(a.peers, "bench.py"), "one"] +
+                               ("ark_rk4pad omp2", ["sundials", "chain", str(a.n), "ark_rk4pad",
+                                                    "1e-3", "2"])):
+                p = subprocess.run(["/usr/bin/python3", os.path.join(a.peers, "bench.py"), "one"] +
                                    args, capture_output=True, text=True, cwd=a.peers,
                                    timeout=3600)
                 peers.setdefault(tool, []).append(p.stdout.strip().splitlines()[-1:] or
