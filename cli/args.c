@@ -302,18 +302,15 @@ static int given_once(const char *arg, unsigned char *seen) {
   return CLI_CONTINUE;
 }
 
-static int parse_command(int argc, char **argv, const char *cmd, option_fn option, void *o,
-                         const char **model) {
+int cli_parse_command(int argc, char **argv, const char *cmd, cli_option_fn option, void *o,
+                      const char **model) {
   int only_positional = 0;
-  unsigned char seen[NOPTIONS + 1];
-  memset(seen, 0, sizeof seen);
   for (int i = 1; i < argc; i++) {
     const char *arg = argv[i];
     if (!only_positional && strcmp(arg, "--") == 0) {
       only_positional = 1;
     } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
-      int rc = given_once(arg, seen);
-      if (rc == CLI_CONTINUE) rc = option(argc, argv, &i, o);
+      int rc = option(argc, argv, &i, o);
       if (rc != CLI_CONTINUE) return rc;
     } else if (*model) {
       return cli_usage_error("unexpected argument '%s' (%s takes one MODEL)", arg, cmd);
@@ -324,6 +321,28 @@ static int parse_command(int argc, char **argv, const char *cmd, option_fn optio
   if (!*model)
     return cli_usage_error("%s needs a MODEL file (decosim %s MODEL [options])", cmd, cmd);
   return CLI_CONTINUE;
+}
+
+/* run, check and study: each option of the table at most once. */
+typedef struct once_opts {
+  option_fn option;
+  void *o;
+  unsigned char seen[NOPTIONS + 1];
+} once_opts;
+
+static int once_option(int argc, char **argv, int *i, void *p) {
+  once_opts *w = p;
+  int rc = given_once(argv[*i], w->seen);
+  return rc == CLI_CONTINUE ? w->option(argc, argv, i, w->o) : rc;
+}
+
+static int parse_command(int argc, char **argv, const char *cmd, option_fn option, void *o,
+                         const char **model) {
+  once_opts w;
+  memset(&w, 0, sizeof w);
+  w.option = option;
+  w.o = o;
+  return cli_parse_command(argc, argv, cmd, once_option, &w, model);
 }
 
 static int run_option(int argc, char **argv, int *i, void *o) {

@@ -140,6 +140,14 @@ void cli_print_version(FILE *out);
 /* `decosim run`: the whole command; returns the exit status. */
 int cli_run(int argc, char **argv);
 
+/* The argument loop every command shares: the one MODEL, options (each
+ * handed to option with *i at it; it may consume the next argument), and
+ * "--" before a MODEL that starts with '-'.  Returns CLI_CONTINUE or an exit
+ * status (a usage error printed). */
+typedef int (*cli_option_fn)(int argc, char **argv, int *i, void *o);
+int cli_parse_command(int argc, char **argv, const char *cmd, cli_option_fn option, void *o,
+                      const char **model);
+
 /* ---- Under mpirun (cli/mpi.c) ---- */
 /* Started by an MPI launcher (its environment says so). */
 int cli_mpi_launched(void);

@@ -214,27 +214,22 @@ static int one_option(int argc, char **argv, int *i, compare_opts *o, unsigned c
   return parse_value(o, k, val);
 }
 
+typedef struct compare_parse {
+  compare_opts *o;
+  unsigned char seen[NVALUED];
+} compare_parse;
+
+static int option(int argc, char **argv, int *i, void *p) {
+  compare_parse *w = p;
+  return one_option(argc, argv, i, w->o, w->seen);
+}
+
 static int parse(int argc, char **argv, compare_opts *o) {
   memset(o, 0, sizeof *o);
-  unsigned char seen[NVALUED] = {0};
-  int only_positional = 0;
-  for (int i = 1; i < argc; i++) {
-    const char *arg = argv[i];
-    if (!only_positional && strcmp(arg, "--") == 0) {
-      only_positional = 1;
-    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
-      int rc = one_option(argc, argv, &i, o, seen);
-      if (rc != CLI_CONTINUE)
-        return rc;
-    } else if (o->model) {
-      return cli_usage_error("unexpected argument '%s' (compare takes one MODEL)", arg);
-    } else {
-      o->model = arg;
-    }
-  }
-  if (!o->model)
-    return cli_usage_error("compare needs a MODEL file (decosim compare MODEL [options])");
-  return CLI_CONTINUE;
+  compare_parse w;
+  memset(&w, 0, sizeof w);
+  w.o = o;
+  return cli_parse_command(argc, argv, "compare", option, &w, &o->model);
 }
 
 /* ---- The backends ---- */

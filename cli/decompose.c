@@ -134,27 +134,21 @@ static int one_option(int argc, char **argv, int *i, decompose_opts *o, int *see
   return CLI_CONTINUE;
 }
 
+typedef struct decompose_parse {
+  decompose_opts *o;
+  int seen[2];
+} decompose_parse;
+
+static int option(int argc, char **argv, int *i, void *p) {
+  decompose_parse *w = p;
+  return one_option(argc, argv, i, w->o, w->seen);
+}
+
 static int parse(int argc, char **argv, decompose_opts *o) {
   memset(o, 0, sizeof *o);
   o->workers = 1;
-  int only_positional = 0, seen[2] = {0, 0};
-  for (int i = 1; i < argc; i++) {
-    const char *arg = argv[i];
-    if (!only_positional && strcmp(arg, "--") == 0) {
-      only_positional = 1;
-    } else if (!only_positional && arg[0] == '-' && arg[1] != '\0') {
-      int rc = one_option(argc, argv, &i, o, seen);
-      if (rc != CLI_CONTINUE)
-        return rc;
-    } else if (o->model) {
-      return cli_usage_error("unexpected argument '%s' (decompose takes one MODEL)", arg);
-    } else {
-      o->model = arg;
-    }
-  }
-  if (!o->model)
-    return cli_usage_error("decompose needs a MODEL file (decosim decompose MODEL [options])");
-  return CLI_CONTINUE;
+  decompose_parse w = {o, {0, 0}};
+  return cli_parse_command(argc, argv, "decompose", option, &w, &o->model);
 }
 
 /* ---- Stages ---- */
