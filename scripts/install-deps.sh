@@ -15,7 +15,7 @@ set -euf
 PACKAGES="
 cmake make gcc clang libclang-rt-14-dev pkg-config
 liblapacke-dev libopenblas-dev libarpack2-dev libjansson-dev libcmocka-dev libmetis-dev
-libsuitesparse-dev
+libsuitesparse-dev libopenmpi-dev openmpi-bin libomp-14-dev
 python3 python3-mpmath python3-numpy python3-scipy
 hyperfine
 "
