@@ -3,7 +3,7 @@
 this decosim has, in both precisions, must be bitwise identical to serial, its
 table must list the four outputs and every backend, its exact column must
 agree with the independent mpmath reference tests/data/num_aircraft_ref.csv
-(at t = 2, to 1e-10 relative), and its JSON must carry every field of
+(at t = 2, to 1e-12 relative), and its JSON must carry every field of
 docs/json.md.  Also: a backend whose mpirun is missing is skipped with the
 reason; bad input (a model error with its file:line:col, --ranks 1, an unknown
 option) is exit 2; as root, mpirun's refusal is exit 2 with the way to allow
@@ -152,8 +152,8 @@ def test_aircraft(e, src, backends, have_mpirun):
                 check("%s row %s complete" % (prec, name), False, str(cells))
                 continue
             exact = float(cells[0])
-            check("%s table: exact %s = mpmath's to 1e-10" % (prec, name),
-                  rel(exact, ref[i]) < 1e-10, "%r vs %r" % (exact, ref[i]))
+            check("%s table: exact %s = mpmath's to 1e-12" % (prec, name),
+                  rel(exact, ref[i]) < 1e-12, "%r vs %r" % (exact, ref[i]))
             finals = cells[1:1 + len(ran)]
             check("%s table: every backend prints serial's %s" % (prec, name),
                   len(set(finals)) == 1, str(finals))
@@ -198,7 +198,7 @@ def check_json(doc, backends, ran, ref):
     check("JSON exact names", [x.get("name") for x in exact] == OUTPUTS, str(exact))
     if ref is not None and len(exact) == 4:
         worst = max(rel(x["final"], v) for x, v in zip(exact, ref))
-        check("JSON exact = mpmath's at t = 2 to 1e-10", worst < 1e-10, "worst %.3g" % worst)
+        check("JSON exact = mpmath's at t = 2 to 1e-12", worst < 1e-12, "worst %.3g" % worst)
         serial = runs[0]["outputs"] if runs else []
         check("JSON serial double (rk4, h = 1e-3) within 1e-9 of exact",
               all(rel(o["final"], v) < 1e-9 for o, v in zip(serial, ref)), str(serial))
