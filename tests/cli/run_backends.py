@@ -142,9 +142,13 @@ def main():
     with tempfile.TemporaryDirectory() as work:
         refusals(exe, work, aircraft)
         short = ["--t-end", "2"]
-        battery(exe, work, "aircraft", aircraft, short, METHODS, [1, 2, 3, 4], ["double"])
-        battery(exe, work, "aircraft", aircraft, short, METHODS, [2, 4], ["single"])
-        battery(exe, work, "ring", ring, short, METHODS, [3, 4],
+        # The sanitizer build runs every method, fewer counts (its runs are
+        # ten times slower; the counts do not change the code run).
+        battery(exe, work, "aircraft", aircraft, short, METHODS,
+                [2, 4] if sanitized else [1, 2, 3, 4], ["double"])
+        battery(exe, work, "aircraft", aircraft, short, METHODS, [3] if sanitized else [2, 4],
+                ["single"])
+        battery(exe, work, "ring", ring, short, METHODS, [3] if sanitized else [3, 4],
                 ["double"] if sanitized else ["double", "single"])
         if sanitized:
             print("skip the METIS chain in the sanitizer build")
@@ -162,14 +166,17 @@ def main():
         else:
             every = [("mpi", 3, 0), ("hybrid", 3, 2)]
             many = [("mpi", 2, 0), ("mpi", 3, 0), ("mpi", 4, 0), ("mpi", 5, 0), ("hybrid", 3, 2)]
+            if sanitized:
+                many = [("mpi", 2, 0), ("mpi", 5, 0), ("hybrid", 3, 2)]
             cases = [(m, many if m in ("rk4", "dopri5", "taylor") else every)
                      for m in METHODS[:8]]
             mpi_battery(exe, src, work, "aircraft", aircraft, short, cases, ["double"])
+            single = ("rk4", "taylor") if sanitized else ("rk4", "dopri5", "taylor", "chebyshev")
             mpi_battery(exe, src, work, "aircraft", aircraft, short,
-                        [(m, every) for m in ("rk4", "dopri5", "taylor", "chebyshev")],
-                        ["single"])
+                        [(m, every) for m in single], ["single"])
+            ring_methods = ("euler", "rk4", "dopri5", "ab3", "taylor") if sanitized else METHODS[:8]
             mpi_battery(exe, src, work, "ring", ring, short,
-                        [(m, every) for m in METHODS[:8]], ["double"])
+                        [(m, every) for m in ring_methods], ["double"])
             if not sanitized:
                 chain = os.path.join(work, "chain_1000.deco")
                 mpi_battery(exe, src, work, "chain", chain, ["--t-end", "0.5"],

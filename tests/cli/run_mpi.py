@@ -160,9 +160,20 @@ def stopped(exe, work, env, how):
     if how == "sigkill":
         check("sigkill: mpirun names the dead rank", "rank 1" in text and "signal 9" in text,
               text[-500:])
-    time.sleep(max(0.0, 10.0 - (time.monotonic() - t0)))
-    alive = [pid for pid in ranks.values() if os.path.exists("/proc/%d" % pid) and
-             open("/proc/%d/stat" % pid).read().rsplit(")", 1)[1].split()[0] != "Z"]
+    def living():
+        out = []
+        for pid in ranks.values():
+            try:
+                with open("/proc/%d/stat" % pid) as f:
+                    if f.read().rsplit(")", 1)[1].split()[0] != "Z":
+                        out.append(pid)
+            except OSError:
+                pass
+        return out
+    alive = living()
+    while alive and time.monotonic() - t0 < 10.0:
+        time.sleep(0.1)
+        alive = living()
     check("%s: no rank is left after 10 s" % how, not alive, str(alive))
     for name in left:
         os.unlink(os.path.join(work, name))
