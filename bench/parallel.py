@@ -96,6 +96,8 @@ def main():
             res[name]["process"].append(wall)
             res[name]["rss"] = rss
             res[name]["workers"] = doc["workers"]
+            c = doc.get("comm_share")
+            res[name].setdefault("comm", []).append(c)
             print("rep %d %-11s solve %.3f s process %.3f s rss %s" %
                   (rep, name, doc["wall_s"], wall, rss), flush=True)
         if a.peers:
@@ -123,15 +125,19 @@ def main():
             work, "taylor_%s.csv" % name.replace(" ", "_")), False)
     base = statistics.median(res["serial"]["solve"])
     lines = ["| backend | workers | solve s (median) | reps | process s | ns/state/step | "
-             "speed-up (solve) | RSS MB per process | rk4 CSV == serial | taylor CSV == serial |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "speed-up (solve) | RSS MB per process | MPI calls (share of a computing rank's run) | "
+             "rk4 CSV == serial | taylor CSV == serial |",
+             "|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, *_ in bks:
         r = res[name]
         med = statistics.median(r["solve"])
-        lines.append("| %s | %s | %.3f | %s | %.3f | %.2f | %.2f | %s | %s | %s |" % (
+        cm = [c for c in r.get("comm", []) if c]
+        comm = ("%.1f-%.1f %%" % (100 * statistics.median(c["min"] for c in cm),
+                                  100 * statistics.median(c["max"] for c in cm))) if cm else ""
+        lines.append("| %s | %s | %.3f | %s | %.3f | %.2f | %.2f | %s | %s | %s | %s |" % (
             name, r.get("workers"), med, ", ".join("%.3f" % v for v in r["solve"]),
             statistics.median(r["process"]), 1e9 * med / (states * steps), base / med,
-            ", ".join("%.0f" % (k / 1024) for k in r["rss"]),
+            ", ".join("%.0f" % (k / 1024) for k in r["rss"]), comm,
             "" if name == "serial" else ("yes" if same[("rk4", name)] else "NO"),
             "" if name == "serial" else ("yes" if same[("taylor", name)] else "NO")))
     text = "\n".join(lines)

@@ -67,6 +67,13 @@ static json_t *run_object(const char *model, const deco_settings *s, const deco_
   put(o, "steps", json_integer(deco_result_steps(r)), &ok);
   put(o, "rejected", json_integer(deco_result_rejected(r)), &ok);
   put(o, "wall_s", real_or_null(deco_result_wall_s(r)), &ok);
+  double c0 = deco_result_comm_share(r, 0), c1 = deco_result_comm_share(r, 1);
+  json_t *comm = isnan(c0) ? json_null() : json_object();
+  if (comm && !isnan(c0)) {
+    put(comm, "min", json_real(c0), &ok);
+    put(comm, "max", json_real(c1), &ok);
+  }
+  put(o, "comm_share", comm, &ok);
   if (t) {
     put(o, "target", real_or_null(t->target), &ok);
     put(o, "target_met", json_boolean(t->met), &ok);

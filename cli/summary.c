@@ -55,6 +55,11 @@ static void print_header(FILE *out, const char *model, const deco_settings *s,
   fprintf(out, "precision  %s\n", s->precision);
   int w = deco_result_workers(r);
   fprintf(out, "backend    %s (%d worker%s)\n", deco_result_backend(r), w, w == 1 ? "" : "s");
+  double c0 = deco_result_comm_share(r, 0), c1 = deco_result_comm_share(r, 1);
+  if (!isnan(c0))
+    fprintf(out, "mpi calls  %.1f %% to %.1f %% of each computing rank's run (exchanging, "
+                 "reducing, sending samples; waiting included)\n",
+            100.0 * c0, 100.0 * c1);
   fprintf(out, "reference  %s\n", cli_reference_name(deco_result_reference(r)));
   if (is_adaptive(s))
     fprintf(out, "steps      %ld (%ld rejected)\n", deco_result_steps(r), deco_result_rejected(r));

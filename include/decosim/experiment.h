@@ -121,6 +121,10 @@ int deco_result_workers(const deco_result *r);
 long deco_result_steps(const deco_result *r);
 long deco_result_rejected(const deco_result *r);
 double deco_result_wall_s(const deco_result *r);
+/* mpi and hybrid: the least (largest = 0) or the largest share of a
+ * computing rank's run spent in MPI calls (deco_drive_stats); NaN for a
+ * run in one process. */
+double deco_result_comm_share(const deco_result *r, int largest);
 size_t deco_result_nsamples(const deco_result *r);
 /* Per output i: value at t_end, exact value at t_end, largest |y - y_exact|
  * over the samples, and that over the largest |y_exact| (max_rel_error).

@@ -183,6 +183,11 @@ typedef struct deco_drive_stats {
                      * (adaptive runs: the first step, opts->h) */
   int h_adjusted;   /* 1 when dt_out was not a multiple of h */
   long rhs_evals;   /* products with the rhs (field evaluations and forcings) */
+  /* Runs on other processes (mpi, hybrid): over the computing ranks, the
+   * least and the largest share of a rank's run spent in MPI calls
+   * (exchanging coupling values, reductions, sending samples: waiting for
+   * the others included); NaN for runs in one process. */
+  double comm_share_min, comm_share_max;
 } deco_drive_stats;
 
 /* One output sample, as the driver hands it to its caller: the outputs y =

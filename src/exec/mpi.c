@@ -63,6 +63,7 @@ typedef struct end_msg {
   int h_adjusted;
   long steps, rejected, rhs_evals;
   double h_used;
+  double comm_s, run_s; /* time in MPI calls, and the whole run's */
   char message[1024];
 } end_msg;
 
@@ -129,6 +130,7 @@ typedef struct mpib {
   size_t *cread;    /* local indices of the states C reads, increasing */
   double *subsum_all; /* nsub */
   int *sub_cnt, *sub_disp; /* ncomp: Allgatherv counts */
+  double comm_s; /* time in MPI calls during the current job */
   /* batches */
   double *batch[2];
   MPI_Request breq[2];
@@ -262,14 +264,18 @@ static void max_nan(void *in, void *inout, int *len, MPI_Datatype *type) {
 
 static void reduce(void *self, int op, double *v, int m) {
   mpib *b = self;
+  double t0 = MPI_Wtime();
   MPI_Allreduce(MPI_IN_PLACE, v, m, MPI_DOUBLE, op == DECO_REDUCE_MIN ? MPI_MIN : b->op_max,
                 b->comp);
+  b->comm_s += MPI_Wtime() - t0;
 }
 
 static double sum_subsystems(void *self, const double *local) {
   mpib *b = self;
+  double t0 = MPI_Wtime();
   MPI_Allgatherv(local, b->nsub_loc, MPI_DOUBLE, b->subsum_all, b->sub_cnt, b->sub_disp,
                  MPI_DOUBLE, b->comp);
+  b->comm_s += MPI_Wtime() - t0;
   double s = 0.0;
   for (int i = 0; i < b->pl.nsub; i++) s += b->subsum_all[i];
   return s;
@@ -670,6 +676,7 @@ static int mpib_workers(const void *self) {
 
 static void batch_flush(mpib *b) {
   if (b->bfill == 0) return;
+  double t0 = MPI_Wtime();
   double *buf = b->batch[b->bcur];
   buf[0] = (double)b->bfill;
   MPI_Isend(buf, 1 + b->bfill * b->pl.slot, MPI_DOUBLE, 0, TAG_BATCH, b->world,
@@ -677,11 +684,13 @@ static void batch_flush(mpib *b) {
   b->bcur ^= 1;
   MPI_Wait(&b->breq[b->bcur], MPI_STATUS_IGNORE);
   b->bfill = 0;
+  b->comm_s += MPI_Wtime() - t0;
 }
 
 /* Rank 0 asked to stop (its sink failed): agreed by every computing rank
  * at the same sample, so that none waits for a product the others left. */
 static int stop_asked(mpib *b) {
+  double t0 = MPI_Wtime();
   int flag = 0;
   MPI_Status st;
   MPI_Iprobe(0, TAG_STOP, b->world, &flag, &st);
@@ -690,6 +699,7 @@ static int stop_asked(mpib *b) {
     MPI_Recv(&dummy, 1, MPI_INT, 0, TAG_STOP, b->world, MPI_STATUS_IGNORE);
   }
   MPI_Allreduce(MPI_IN_PLACE, &flag, 1, MPI_INT, MPI_MAX, b->comp);
+  b->comm_s += MPI_Wtime() - t0;
   return flag;
 }
 
@@ -729,11 +739,15 @@ static int run_job(deco_ctx *ctx, mpib *b, const deco_env *env, const job_msg *j
   deco_drive_stats st;
   memset(&st, 0, sizeof st);
   b->bfill = 0;
+  b->comm_s = 0.0;
+  double t0 = MPI_Wtime();
   int rc = type ? deco_drive(ctx, type, b->sys, env, &b->rhs, &o, pack_sample, b, &st)
                 : DECO_RAISE(ctx, DECO_EINVAL, "mpi: no method %s", j->method);
   batch_flush(b);
   MPI_Wait(&b->breq[0], MPI_STATUS_IGNORE);
   MPI_Wait(&b->breq[1], MPI_STATUS_IGNORE);
+  e.run_s = MPI_Wtime() - t0;
+  e.comm_s = b->comm_s;
   e.status = rc;
   e.steps = st.steps;
   e.rejected = st.rejected;
@@ -814,6 +828,14 @@ static void drain(deco_ctx *ctx, mpib *b, int *ended) {
   }
 }
 
+/* A computing rank's share of its run spent in MPI calls, into the range. */
+static void share(const end_msg *e, double *lo, double *hi) {
+  if (!(e->run_s > 0.0)) return;
+  double f = e->comm_s / e->run_s;
+  if (f < *lo) *lo = f;
+  if (f > *hi) *hi = f;
+}
+
 static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *type,
                          const deco_system *sys, const deco_env *env,
                          const deco_drive_opts *opts, deco_sample_fn sample, void *user,
@@ -822,6 +844,7 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
   deco_drive_stats local;
   if (!stats) stats = &local;
   memset(stats, 0, sizeof *stats);
+  stats->comm_share_min = stats->comm_share_max = NAN;
   if (b->rank != 0)
     return DECO_RAISE(ctx, DECO_EINVAL, "mpi: a computing rank serves (deco_backend_serve)");
   int rc = refuse(ctx, b, type, opts);
@@ -884,6 +907,7 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
   size_t count = deco_gather_count(g), k = 0;
   end_msg e;
   int got_stats = 0;
+  double smin = INFINITY, smax = -INFINITY;
   while (rc == DECO_OK) {
     int nb = -1, finished = 0;
     for (int c = 0; rc == DECO_OK && c < ncomp && !finished; c++) {
@@ -900,6 +924,7 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
                           k, count);
         } else {
           finished = 1;
+          share(&e, &smin, &smax);
           if (!got_stats) {
             stats->steps = e.steps;
             stats->rejected = e.rejected;
@@ -926,10 +951,15 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
         if ((rc = wait_probe(ctx, b->world, c + 1, &st)) != DECO_OK) break;
         MPI_Recv(&e, (int)sizeof e, MPI_BYTE, c + 1, TAG_END, b->world, MPI_STATUS_IGNORE);
         ended[c] = 1;
+        share(&e, &smin, &smax);
         if (e.status != DECO_OK) {
           e.message[sizeof e.message - 1] = '\0';
           rc = DECO_RAISE(ctx, e.status, "%s", e.message);
         }
+      }
+      if (rc == DECO_OK && smin <= smax) {
+        stats->comm_share_min = smin;
+        stats->comm_share_max = smax;
       }
       break;
     }

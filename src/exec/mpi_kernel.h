@@ -48,6 +48,7 @@ static void MK_APPLY(void *self, const MK_REAL *restrict x, const MK_REAL *restr
   mpib *b = self;
   MK_REAL *xg = b->MK_XG, *sb = b->MK_SEND;
   int nr = 0;
+  double t0 = MPI_Wtime();
   for (int q = 0; q < b->nnb; q++)
     if (b->recv_cnt[q] > 0)
       MPI_Irecv(xg + b->recv_off[q], b->recv_cnt[q], MK_TYPE, b->nb_rank[q], TAG_HALO, b->world,
@@ -58,6 +59,7 @@ static void MK_APPLY(void *self, const MK_REAL *restrict x, const MK_REAL *restr
     if (cnt > 0)
       MPI_Isend(sb + off, cnt, MK_TYPE, b->nb_rank[q], TAG_HALO, b->world, &b->req[nr++]);
   }
+  b->comm_s += MPI_Wtime() - t0;
   if (b->nthreads <= 1) {
     MK_CAT(MK_APPLY, _inner)(b, 0, b->nloc, x, u, dx);
   } else {
@@ -65,7 +67,9 @@ static void MK_APPLY(void *self, const MK_REAL *restrict x, const MK_REAL *restr
     for (int w = omp_get_thread_num(); w < b->nthreads; w += omp_get_num_threads())
       MK_CAT(MK_APPLY, _inner)(b, b->tfirst[w], b->tfirst[w + 1], x, u, dx);
   }
+  t0 = MPI_Wtime();
   if (nr > 0) MPI_Waitall(nr, b->req, MPI_STATUSES_IGNORE);
+  b->comm_s += MPI_Wtime() - t0;
   for (size_t e = 0; e < b->nedges; e++) {
     size_t i = b->edges[e];
     dx[i] = MK_CAT(MK_APPLY, _row)(b, i, x, xg, u);

@@ -41,6 +41,7 @@ struct deco_result {
   int workers;
   long steps, rejected;
   double wall_s;
+  double comm_min, comm_max; /* mpi: the computing ranks' shares in MPI calls, or NaN */
   size_t nsamples;
   int p;
   double *final, *exact_final, *max_abs, *max_rel;
@@ -605,6 +606,8 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   res->workers = deco_backend_workers(backend);
   res->steps = st.steps;
   res->rejected = st.rejected;
+  res->comm_min = st.comm_share_min;
+  res->comm_max = st.comm_share_max;
   res->nsamples = nt;
   res->single = is_single(s);
   for (int i = 0; i < p; i++) {
@@ -703,6 +706,9 @@ int deco_result_workers(const deco_result *r) { return r->workers; }
 long deco_result_steps(const deco_result *r) { return r->steps; }
 long deco_result_rejected(const deco_result *r) { return r->rejected; }
 double deco_result_wall_s(const deco_result *r) { return r->wall_s; }
+double deco_result_comm_share(const deco_result *r, int largest) {
+  return largest ? r->comm_max : r->comm_min;
+}
 size_t deco_result_nsamples(const deco_result *r) { return r->nsamples; }
 int deco_result_noutputs(const deco_result *r) { return r->p; }
 double deco_result_final(const deco_result *r, int i) { return r->final[i]; }

@@ -441,6 +441,7 @@ static int drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system
   deco_drive_stats local;
   if (!stats) stats = &local;
   memset(stats, 0, sizeof *stats);
+  stats->comm_share_min = stats->comm_share_max = NAN;
   int status = check_args(ctx, type, sys, env, rhs, opts);
   if (status != DECO_OK) return status;
   deco_run r;

@@ -56,7 +56,7 @@ simulate t_end = 1
 """
 
 RUN_FIELDS = ["model", "method", "h", "t_end", "dt_out", "precision", "backend", "workers",
-              "coupling", "reference", "outputs", "steps", "rejected", "wall_s"]
+              "coupling", "reference", "outputs", "steps", "rejected", "wall_s", "comm_share"]
 OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error",
                  "roundoff_error", "roundoff_share"]
 
