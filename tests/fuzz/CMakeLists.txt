@@ -19,14 +19,21 @@ endforeach()
 add_library(decosim_fuzz_single OBJECT ${DECO_SINGLE_SOURCES})
 target_compile_definitions(decosim_fuzz_single PRIVATE DECO_SINGLE)
 target_include_directories(decosim_fuzz_single PRIVATE ${CMAKE_SOURCE_DIR}/include
-                           ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR})
+                           ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR})
+target_link_libraries(decosim_fuzz_single PRIVATE OpenMP::OpenMP_C)
 target_compile_options(decosim_fuzz_single PRIVATE ${DECO_FUZZ_FLAGS})
 add_library(decosim_fuzzlib STATIC ${DECO_FUZZ_SOURCES} $<TARGET_OBJECTS:decosim_fuzz_single>)
 target_include_directories(decosim_fuzzlib PUBLIC ${CMAKE_SOURCE_DIR}/include
-                           PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR})
+                           PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR}
+                           ${METIS_INCLUDE_DIR})
 target_compile_options(decosim_fuzzlib PRIVATE ${DECO_FUZZ_FLAGS})
 target_link_libraries(decosim_fuzzlib PUBLIC PkgConfig::JANSSON ${ARPACK_LIB} ${LAPACK_LIB}
-                      ${BLAS_LIB} ${M_LIB} Threads::Threads)
+                      ${BLAS_LIB} ${M_LIB} ${KLU_LIBS} ${METIS_LIB} Threads::Threads
+                      OpenMP::OpenMP_C)
+if(MPI_C_FOUND)
+  target_link_libraries(decosim_fuzzlib PUBLIC MPI::MPI_C)
+  target_compile_definitions(decosim_fuzzlib PUBLIC DECO_HAVE_MPI)
+endif()
 
 add_executable(fuzz_parser fuzz_parser.c)
 target_compile_options(fuzz_parser PRIVATE -fsanitize=fuzzer,address,undefined -g -O1)
