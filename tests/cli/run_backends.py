@@ -119,9 +119,13 @@ def mpi_battery(exe, src, work, name, model, extra, cases, precisions):
 
 
 def refusals(exe, work, aircraft):
+    # Without mpirun: a build with MPI says where mpi runs, one without says
+    # it is not built.
+    p = subprocess.run([exe, "run", "--help"], capture_output=True, text=True)
+    built = "mpi" in p.stdout.split("--backend", 1)[-1].split("\n", 1)[0]
     cases = [
         (["--backend", "openmp", "--threads", "5"], "5 threads but only 4 subsystems"),
-        (["--backend", "mpi"], "runs under mpirun"),
+        (["--backend", "mpi"], "runs under mpirun" if built else "is not built in this decosim"),
         (["--backend", "cuda"], "unknown --backend 'cuda'"),
         (["--backend", "openmp", "--threads", "0"], "--threads needs a whole number"),
         (["--backend", "openmp", "--threads", "2x"], "--threads needs a whole number"),
