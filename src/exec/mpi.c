@@ -27,8 +27,8 @@
  * (its sink failed: the compute ranks agree at the next sample and end) and
  * QUIT (the status to exit with).  Compute ranks send BATCH (up to
  * BATCH_BYTES of samples) and END (status, message, statistics).  Rank 0
- * and idle compute ranks wait by probing with a sleep in between, not in a
- * blocking call (Open MPI's blocking calls poll: a spinning central node
+ * and idle compute ranks wait by probing with a growing sleep in between
+ * (WAIT_NS_MIN to WAIT_NS_MAX), not in a blocking call (Open MPI's blocking calls poll: a spinning central node
  * would take a core from the ranks that compute).  MPI is called only from
  * the thread that initialised it (MPI_THREAD_FUNNELED). */
 #include "exec_impl.h"
@@ -49,8 +49,17 @@ enum { TAG_JOB = 7101, TAG_QUIT, TAG_STOP, TAG_BATCH, TAG_END, TAG_HALO, TAG_MOD
 /* A batch of samples is sent once it holds this many bytes (or the run
  * ends): few messages, and rank 0 never far behind. */
 #define BATCH_BYTES 65536
-/* The sleep between two probes of a waiting rank. */
-#define WAIT_NS 200000L
+/* The sleeps between two probes of a waiting rank: from 50 us, doubling
+ * to 10 ms while nothing comes, so that a rank waiting long (rank 0 while
+ * the chain's 201 samples fill one batch, a computing rank between jobs)
+ * wakes rarely, and one that gets messages often sees them soon; the
+ * longest sleep bounds the delay in seeing a message or a signal.  On the
+ * chain at N = 1e5 (2000 rk4 steps, 4.7 s) rank 0's whole command took
+ * 5.3 s of user time and 1.7 s of system time, as much as a serial
+ * command's reading and analysis alone (5.3 s and 1.6 s): the wait itself
+ * costs too little to see. */
+#define WAIT_NS_MIN 50000L
+#define WAIT_NS_MAX 10000000L
 
 typedef struct job_msg {
   char method[64];
@@ -139,21 +148,19 @@ typedef struct mpib {
 
 /* ---- Waiting without spinning ---- */
 
-static void nap(void) {
-  struct timespec ts = {0, WAIT_NS};
-  nanosleep(&ts, NULL);
-}
-
 /* Probe for a message from src (any tag) until one comes; DECO_EINTERRUPT
  * when ctx's stop flag is set first (ctx may be NULL). */
 static int wait_probe(deco_ctx *ctx, MPI_Comm comm, int src, MPI_Status *st) {
+  long ns = WAIT_NS_MIN;
   for (;;) {
     int flag = 0;
     MPI_Iprobe(src, MPI_ANY_TAG, comm, &flag, st);
     if (flag) return DECO_OK;
     if (ctx && deco_ctx_stopping(ctx))
       return DECO_RAISE(ctx, DECO_EINTERRUPT, "interrupted during integration");
-    nap();
+    struct timespec ts = {ns / 1000000000L, ns % 1000000000L};
+    nanosleep(&ts, NULL);
+    if (ns < WAIT_NS_MAX) ns = ns * 2 < WAIT_NS_MAX ? ns * 2 : WAIT_NS_MAX;
   }
 }
 
