@@ -54,8 +54,8 @@ typedef struct deco_rhs {
   void (*outputs)(void *self, const double *x, const double *u, double *y);
   /* Across processes (mpi), NULL within one: the slice's first state is
    * state `first` of the whole system (0 within one process); reduce
-   * makes v[0 .. m-1] the maximum over every worker (op DECO_REDUCE_MAX,
-   * with the rule a NaN anywhere gives NaN) or the minimum
+   * makes v[0 .. m-1] the maximum over every worker of maxima (op
+   * DECO_REDUCE_MAX: values >= 0 or NaN, combined by deco_absmax) or the minimum
    * (DECO_REDUCE_MIN); sum_subsystems gives the sum of every subsystem's
    * value in subsystem order, from this worker's nsub values.  Collective:
    * every worker calls them in the same sequence. */
@@ -95,6 +95,22 @@ typedef struct deco_rhs {
 } deco_rhs;
 
 enum deco_reduce_op { DECO_REDUCE_MAX = 0, DECO_REDUCE_MIN = 1 };
+
+/* The rule of every max norm, on every backend: the larger of a running
+ * maximum m and |v|, NaN once either is NaN, so that the result is the same
+ * in any order of the values (the rule !(|v| <= m) was not: a finite value
+ * after a NaN replaced it).  Combining maxima (each >= 0 or NaN) is the same
+ * call.  deco_absmaxf: the same in float. */
+static inline double deco_absmax(double m, double v) {
+  double a = v < 0 ? -v : v;
+  if (m != m) return m;
+  return (a > m || a != a) ? a : m;
+}
+static inline float deco_absmaxf(float m, float v) {
+  float a = v < 0 ? -v : v;
+  if (m != m) return m;
+  return (a > m || a != a) ? a : m;
+}
 
 /* The precision of a run's state and arithmetic (docs/numerics.md): both
  * come from one source (src/integrate/real.h). */

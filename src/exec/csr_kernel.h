@@ -1,9 +1,10 @@
 /* The shared-memory backends' products dx = A x + B u, and the fused Taylor
  * and Chebyshev terms (integrate.h), written once and instantiated per
  * precision: include this file with CSR_REAL (the element type), CSR_NAME,
- * CSR_TERM and CSR_CHEB (the functions' names) and CSR_AV, CSR_BV (the
- * members of struct shared that hold A's and B's values in that type)
- * defined; it undefines them.
+ * CSR_TERM and CSR_CHEB (the functions' names), CSR_AV, CSR_BV (the
+ * members of struct shared that hold A's and B's values in that type) and
+ * CSR_ABSMAX (integrate.h's max-norm rule in that type) defined; it
+ * undefines them.
  *
  * Each row sums its A entries in column order, then its B entries, whichever
  * thread computes it: the rows of thread w are [tfirst[w], tfirst[w + 1]),
@@ -47,13 +48,6 @@ static void CSR_NAME(void *self, const CSR_REAL *restrict x, const CSR_REAL *res
     CSR_CAT(CSR_NAME, _rows)(s, s->tfirst[w], s->tfirst[w + 1], x, u, dx);
 }
 
-/* The larger of m and |v|, NaN once either is (stepper_impl.h's rule). */
-static inline CSR_REAL CSR_CAT(CSR_NAME, _absmax)(CSR_REAL m, CSR_REAL v) {
-  CSR_REAL a = v < 0 ? -v : v;
-  if (m != m) return m;
-  return (a > m || a != a) ? a : m;
-}
-
 static void CSR_CAT(CSR_TERM, _rows)(const shared *s, size_t lo, size_t hi,
                                      const CSR_REAL *restrict y, const CSR_REAL *restrict u,
                                      CSR_REAL sc, CSR_REAL *restrict ynext,
@@ -70,8 +64,8 @@ static void CSR_CAT(CSR_TERM, _rows)(const shared *s, size_t lo, size_t hi,
     CSR_REAL v = sc * z, a = acc[i] + v;
     ynext[i] = v;
     acc[i] = a;
-    ymax = CSR_CAT(CSR_NAME, _absmax)(ymax, v);
-    amax = CSR_CAT(CSR_NAME, _absmax)(amax, a);
+    ymax = CSR_ABSMAX(ymax, v);
+    amax = CSR_ABSMAX(amax, a);
   }
   norms[0] = (double)ymax;
   norms[1] = (double)amax;
@@ -111,8 +105,8 @@ static void CSR_CAT(CSR_CHEB, _rows)(const shared *s, size_t lo, size_t hi,
     CSR_REAL v = two * ((z - c * p[i]) * ib) + pm[i], w = acc[i] + a * v;
     pn[i] = v;
     acc[i] = w;
-    pmax = CSR_CAT(CSR_NAME, _absmax)(pmax, v);
-    amax = CSR_CAT(CSR_NAME, _absmax)(amax, w);
+    pmax = CSR_ABSMAX(pmax, v);
+    amax = CSR_ABSMAX(amax, w);
   }
   norms[0] = (double)pmax;
   norms[1] = (double)amax;
@@ -141,3 +135,4 @@ static void CSR_CHEB(void *self, const CSR_REAL *restrict p, const CSR_REAL *res
 #undef CSR_NAME
 #undef CSR_AV
 #undef CSR_BV
+#undef CSR_ABSMAX

@@ -257,16 +257,13 @@ static int place_build(deco_ctx *ctx, place *pl, const deco_system *sys, int nco
 
 /* ---- The slice of a compute rank ---- */
 
-/* The larger of a and b, NaN once either is: the rule of every max norm,
- * as an MPI operation. */
+/* The rule of every max norm (deco_absmax) as an MPI operation, on maxima
+ * (each >= 0 or NaN). */
 static void max_nan(void *in, void *inout, int *len, MPI_Datatype *type) {
   (void)type;
   const double *a = in;
   double *b = inout;
-  for (int i = 0; i < *len; i++) {
-    if (b[i] != b[i]) continue;
-    if (a[i] != a[i] || a[i] > b[i]) b[i] = a[i];
-  }
+  for (int i = 0; i < *len; i++) b[i] = deco_absmax(b[i], a[i]);
 }
 
 static void reduce(void *self, int op, double *v, int m) {

@@ -40,11 +40,7 @@ typedef struct shared {
 /* The combined maximum of slot j of the threads' partial norms. */
 static double part_max(const shared *s, int j) {
   double m = 0.0;
-  for (int w = 0; w < (s->nthreads > 1 ? s->nthreads : 1); w++) {
-    double v = s->part[2 * w + j];
-    if (m != m) break;
-    if (v > m || v != v) m = v;
-  }
+  for (int w = 0; w < (s->nthreads > 1 ? s->nthreads : 1); w++) m = deco_absmax(m, s->part[2 * w + j]);
   return m;
 }
 
@@ -54,6 +50,7 @@ static double part_max(const shared *s, int j) {
 #define CSR_CHEB cheb_term
 #define CSR_AV A.val
 #define CSR_BV B.val
+#define CSR_ABSMAX deco_absmax
 #include "csr_kernel.h"
 
 #define CSR_REAL float
@@ -62,6 +59,7 @@ static double part_max(const shared *s, int j) {
 #define CSR_CHEB cheb_term_single
 #define CSR_AV avf
 #define CSR_BV bvf
+#define CSR_ABSMAX deco_absmaxf
 #include "csr_kernel.h"
 
 /* y = C x + D u (u NULL: C x), each row in column order, then its D

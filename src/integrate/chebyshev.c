@@ -216,7 +216,7 @@ static int cheb_step(deco_ctx *ctx, void *p, deco_field *f, double t, double h,
       deco_real v = (tv[i] - cb * pc[i]) * ib;
       pn[i] = v;
       acc[i] = acc[i] + a1 * v;
-      pm_ = deco_absmax(pm_, v);
+      pm_ = DECO_ABSMAX(pm_, v);
     }
     part[w * DECO_PAR_SLOTS] = (double)pm_;
   });

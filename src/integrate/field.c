@@ -95,11 +95,7 @@ void deco_field_clear(deco_field *f) {
 
 double deco_field_part_max(const deco_field *f, int j) {
   double m = 0.0;
-  for (int w = 0; w < f->nthreads; w++) {
-    double v = f->part[w * DECO_PAR_SLOTS + j];
-    if (m != m) break;
-    if (v > m || v != v) m = v;
-  }
+  for (int w = 0; w < f->nthreads; w++) m = deco_absmax(m, f->part[w * DECO_PAR_SLOTS + j]);
   if (f->rhs->reduce) f->rhs->reduce(f->rhs->self, DECO_REDUCE_MAX, &m, 1);
   return m;
 }
@@ -121,7 +117,7 @@ deco_real deco_vec_max_abs(deco_field *f, const deco_real *v) {
   double *part = f->part;
   DECO_PAR(f, w, lo, hi, {
     deco_real m = 0;
-    for (size_t i = lo; i < hi; i++) m = deco_absmax(m, v[i]);
+    for (size_t i = lo; i < hi; i++) m = DECO_ABSMAX(m, v[i]);
     part[w * DECO_PAR_SLOTS] = (double)m;
   });
   return DECO_R(deco_field_part_max(f, 0));
@@ -213,8 +209,8 @@ void deco_field_taylor_term(deco_field *f, const deco_real *y, const deco_real *
       deco_real v = s * ynext[i], a = acc[i] + v;
       ynext[i] = v;
       acc[i] = a;
-      ymax = deco_absmax(ymax, v);
-      amax = deco_absmax(amax, a);
+      ymax = DECO_ABSMAX(ymax, v);
+      amax = DECO_ABSMAX(amax, a);
     }
     part[w * DECO_PAR_SLOTS] = (double)ymax;
     part[w * DECO_PAR_SLOTS + 1] = (double)amax;
@@ -240,8 +236,8 @@ void deco_field_cheb_term(deco_field *f, const deco_real *p, const deco_real *u,
       deco_real v = two * ((pn[i] - c * p[i]) * ib) + pm[i], q = acc[i] + a * v;
       pn[i] = v;
       acc[i] = q;
-      pmax = deco_absmax(pmax, v);
-      amax = deco_absmax(amax, q);
+      pmax = DECO_ABSMAX(pmax, v);
+      amax = DECO_ABSMAX(amax, q);
     }
     part[w * DECO_PAR_SLOTS] = (double)pmax;
     part[w * DECO_PAR_SLOTS + 1] = (double)amax;

@@ -82,6 +82,7 @@ typedef float deco_real;
 #define DECO_RHS_TAYLOR taylor_term_single
 #define DECO_RHS_CHEB cheb_term_single
 #define DECO_RHS_OUTPUTS_OF outputs_of_single
+#define DECO_ABSMAX deco_absmaxf /* integrate.h: the max-norm rule in float */
 #define DECO_REAL_EPS 1.1920928955078125e-07 /* FLT_EPSILON */
 #else
 typedef double deco_real;
@@ -89,6 +90,7 @@ typedef double deco_real;
 #define DECO_RHS_TAYLOR taylor_term
 #define DECO_RHS_CHEB cheb_term
 #define DECO_RHS_OUTPUTS_OF outputs_of
+#define DECO_ABSMAX deco_absmax
 #define DECO_REAL_EPS 2.220446049250313e-16 /* DBL_EPSILON */
 #endif
 

@@ -77,16 +77,8 @@ struct deco_field {
     }                                                                                \
   } while (0)
 
-/* The larger of a running maximum m and |v|, NaN once either is NaN: the
- * same result in any order of the values, which the old rule (!(|v| <= m))
- * was not (a finite value after a NaN replaced it). */
-static inline deco_real deco_absmax(deco_real m, deco_real v) {
-  deco_real a = v < 0 ? -v : v;
-  if (m != m) return m;
-  return (a > m || a != a) ? a : m;
-}
 /* The maximum of the per-thread slot j (part[w * DECO_PAR_SLOTS + j]) over
- * the threads, with deco_absmax's rule. */
+ * the threads (and the processes), with deco_absmax's rule. */
 double deco_field_part_max(const deco_field *f, int j);
 /* The sum of f->subsum over the subsystems, in subsystem order. */
 double deco_field_subsum_total(const deco_field *f);
