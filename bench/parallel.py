@@ -15,6 +15,14 @@ ratio comes from one stretch of machine time; medians reported.  taylor
 peers' directory, built with its build.sh), the peers' hand loop (hand_O2) and
 ARKODE's rk4pad on 2 OpenMP threads run at the same N in the same sitting.
 
+backward-euler (SuiteSparse KLU) at h = 1e-3, --reference none, interleaved
+the same way: stage coupling on serial and openmp (2 threads; the solve of the
+whole system on one thread), and coupling = jacobi (macro step = h) on serial,
+openmp 2, mpi 3 and hybrid 3x2 (each subsystem's factorisation and solve on the
+worker that holds it); every jacobi CSV compared with serial jacobi's.  Then one
+jacobi run on mpi 3 with the reference (the estimate: stage at h/2) for its
+coupling_error and error against the estimate.
+
 Times: `solve` is the run's wall_s (its JSON), `process` the whole command
 (mpirun's start-up included).  ns/state/step = 1e9 solve / (states * steps).
 RSS: the largest resident set of each process (/usr/bin/time -f %M around each
@@ -50,8 +58,16 @@ def backends(n_cores):
     ]
 
 
-def run_one(decosim, prefix, extra, model, method, out, js, t_end, env):
-    cmd = prefix + [decosim, "run", model, "--method", method, "--reference", "none",
+def be_rows():
+    """(name, backend row, extra args) of the backward-euler section."""
+    jac = ["--coupling", "jacobi"]
+    return [("stage serial", "serial", []), ("stage openmp 2", "openmp 2", []),
+            ("jacobi serial", "serial", jac), ("jacobi openmp 2", "openmp 2", jac),
+            ("jacobi mpi 3", "mpi 3", jac), ("jacobi hybrid 3x2", "hybrid 3x2", jac)]
+
+
+def run_one(decosim, prefix, extra, model, method, out, js, t_end, env, ref="none"):
+    cmd = prefix + [decosim, "run", model, "--method", method, "--reference", ref,
                     "--quiet", "--t-end", str(t_end), "-o", out, "--json", js] + extra
     t0 = time.perf_counter()
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=3600)
@@ -140,6 +156,53 @@ def main():
             ", ".join("%.0f" % (k / 1024) for k in r["rss"]), comm,
             "" if name == "serial" else ("yes" if same[("rk4", name)] else "NO"),
             "" if name == "serial" else ("yes" if same[("taylor", name)] else "NO")))
+    # backward-euler: stage and jacobi.
+    bk = {b[0]: b for b in bks}
+    ber = {r[0]: {"solve": [], "process": []} for r in be_rows()}
+    for rep in range(a.reps):
+        for name, row, jx in be_rows():
+            _, prefix, extra, _ = bk[row]
+            out = os.path.join(work, "be_%s.csv" % name.replace(" ", "_"))
+            doc, wall, rss = run_one(a.decosim, prefix, extra + jx, model, "backward-euler", out,
+                                     out[:-4] + ".json", a.t_end, env)
+            ber[name]["solve"].append(doc["wall_s"])
+            ber[name]["process"].append(wall)
+            ber[name]["rss"] = rss
+            ber[name]["comm"] = doc.get("comm_share")
+            print("rep %d be %-18s solve %.3f s process %.3f s rss %s" %
+                  (rep, name, doc["wall_s"], wall, rss), flush=True)
+    jref = os.path.join(work, "be_jacobi_serial.csv")
+    sref = os.path.join(work, "be_stage_serial.csv")
+    be_base = statistics.median(ber["stage serial"]["solve"])
+    lines += ["", "backward-euler (KLU), h = 1e-3:", "",
+              "| run | solve s (median) | reps | process s | speed-up over stage serial | "
+              "RSS MB per process | MPI calls | CSV == serial of its coupling |",
+              "|---|---|---|---|---|---|---|---|"]
+    for name, row, jx in be_rows():
+        r = ber[name]
+        med = statistics.median(r["solve"])
+        ref_csv = jref if jx else sref
+        out = os.path.join(work, "be_%s.csv" % name.replace(" ", "_"))
+        same_be = "" if out == ref_csv else ("yes" if filecmp.cmp(ref_csv, out, False) else "NO")
+        c = r.get("comm")
+        comm = "%.1f-%.1f %%" % (100 * c["min"], 100 * c["max"]) if c else ""
+        lines.append("| %s | %.3f | %s | %.3f | %.2f | %s | %s | %s |" % (
+            name, med, ", ".join("%.3f" % v for v in r["solve"]),
+            statistics.median(r["process"]), be_base / med,
+            ", ".join("%.0f" % (k / 1024) for k in r["rss"]), comm, same_be))
+    _, prefix, extra, _ = bk["mpi 3"]
+    out = os.path.join(work, "be_jacobi_ref.csv")
+    t0 = time.perf_counter()
+    doc, wall, _ = run_one(a.decosim, prefix, extra + ["--coupling", "jacobi"], model,
+                           "backward-euler", out, out[:-4] + ".json", a.t_end, env,
+                           ref="estimate")
+    lines += ["", "jacobi on mpi 3 with the reference (estimate) and the stage run beside it: "
+              "process %.3f s, coupling radius %s (%s)" % (
+                  wall, doc.get("coupling_radius"), doc.get("coupling_radius_method")), ""]
+    lines += ["| output | coupling_error | max_abs_error (vs estimate) |", "|---|---|---|"]
+    for o in doc["outputs"]:
+        lines.append("| %s | %.3g | %.3g |" % (o["name"], o["coupling_error"] or float("nan"),
+                                               o["max_abs_error"] or float("nan")))
     text = "\n".join(lines)
     if peers:
         text += "\n\nPeers at the same N, same sitting (bench.py one; t_end 10 s):\n"

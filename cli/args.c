@@ -78,6 +78,7 @@ static int opt_number(cli_run_opts *o, const opt_def *d, const char *val) {
   case DECO_KEY_RTOL: o->over.rtol = v; break;
   case DECO_KEY_ATOL: o->over.atol = v; break;
   case DECO_KEY_TARGET: o->over.target = v; break;
+  case DECO_KEY_COUPLING_STEP: o->over.coupling_step = v; break;
   default: return cli_usage_error("%s: internal error (no field)", d->name);
   }
   set_given(o, d->key);
@@ -206,12 +207,11 @@ static int opt_version(cli_run_opts *o, const opt_def *d, const char *val) {
 }
 
 static const char *const ok_precision[] = {"double", "single", NULL};
-static const char *const ok_coupling[] = {"stage", NULL};
+static const char *const ok_coupling[] = {"stage", "jacobi", NULL};
 static const char *const later_none[] = {NULL};
-static const char *const later_coupling[] = {"jacobi", NULL};
 static const choice_def precision_choice = {ok_precision, later_none, ""};
 static const choice_def coupling_choice = {
-    ok_coupling, later_coupling, "this build exchanges coupling values at every stage only"};
+    ok_coupling, later_none, ""};
 
 #define LATER(name, arg, why) {name, NULL, arg, -1, opt_later, why}
 
@@ -234,8 +234,7 @@ static const opt_def options[] = {
     {"--backend", NULL, ARG_NEEDED, -1, opt_backend, NULL},
     {"--coupling", NULL, ARG_NEEDED, DECO_KEY_COUPLING, opt_choice, &coupling_choice},
     {"--threads", NULL, ARG_NEEDED, -1, opt_threads, NULL},
-    LATER("--coupling-step", ARG_NEEDED,
-          "it sets the macro step of --coupling jacobi, which this build lacks"),
+    {"--coupling-step", NULL, ARG_NEEDED, DECO_KEY_COUPLING_STEP, opt_number, NULL},
     LATER("--plot", ARG_NEEDED, "this build cannot draw figures"),
     LATER("--live", ARG_OPTIONAL, "this build has no live view"),
     LATER("--live-hold", ARG_NEEDED, "this build has no live view"),
@@ -563,7 +562,11 @@ void cli_print_run_help(FILE *out) {
   fputs("  --threads T          openmp: threads (default: cores, at most one per\n"
         "                       subsystem); hybrid: threads per computing rank\n"
         "                       (default 2)\n"
-        "  --coupling stage     the only coupling in this build\n"
+        "  --coupling C         stage (default): coupling values exchanged at every\n"
+        "                       stage, serial's bits on every backend; jacobi: each\n"
+        "                       subsystem on its own over a macro step, reading the\n"
+        "                       others as they were at its start (co-simulation)\n"
+        "  --coupling-step H    jacobi: the macro step (default: the step)\n"
         "  -o, --output FILE    write every sample to FILE as CSV ('-': standard output;\n"
         "                       the summary then goes to standard error)\n"
         "  --json FILE          write the run summary as JSON to FILE ('-': standard\n"

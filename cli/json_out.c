@@ -44,6 +44,9 @@ static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *
     double ro = deco_result_roundoff_error(r, i);
     put(o, "roundoff_error", real_or_null(ro), ok);
     put(o, "roundoff_share", real_or_null(cli_roundoff_share(r, i)), ok);
+    /* Jacobi runs: the largest difference from the stage run at the same
+     * step (null with reference none, and for stage runs). */
+    put(o, "coupling_error", real_or_null(deco_result_coupling_error(r, i)), ok);
   }
   return arr;
 }
@@ -62,6 +65,16 @@ static json_t *run_object(const char *model, const deco_settings *s, const deco_
   put(o, "backend", json_string(deco_result_backend(r)), &ok);
   put(o, "workers", json_integer(deco_result_workers(r)), &ok);
   put(o, "coupling", json_string(s->coupling), &ok);
+  int dense = 0;
+  double rho = deco_result_coupling_radius(r, &dense);
+  int jac = deco_result_jacobi(r);
+  put(o, "coupling_step", jac ? real_or_null(deco_result_coupling_step(r)) : json_null(), &ok);
+  put(o, "coupling_radius", jac ? real_or_null(rho) : json_null(), &ok);
+  put(o, "coupling_radius_method",
+      jac && isfinite(rho) ? json_string(dense ? "eigenvalues" : "arnoldi") : json_null(),
+      &ok);
+  const char *cnote = deco_result_coupling_note(r);
+  put(o, "coupling_error_note", cnote ? json_string(cnote) : json_null(), &ok);
   put(o, "reference", json_string(cli_reference_name(deco_result_reference(r))), &ok);
   put(o, "outputs", outputs_array(r, sys, &ok), &ok);
   put(o, "steps", json_integer(deco_result_steps(r)), &ok);

@@ -435,15 +435,26 @@ static int compute_rank(run_state *r) {
   int rc = cli_model_load(&r->m);
   if (rc == CLI_OK) rc = settings(r);
   if (rc == CLI_OK) rc = assemble(r);
-  deco_system *split = NULL;
+  deco_system *split = NULL, *jsys = NULL;
+  deco_jacobi_map jmap;
+  memset(&jmap, 0, sizeof jmap);
   deco_backend *b = NULL;
   if (rc == CLI_OK) {
+    /* The system rank 0's experiment runs on: split, then with held
+     * states under jacobi. */
+    const deco_settings *set = &r->m.settings;
     split = deco_experiment_split(r->ctx, r->sys);
-    if (split || deco_ctx_status(r->ctx) == DECO_OK) {
-      const deco_settings *set = &r->m.settings;
-      deco_backend_opts bo = {set->threads, NULL};
-      b = deco_backend_alloc(r->ctx, deco_backend_type_lookup(set->backend),
-                             split ? split : r->sys, &bo);
+    const deco_system *run_sys = split ? split : r->sys;
+    if (deco_ctx_status(r->ctx) == DECO_OK) jsys = deco_experiment_system(r->ctx, run_sys, set, &jmap);
+    if (jsys) run_sys = jsys;
+    if (deco_ctx_status(r->ctx) == DECO_OK) {
+      deco_backend_opts bo;
+      memset(&bo, 0, sizeof bo);
+      bo.threads = set->threads;
+      bo.nheld = jmap.nheld;
+      bo.held = jmap.held;
+      bo.source = jmap.source;
+      b = deco_backend_alloc(r->ctx, deco_backend_type_lookup(set->backend), run_sys, &bo);
     }
   }
   /* Whatever failed here fails on rank 0 too (the same model, the same
@@ -456,6 +467,8 @@ static int compute_rank(run_state *r) {
     status = CLI_FAILED;
   }
   deco_backend_free(b);
+  deco_system_free(jsys);
+  deco_jacobi_map_clear(&jmap);
   deco_system_free(split);
   if (cli_signal_caught()) {
     cli_mpi_linger();

@@ -12,7 +12,7 @@
 #include "decosim/integrate.h"
 
 #define NUM_MAX 32
-#define NCOLS 8
+#define NCOLS 9
 
 const char *cli_reference_name(int ref) {
   switch (ref) {
@@ -60,6 +60,16 @@ static void print_header(FILE *out, const char *model, const deco_settings *s,
     fprintf(out, "mpi calls  %.1f %% to %.1f %% of each computing rank's run (exchanging, "
                  "reducing, sending samples; waiting included)\n",
             100.0 * c0, 100.0 * c1);
+  if (deco_result_jacobi(r)) {
+    int dense = 0;
+    double rho = deco_result_coupling_radius(r, &dense);
+    fmt_num(a, deco_result_coupling_step(r));
+    fprintf(out, "coupling   jacobi, macro step %s s", a);
+    if (isfinite(rho))
+      fprintf(out, "; macro-step map's spectral radius %.9g%s (%s)", rho,
+              dense ? "" : ", by ARPACK", rho <= 1.0 ? "stable" : "grows");
+    fputc('\n', out);
+  }
   fprintf(out, "reference  %s\n", cli_reference_name(deco_result_reference(r)));
   if (is_adaptive(s))
     fprintf(out, "steps      %ld (%ld rejected)\n", deco_result_steps(r), deco_result_rejected(r));
@@ -78,6 +88,7 @@ static void row_numbers(const deco_result *r, int i, char cells[NCOLS - 2][NUM_M
   double share = cli_roundoff_share(r, i);
   if (isfinite(share)) snprintf(cells[5], NUM_MAX, "%.0f %%", 100.0 * share);
   else snprintf(cells[5], NUM_MAX, "-");
+  fmt_digits(cells[6], deco_result_coupling_error(r, i), 3);
 }
 
 static void widen(size_t *w, const char *s) {
@@ -89,13 +100,16 @@ void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
                        const deco_result *r, const deco_system *sys) {
   static const char *const head[NCOLS] = {"output",        "unit",          "final",
                                           "exact",         "max abs error", "max rel error",
-                                          "round-off",     "share"};
+                                          "round-off",     "share",
+                                          "coupling error"};
   print_header(out, model, s, r);
   int p = deco_result_noutputs(r);
   if (p <= 0) return;
   /* The round-off columns (single runs): the largest difference from the
-   * double run at the same step, and its share of the error. */
-  int ncols = deco_result_single(r) ? NCOLS : NCOLS - 2, ncells = ncols - 2;
+   * double run at the same step, and its share of the error.  The coupling
+   * error (jacobi runs): the largest difference from the stage run. */
+  int show[NCOLS];
+  for (int c = 0; c < NCOLS; c++) show[c] = c < 6 || (c < 8 ? deco_result_single(r) : deco_result_jacobi(r));
   size_t w[NCOLS];
   char cells[NCOLS - 2][NUM_MAX];
   for (int c = 0; c < NCOLS; c++) w[c] = strlen(head[c]);
@@ -103,17 +117,19 @@ void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
     widen(&w[0], deco_system_output_name(sys, i));
     widen(&w[1], deco_system_output_unit(sys, i));
     row_numbers(r, i, cells);
-    for (int c = 0; c < ncells; c++) widen(&w[2 + c], cells[c]);
+    for (int c = 2; c < NCOLS; c++) widen(&w[c], cells[c - 2]);
   }
   fputc('\n', out);
   fprintf(out, "%-*s  %-*s", (int)w[0], head[0], (int)w[1], head[1]);
-  for (int c = 2; c < ncols; c++) fprintf(out, "  %*s", (int)w[c], head[c]);
+  for (int c = 2; c < NCOLS; c++)
+    if (show[c]) fprintf(out, "  %*s", (int)w[c], head[c]);
   fputc('\n', out);
   for (int i = 0; i < p; i++) {
     row_numbers(r, i, cells);
     fprintf(out, "%-*s  %-*s", (int)w[0], deco_system_output_name(sys, i), (int)w[1],
             deco_system_output_unit(sys, i));
-    for (int c = 0; c < ncells; c++) fprintf(out, "  %*s", (int)w[2 + c], cells[c]);
+    for (int c = 2; c < NCOLS; c++)
+      if (show[c]) fprintf(out, "  %*s", (int)w[c], cells[c - 2]);
     fputc('\n', out);
   }
 }

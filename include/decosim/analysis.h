@@ -310,6 +310,16 @@ int deco_analysis_poles_extreme_residuals(deco_ctx *ctx, const deco_system *sys,
  * errors as deco_analysis_poles_extreme. */
 int deco_analysis_spectral_radius(deco_ctx *ctx, const deco_system *sys, double *rho,
                                   int *complete);
+/* The largest |eigenvalue| of the linear operator y = op(user, x) on R^n
+ * (n >= 4), by ARPACK's implicitly restarted Arnoldi method (dnaupd, the
+ * 4 of largest magnitude, 20 basis vectors, from the fixed start vector
+ * above), into *rho; *complete = 1 when they converged to ARPACK's
+ * tolerance, else *rho is the largest Ritz value (an estimate).  op
+ * returns DECO_OK or an error, which ends the call with it.  For maps such
+ * as a scheme's step that are not matrices at hand. */
+int deco_analysis_operator_radius(deco_ctx *ctx, int n, int (*op)(void *user, const double *x,
+                                                                  double *y),
+                                  void *user, double *rho, int *complete);
 
 /* ---- The spectrum's segment for chebyshev (enclosure.c) ---- */
 

@@ -30,6 +30,12 @@ typedef struct deco_backend_opts {
   int threads; /* openmp: threads, 0 = min(cores, subsystems); hybrid: threads per
                 * computing rank, 0 = 2; serial, mpi: ignored */
   const void *comm; /* mpi, hybrid: an MPI_Comm * (NULL: MPI_COMM_WORLD) */
+  /* coupling = jacobi: the nheld held states of sys (increasing indices),
+   * held[i] a copy of state source[i] refreshed at every macro step
+   * (deco_rhs.hold; deco_system_jacobi gives both lists).  Borrowed for the
+   * backend's life.  nheld 0: none. */
+  size_t nheld;
+  const size_t *held, *source;
 } deco_backend_opts;
 
 /* Set up a backend over sys (borrowed: it must outlive the backend), whose

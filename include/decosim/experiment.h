@@ -117,6 +117,14 @@ const char *deco_result_backend(const deco_result *r);
  * deco_experiment_run makes it itself; a computing rank of mpi, which sets
  * its backend up without running the experiment, needs the same system. */
 deco_system *deco_experiment_split(deco_ctx *ctx, const deco_system *sys);
+/* The system the backends compute on for settings s, from split (the
+ * system in subsystem order: deco_experiment_split's, or the assembled one
+ * when it gives NULL): with coupling = jacobi the system with held states
+ * (deco_system_jacobi, model.h; map gets where they are, for
+ * deco_backend_opts.held), owned by the caller; NULL with stage coupling
+ * (split itself is used) or on failure (an error in ctx). */
+deco_system *deco_experiment_system(deco_ctx *ctx, const deco_system *split,
+                                    const deco_settings *s, deco_jacobi_map *map);
 int deco_result_workers(const deco_result *r);
 long deco_result_steps(const deco_result *r);
 long deco_result_rejected(const deco_result *r);
@@ -141,6 +149,21 @@ int deco_result_single(const deco_result *r);
  * (its round-off, since their truncation errors agree to far below it);
  * NaN for double runs and runs without a reference. */
 double deco_result_roundoff_error(const deco_result *r, int i);
+/* coupling = jacobi: 1 for a jacobi run; the macro step it took (a whole
+ * number of regular steps for the fixed-step walks); the spectral radius
+ * of its macro-step map (NaN when it could not be computed; *dense, may
+ * be NULL, 1 when from the map's eigenvalues, 0 when from ARPACK on the
+ * map); and per output the largest |y_jacobi - y_stage| over the
+ * samples, the stage run taken with the same method, step and precision
+ * (NaN with reference none, and above the size deco_result_coupling_note
+ * names). */
+int deco_result_jacobi(const deco_result *r);
+double deco_result_coupling_step(const deco_result *r);
+double deco_result_coupling_radius(const deco_result *r, int *dense);
+double deco_result_coupling_error(const deco_result *r, int i);
+/* Why a jacobi run with a reference has no coupling error (above 2 000 000
+ * states the stage run beside it is not made), or NULL. */
+const char *deco_result_coupling_note(const deco_result *r);
 
 /* ---- Error against step (study.c) ----
  *

@@ -92,6 +92,15 @@ typedef struct deco_rhs {
                     double ib, double a, double *pn, double *acc, double *norms);
   void (*cheb_term_single)(void *self, const float *p, const float *u, const float *pm,
                            float c, float ib, float a, float *pn, float *acc, float *norms);
+  /* coupling = jacobi (deco_drive_opts.coupling_step > 0) on a system with
+   * held states (deco_system_jacobi, model.h; deco_backend_opts.held): each
+   * held state of this worker's slice x becomes a copy of its source state,
+   * x[held] = x[source] with the source's bits, the value fetched from the
+   * worker that holds it: the one exchange of a macro step.  Collective.
+   * NULL: no held states (then jacobi runs need none: nothing is
+   * coupled). */
+  void (*hold)(void *self, double *x);
+  void (*hold_single)(void *self, float *x);
 } deco_rhs;
 
 enum deco_reduce_op { DECO_REDUCE_MAX = 0, DECO_REDUCE_MIN = 1 };
@@ -190,6 +199,22 @@ typedef struct deco_drive_opts {
   /* chebyshev: the centre (real) and the imaginary half-width of the
    * segment its series is built on (deco_analysis_enclosure); required. */
   double spectrum_center, spectrum_halfwidth;
+  /* > 0: coupling = jacobi with this macro step H on a system whose
+   * subsystems read each other only through held states (model.h,
+   * deco_system_jacobi).  At the start of every macro step the held states
+   * are refreshed (deco_rhs.hold) and the stepper is reset as after a
+   * breakpoint, except a multistep one, which keeps its history.  Macro
+   * steps: the fixed-step walk starts one every q = H / h_eff steps
+   * (rounded to the nearest, at least 1) from the start and from every
+   * breakpoint, so that a macro step always ends on a step's end (and on
+   * every output time when q h_eff divides dt_out); the free and adaptive
+   * walks cut the stretch between two breakpoints (or t_end) into
+   * ceil(L / H) equal macro steps (an integer ratio within 1e-9 taken as
+   * it is), their steps landing on each, and sample from dense output
+   * between.  A breakpoint also starts one.  The implicit and exact
+   * steppers factor and exponentiate each subsystem on its own.  0:
+   * coupling = stage. */
+  double coupling_step;
 } deco_drive_opts;
 
 typedef struct deco_drive_stats {
@@ -253,6 +278,25 @@ typedef int (*deco_sample_fn)(void *user, const deco_sample *s);
 int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
                const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
                deco_sample_fn sample, void *user, deco_drive_stats *stats);
+
+/* ---- A run as a map of its initial state ---- */
+
+/* x(t_end) as a function of x(0) for a system without inputs: the run
+ * deco_drive would make with these arguments from x(0) = x, its stepper
+ * set up once (factorisations and exponentials cached across calls), for
+ * the analysis of a scheme's growth such as the macro step of coupling =
+ * jacobi (opts->t_end one macro step).  For an adaptive method the map is
+ * not linear (the steps depend on x): use opts->fixed_step.  sys, rhs
+ * and opts are borrowed for the map's life; sys must have no inputs
+ * (DECO_EINVAL).  Errors as deco_drive's; NULL on failure. */
+typedef struct deco_map deco_map;
+deco_map *deco_map_alloc(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
+                         const deco_rhs *rhs, const deco_drive_opts *opts);
+/* y = x(t_end) from x(0) = x (n entries each, in double; may alias).
+ * Returns DECO_OK or the run's error (DECO_EDIVERGE when a state stops
+ * being finite). */
+int deco_map_apply(deco_map *m, const double *x, double *y);
+void deco_map_free(deco_map *m);
 
 /* ---- The central node of a distributed run ---- */
 

@@ -241,6 +241,47 @@ deco_system *deco_system_permute(deco_ctx *ctx, const deco_system *s, const size
                                  int ngroups, const size_t *group_first,
                                  const char *const *group_names);
 
+/* ---- Jacobi coupling (jacobi.c) ---- */
+
+/* Where the held states of a jacobi system are (deco_system_jacobi). */
+typedef struct deco_jacobi_map {
+  size_t nheld;
+  size_t *held;     /* nheld: the held states, increasing */
+  size_t *source;   /* nheld: the state held[i] copies at a macro step's start */
+  size_t *state_of; /* n of the original: where its state i went */
+} deco_jacobi_map;
+
+/* The system coupling = jacobi integrates, from s whose state groups are
+ * its subsystems (covering its states in order; deco_experiment_split
+ * makes them so).  Each group g keeps its states, in order, and is
+ * followed by a held state for every state of another group that its rows
+ * read (in increasing order of the state read): a state with no dynamics
+ * (a zero row of A and B) that the run sets to its source at each macro
+ * step's start (deco_rhs.hold).  A row of g reads g's own states (in
+ * their column order) and then its held states (in the order of the
+ * states they copy), so no group reads another: A is block diagonal by
+ * group.  B's rows, C (its columns renumbered; C reads no held state), D,
+ * the names and units are kept; x0 of a held state is its source's.
+ * Groups keep their names (no decompose requests).  map (caller's, cleared
+ * with deco_jacobi_map_clear) gets the held states, their sources and the
+ * new index of every old state.  Errors: DECO_EINVAL (groups that do not
+ * cover the states in order), DECO_ELIMIT (more than DECO_MAX_STATES with
+ * the held ones), DECO_ENOMEM.  Returns a new system (deco_system_free) or
+ * NULL.  Time and memory O(n + nnz). */
+deco_system *deco_system_jacobi(deco_ctx *ctx, const deco_system *s, deco_jacobi_map *map);
+void deco_jacobi_map_clear(deco_jacobi_map *m);
+
+/* The states [lo, hi) of s as a system of their own, for a stepper that
+ * treats each subsystem alone: A's rows and columns there (every entry of
+ * those rows must lie there: DECO_EINVAL otherwise), B's rows, all the
+ * inputs (names kept), no outputs, x0's entries, one group named as the
+ * group holding state lo.  Returns a new system or NULL. */
+deco_system *deco_system_block(deco_ctx *ctx, const deco_system *s, size_t lo, size_t hi);
+
+/* s without inputs and outputs (its A, x0 and groups), for analyses of its
+ * free response. */
+deco_system *deco_system_homogeneous(deco_ctx *ctx, const deco_system *s);
+
 /* ---- Strongly connected components (scc.c) ---- */
 
 /* The strongly connected components of the incidence graph of the square

@@ -75,6 +75,11 @@ typedef struct arnoldi {
   deco_csr A;
   int n, nev, ncv, lworkl, maxiter;
   double *start, *resid, *v, *workd, *workl;
+  /* An operator instead of A (deco_analysis_operator_radius), and the first
+   * error it gave. */
+  int (*op)(void *user, const double *x, double *y);
+  void *user;
+  int op_status;
 } arnoldi;
 
 static int cmp_canonical(const void *pa, const void *pb) {
@@ -195,10 +200,12 @@ static void arnoldi_clear(arnoldi *w) {
   deco_free(w->workl);
 }
 
-static int arnoldi_init(deco_ctx *ctx, arnoldi *w, const deco_system *sys, int nev, int ncv) {
+/* Over sys's A, or (sys NULL) an operator on R^n set by the caller after. */
+static int arnoldi_init(deco_ctx *ctx, arnoldi *w, const deco_system *sys, int n_op, int nev,
+                        int ncv) {
   memset(w, 0, sizeof *w);
-  w->A = deco_system_A(sys);
-  w->n = w->A.rows;
+  if (sys) w->A = deco_system_A(sys);
+  w->n = sys ? w->A.rows : n_op;
   w->nev = nev;
   w->ncv = ncv;
   w->lworkl = 3 * ncv * ncv + 6 * ncv;
@@ -249,7 +256,11 @@ static int run(deco_ctx *ctx, arnoldi *w, const char *which, double shift, doubl
              ipntr, w->workd, w->workl, w->lworkl, &info);
     if (ido != -1 && ido != 1)
       break;
-    apply(&w->A, shift, w->workd + ipntr[0] - 1, w->workd + ipntr[1] - 1);
+    if (!w->op) {
+      apply(&w->A, shift, w->workd + ipntr[0] - 1, w->workd + ipntr[1] - 1);
+    } else if ((w->op_status = w->op(w->user, w->workd + ipntr[0] - 1, w->workd + ipntr[1] - 1))) {
+      return w->op_status;
+    }
   }
   if (info != 0 && info != 1 && info != 3)
     return DECO_RAISE(ctx, DECO_ELAPACK,
@@ -278,7 +289,7 @@ static int run(deco_ctx *ctx, arnoldi *w, const char *which, double shift, doubl
 static int extreme_arnoldi(deco_ctx *ctx, const deco_system *sys, int nev, int ncv, deco_root *out,
                            double *res, size_t *nout, int *complete, int want_lr) {
   arnoldi w;
-  int rc = arnoldi_init(ctx, &w, sys, nev, ncv);
+  int rc = arnoldi_init(ctx, &w, sys, 0, nev, ncv);
   if (rc != DECO_OK)
     return rc;
   /* lm has room for the union (merge appends lr to it). */
@@ -378,4 +389,45 @@ int deco_analysis_spectral_radius(deco_ctx *ctx, const deco_system *sys, double 
   return nout > 0 || deco_system_nstates(sys) == 0
              ? DECO_OK
              : DECO_RAISE(ctx, DECO_ELAPACK, "spectral radius: no Ritz value converged");
+}
+
+#define OP_RESTARTS 10
+
+int deco_analysis_operator_radius(deco_ctx *ctx, int n, int (*op)(void *user, const double *x,
+                                                                  double *y),
+                                  void *user, double *rho, int *complete) {
+  enum { NEV = 4 };
+  if (!op || !rho || !complete || n < 1)
+    return DECO_RAISE(ctx, DECO_EINVAL, "operator radius: bad arguments");
+  int ncv = n - 1 < NCV_MIN ? n - 1 : NCV_MIN, nev = NEV < ncv - 1 ? NEV : ncv - 2;
+  if (nev < 1)
+    return DECO_RAISE(ctx, DECO_EINVAL, "operator radius: %d dimensions are too few", n);
+  arnoldi w;
+  int rc = arnoldi_init(ctx, &w, NULL, n, nev, ncv);
+  if (rc != DECO_OK)
+    return rc;
+  w.op = op;
+  w.user = user;
+  /* The operator is a scheme's step, dearer than a product: at most
+   * OP_RESTARTS restarts (about 20 applications each). */
+  w.maxiter = OP_RESTARTS;
+  unit *u = deco_alloc(ctx, 2 * (size_t)ncv, sizeof *u);
+  int nu = 0, full = 0;
+  double scale = -1.0;
+  if (!u)
+    rc = DECO_ENOMEM;
+  if (rc == DECO_OK)
+    rc = run(ctx, &w, "LM", 0.0, &scale, u, &nu, &full);
+  double r = 0.0;
+  for (int i = 0; rc == DECO_OK && i < nu; i++)
+    r = fmax(r, hypot(u[i].re, u[i].im));
+  deco_free(u);
+  arnoldi_clear(&w);
+  if (rc != DECO_OK)
+    return rc;
+  /* Nothing converged: the largest Ritz value of the last restart is the
+   * estimate (scale), flagged incomplete. */
+  *rho = nu > 0 ? r : scale;
+  *complete = full && nu > 0;
+  return DECO_OK;
 }

@@ -23,6 +23,17 @@
  *    each sample) in column order, or for the series methods between their
  *    steps from C x of rows that one rank holds whole, as serial does.
  *
+ * coupling = jacobi (deco_drive_opts.coupling_step > 0) runs on the jacobi
+ * system (deco_system_jacobi, model.h), whose subsystems read no other
+ * subsystem: another's states come in through held states, refreshed at
+ * each macro step's start (deco_rhs.hold) with the bits of their sources.
+ * A subsystem is never split across ranks, so the products exchange
+ * nothing there; the held states' exchange (sources of other ranks,
+ * point-to-point between the ranks concerned, lists computed on every rank
+ * from the held and source lists as the products' are from A) is the only
+ * message of a macro step besides the reductions and the samples.  The
+ * implicit and exact methods run too: they factor each subsystem alone.
+ *
  * Messages: rank 0 sends JOB (the method and the driver's options), STOP
  * (its sink failed: the compute ranks agree at the next sample and end) and
  * QUIT (the status to exit with).  Compute ranks send BATCH (up to
@@ -44,7 +55,7 @@
 #include <time.h>
 #include "decosim/partition.h"
 
-enum { TAG_JOB = 7101, TAG_QUIT, TAG_STOP, TAG_BATCH, TAG_END, TAG_HALO, TAG_MODEL };
+enum { TAG_JOB = 7101, TAG_QUIT, TAG_STOP, TAG_BATCH, TAG_END, TAG_HALO, TAG_MODEL, TAG_HOLD };
 
 /* A batch of samples is sent once it holds this many bytes (or the run
  * ends): few messages, and rank 0 never far behind. */
@@ -64,6 +75,7 @@ enum { TAG_JOB = 7101, TAG_QUIT, TAG_STOP, TAG_BATCH, TAG_END, TAG_HALO, TAG_MOD
 typedef struct job_msg {
   char method[64];
   double t_end, dt_out, h, rtol, atol, center, halfwidth;
+  double coupling_step; /* deco_drive_opts.coupling_step: > 0 for coupling = jacobi */
   int fixed_step, precision, free_steps, outputs_only;
 } job_msg;
 
@@ -92,6 +104,26 @@ typedef struct place {
   int per_batch;     /* samples per batch */
 } place;
 
+/* One exchange of state values between the computing ranks
+ * (non-blocking point-to-point, only between the ranks that need them):
+ * the states of other ranks this rank's rows read (its ghosts), received
+ * into a buffer, and the states of its slice it sends each neighbour.
+ * halo_build makes one from what every rank's rows read. */
+typedef struct halo {
+  size_t nghost;
+  size_t *ghost;    /* nghost: the ghosts' global indices, increasing */
+  double *xg;       /* nghost: where they arrive */
+  float *xgf;
+  int nnb;          /* neighbour ranks (world ranks) */
+  int *nb_rank;
+  /* per neighbour: its run of the ghosts, and of send_idx */
+  int *send_off, *send_cnt, *recv_off, *recv_cnt;
+  size_t *send_idx; /* local indices of the states sent, increasing per neighbour */
+  double *sendbuf;
+  float *sendbuff;
+  MPI_Request *req; /* 2 nnb + 1 */
+} halo;
+
 typedef struct mpib {
   deco_rhs rhs;
   MPI_Comm world, comp;
@@ -119,16 +151,13 @@ typedef struct mpib {
   unsigned char *edge; /* per local row: 1 when it reads a ghost */
   size_t *edges;
   size_t nedges;
-  size_t nghost;
-  double *xg;
-  float *xgf;
-  int nnb;          /* neighbour ranks (world ranks) */
-  int *nb_rank;
-  int *send_off, *send_cnt, *recv_off, *recv_cnt; /* per neighbour, nnb + 1 offsets */
-  size_t *send_idx;
-  double *sendbuf;
-  float *sendbuff;
-  MPI_Request *req;
+  halo ah;          /* A's columns outside the slice (the products) */
+  /* coupling = jacobi: the slice's held states (local indices) and their
+   * sources (local index >= 0; ghost g of hh: -(g + 1)) */
+  size_t nhold;
+  size_t *hold_dst;
+  int *hold_src;
+  halo hh;          /* the held states' sources on other ranks (hold) */
   /* outputs: rows held whole, with local columns */
   int nowned;
   int *owned_row;
@@ -315,6 +344,7 @@ static void outputs_of_single(void *self, const float *v, double *cv) {
 #define MK_REAL double
 #define MK_TYPE MPI_DOUBLE
 #define MK_APPLY apply
+#define MK_HOLD hold
 #define MK_AV aval
 #define MK_BV bval
 #define MK_XG xg
@@ -324,80 +354,167 @@ static void outputs_of_single(void *self, const float *v, double *cv) {
 #define MK_REAL float
 #define MK_TYPE MPI_FLOAT
 #define MK_APPLY apply_single
+#define MK_HOLD hold_single
 #define MK_AV avalf
 #define MK_BV bvalf
 #define MK_XG xgf
 #define MK_SEND sendbuff
 #include "mpi_kernel.h"
 
+/* ---- Exchanges between computing ranks ---- */
+
+static void halo_clear(halo *h) {
+  void *arrays[] = {h->ghost,    h->xg,       h->xgf,      h->nb_rank,
+                    h->send_off, h->send_cnt, h->recv_off, h->recv_cnt,
+                    h->send_idx, h->sendbuf,  h->sendbuff, h->req};
+  for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; i++) deco_free(arrays[i]);
+  memset(h, 0, sizeof *h);
+}
+
+/* The ghosts: the states outside [lo, hi) that the rows [lo, hi) of the
+ * pattern read, in increasing global index, so that those of one owner are
+ * one run of the buffer. */
+static int halo_ghosts(deco_ctx *ctx, halo *h, size_t n, size_t lo, size_t hi,
+                       const size_t *rowptr, const int *col) {
+  unsigned char *mark = deco_alloc(ctx, n > 0 ? n : 1, 1);
+  if (!mark) return DECO_ENOMEM;
+  for (size_t k = rowptr[lo]; k < rowptr[hi]; k++) {
+    size_t j = (size_t)col[k];
+    if (j < lo || j >= hi) mark[j] = 1;
+  }
+  size_t ng = 0;
+  for (size_t j = 0; j < n; j++) ng += mark[j];
+  h->nghost = ng;
+  h->ghost = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(size_t));
+  h->xg = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(double));
+  h->xgf = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(float));
+  if (h->ghost)
+    for (size_t j = 0, g = 0; j < n; j++)
+      if (mark[j]) h->ghost[g++] = j;
+  deco_free(mark);
+  return h->ghost && h->xg && h->xgf ? DECO_OK : DECO_ENOMEM;
+}
+
+/* Which states of [lo, hi) the rows [qlo, qhi) of the pattern read:
+ * need[i - lo] = 1 for each (need cleared first); returns their count. */
+static int reads_from(const size_t *rowptr, const int *col, size_t qlo, size_t qhi, size_t lo,
+                      size_t hi, unsigned char *need) {
+  memset(need, 0, hi - lo);
+  int cnt = 0;
+  for (size_t k = rowptr[qlo]; k < rowptr[qhi]; k++) {
+    size_t j = (size_t)col[k];
+    if (j >= lo && j < hi && !need[j - lo]) {
+      need[j - lo] = 1;
+      cnt++;
+    }
+  }
+  return cnt;
+}
+
+static int halo_lists_alloc(deco_ctx *ctx, halo *h, int ncomp) {
+  h->nb_rank = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  h->send_off = deco_alloc(ctx, (size_t)ncomp + 1, sizeof(int));
+  h->send_cnt = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  h->recv_off = deco_alloc(ctx, (size_t)ncomp + 1, sizeof(int));
+  h->recv_cnt = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
+  h->req = deco_alloc(ctx, 2 * (size_t)ncomp + 1, sizeof(MPI_Request));
+  return h->nb_rank && h->send_off && h->send_cnt && h->recv_off && h->recv_cnt && h->req
+             ? DECO_OK
+             : DECO_ENOMEM;
+}
+
+/* The exchange lists of compute rank me: what it receives from each owner
+ * (a run of its ghosts), and what each other rank q receives from it (q's
+ * ghosts inside this slice, found from q's rows of the pattern).  The
+ * neighbours are counted first, then the states sent are listed. */
+static int halo_lists(deco_ctx *ctx, halo *h, const place *pl, int me, const size_t *rowptr,
+                      const int *col) {
+  size_t lo = pl->rank_lo[me], hi = pl->rank_lo[me + 1];
+  unsigned char *need = deco_alloc(ctx, hi > lo ? hi - lo : 1, 1);
+  if (!need || halo_lists_alloc(ctx, h, pl->ncomp) != DECO_OK) {
+    deco_free(need);
+    return DECO_ENOMEM;
+  }
+  size_t sent = 0, g = 0;
+  for (int q = 0; q < pl->ncomp; q++) {
+    if (q == me) continue;
+    size_t g0 = g;
+    while (g < h->nghost && h->ghost[g] < pl->rank_lo[q + 1]) g++;
+    int scnt = reads_from(rowptr, col, pl->rank_lo[q], pl->rank_lo[q + 1], lo, hi, need);
+    if (g == g0 && scnt == 0) continue;
+    h->nb_rank[h->nnb] = q + 1;
+    h->recv_off[h->nnb] = (int)g0;
+    h->recv_cnt[h->nnb] = (int)(g - g0);
+    h->send_off[h->nnb] = (int)sent;
+    h->send_cnt[h->nnb] = scnt;
+    sent += (size_t)scnt;
+    h->nnb++;
+  }
+  h->send_idx = deco_alloc(ctx, sent > 0 ? sent : 1, sizeof(size_t));
+  h->sendbuf = deco_alloc(ctx, sent > 0 ? sent : 1, sizeof(double));
+  h->sendbuff = deco_alloc(ctx, sent > 0 ? sent : 1, sizeof(float));
+  int rc = h->send_idx && h->sendbuf && h->sendbuff ? DECO_OK : DECO_ENOMEM;
+  for (int k = 0; rc == DECO_OK && k < h->nnb; k++) {
+    int q = h->nb_rank[k] - 1;
+    reads_from(rowptr, col, pl->rank_lo[q], pl->rank_lo[q + 1], lo, hi, need);
+    size_t at = (size_t)h->send_off[k];
+    for (size_t i = 0; i < hi - lo; i++)
+      if (need[i]) h->send_idx[at++] = i;
+  }
+  deco_free(need);
+  return rc;
+}
+
+/* The exchange that brings compute rank me's rows the states of other
+ * ranks they read, from a pattern over the whole system (rowptr: n + 1
+ * entries; row r reads the states col[rowptr[r] .. rowptr[r + 1] - 1]).
+ * Every rank computes every rank's needs from the whole pattern (which
+ * each holds while it sets up), so no message is needed to agree on them. */
+static int halo_build(deco_ctx *ctx, halo *h, const place *pl, int me, size_t n,
+                      const size_t *rowptr, const int *col) {
+  int rc = halo_ghosts(ctx, h, n, pl->rank_lo[me], pl->rank_lo[me + 1], rowptr, col);
+  return rc == DECO_OK ? halo_lists(ctx, h, pl, me, rowptr, col) : rc;
+}
+
+/* The position of global state j among the ghosts of h (j must be one). */
+static size_t halo_find(const halo *h, size_t j) {
+  size_t a = 0, z = h->nghost;
+  while (z - a > 1) {
+    size_t m = (a + z) / 2;
+    if (h->ghost[m] <= j) a = m;
+    else z = m;
+  }
+  return a;
+}
+
 static void mpib_free(void *self) {
   mpib *b = self;
   if (!b) return;
   deco_backend_free(b->serial);
   place_clear(&b->pl);
+  halo_clear(&b->ah);
+  halo_clear(&b->hh);
   if (b->comp != MPI_COMM_NULL) MPI_Comm_free(&b->comp);
   if (b->op_max != MPI_OP_NULL) MPI_Op_free(&b->op_max);
-  void *arrays[] = {b->thread_sub, b->sub_first, b->tfirst, b->arow, b->acol, b->aval,
-                    b->avalf, b->brow, b->bcol, b->bval, b->bvalf, b->edge, b->edges, b->xg,
-                    b->xgf, b->nb_rank, b->send_off, b->send_cnt, b->recv_off, b->recv_cnt,
-                    b->send_idx, b->sendbuf, b->sendbuff, b->req, b->owned_row, b->crow,
-                    b->ccol, b->cval, b->cread, b->subsum_all, b->sub_cnt, b->sub_disp,
-                    b->batch[0], b->batch[1]};
+  void *arrays[] = {b->thread_sub, b->sub_first, b->tfirst,    b->arow,       b->acol,
+                    b->aval,       b->avalf,     b->brow,      b->bcol,       b->bval,
+                    b->bvalf,      b->edge,      b->edges,     b->hold_dst,   b->hold_src,
+                    b->owned_row,  b->crow,      b->ccol,      b->cval,       b->cread,
+                    b->subsum_all, b->sub_cnt,   b->sub_disp,  b->batch[0],   b->batch[1]};
   for (size_t i = 0; i < sizeof arrays / sizeof arrays[0]; i++) deco_free(arrays[i]);
   deco_free(b);
 }
 
-/* The rows [lo, lo + nloc) of A and B with local columns, the ghosts and
- * the exchange lists.  Every rank computes every rank's ghost needs from
- * the whole system (which each holds while it sets up), so no message is
- * needed to agree on them. */
-static int slice_build(deco_ctx *ctx, mpib *b) {
-  const place *pl = &b->pl;
-  deco_csr A = deco_system_A(b->sys), B = deco_system_B(b->sys), C = deco_system_C(b->sys);
-  size_t lo = b->lo, hi = pl->rank_lo[b->c + 1], nloc = b->nloc = hi - lo;
-  size_t n1 = nloc > 0 ? nloc : 1;
-  size_t annz = A.rowptr[hi] - A.rowptr[lo];
-  size_t bnnz = B.rowptr ? B.rowptr[hi] - B.rowptr[lo] : 0;
-  b->arow = deco_alloc(ctx, nloc + 1, sizeof(size_t));
-  b->acol = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(int));
-  b->aval = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(double));
-  b->avalf = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(float));
-  b->brow = deco_alloc(ctx, nloc + 1, sizeof(size_t));
-  b->bcol = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(int));
-  b->bval = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(double));
-  b->bvalf = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(float));
-  b->edge = deco_alloc(ctx, n1, 1);
-  b->edges = deco_alloc(ctx, n1, sizeof(size_t));
-  if (!b->arow || !b->acol || !b->aval || !b->avalf || !b->brow || !b->bcol || !b->bval ||
-      !b->bvalf || !b->edge || !b->edges)
-    return DECO_ENOMEM;
-  /* Ghosts: the columns outside the slice, in increasing global index (so
-   * that those of one owner are one run of the buffer). */
-  size_t n = deco_system_nstates(b->sys);
-  unsigned char *mark = deco_alloc(ctx, n > 0 ? n : 1, 1);
-  if (!mark) return DECO_ENOMEM;
-  for (size_t k = A.rowptr[lo]; k < A.rowptr[hi]; k++) {
-    size_t j = (size_t)A.col[k];
-    if (j < lo || j >= hi) mark[j] = 1;
-  }
-  size_t ng = 0;
-  for (size_t j = 0; j < n; j++) ng += mark[j];
-  b->nghost = ng;
-  size_t *ghost = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(size_t));
-  b->xg = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(double));
-  b->xgf = deco_alloc(ctx, ng > 0 ? ng : 1, sizeof(float));
-  if (!ghost || !b->xg || !b->xgf) {
-    deco_free(mark);
-    deco_free(ghost);
-    return DECO_ENOMEM;
-  }
-  for (size_t j = 0, g = 0; j < n; j++)
-    if (mark[j]) ghost[g++] = j;
-  deco_free(mark);
-  /* Local rows, entries in their original order. */
+/* ---- Setting a compute rank's slice up ---- */
+
+/* The slice's rows of A and B, with local columns (A: a local index, or
+ * -(g + 1) for ghost g of b->ah), entries in their original order. */
+static void rows_fill(mpib *b) {
+  deco_csr A = deco_system_A(b->sys), B = deco_system_B(b->sys);
+  size_t lo = b->lo, hi = lo + b->nloc;
   b->arow[0] = 0;
   b->brow[0] = 0;
-  for (size_t i = 0; i < nloc; i++) {
+  for (size_t i = 0; i < b->nloc; i++) {
     size_t r = lo + i, out = b->arow[i];
     b->edge[i] = 0;
     for (size_t k = A.rowptr[r]; k < A.rowptr[r + 1]; k++, out++) {
@@ -405,13 +522,7 @@ static int slice_build(deco_ctx *ctx, mpib *b) {
       if (j >= lo && j < hi) {
         b->acol[out] = (int)(j - lo);
       } else {
-        size_t a = 0, z = ng;
-        while (z - a > 1) {
-          size_t m = (a + z) / 2;
-          if (ghost[m] <= j) a = m;
-          else z = m;
-        }
-        b->acol[out] = -(int)a - 1;
+        b->acol[out] = -(int)halo_find(&b->ah, j) - 1;
         b->edge[i] = 1;
       }
       b->aval[out] = A.val[k];
@@ -428,78 +539,13 @@ static int slice_build(deco_ctx *ctx, mpib *b) {
     b->brow[i + 1] = bo;
     if (b->edge[i]) b->edges[b->nedges++] = i;
   }
-  /* Exchange lists: what I receive from each owner (runs of ghost), and
-   * what each other rank receives from me (its ghosts inside my slice,
-   * found from its rows of A). */
-  int ncomp = pl->ncomp;
-  b->nb_rank = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
-  b->send_off = deco_alloc(ctx, (size_t)ncomp + 1, sizeof(int));
-  b->send_cnt = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
-  b->recv_off = deco_alloc(ctx, (size_t)ncomp + 1, sizeof(int));
-  b->recv_cnt = deco_alloc(ctx, (size_t)ncomp, sizeof(int));
-  b->req = deco_alloc(ctx, 2 * (size_t)ncomp + 1, sizeof(MPI_Request));
-  unsigned char *need = deco_alloc(ctx, n1, 1);
-  if (!b->nb_rank || !b->send_off || !b->send_cnt || !b->recv_off || !b->recv_cnt || !b->req ||
-      !need) {
-    deco_free(ghost);
-    deco_free(need);
-    return DECO_ENOMEM;
-  }
-  size_t total_send = 0;
-  int nnb = 0;
-  b->send_off[0] = b->recv_off[0] = 0;
-  /* First pass counts, second fills the indices. */
-  size_t *sidx = NULL;
-  for (int pass = 0; pass < 2; pass++) {
-    nnb = 0;
-    size_t sent = 0, g = 0;
-    for (int q = 0; q < ncomp; q++) {
-      if (q == b->c) continue;
-      size_t qlo = pl->rank_lo[q], qhi = pl->rank_lo[q + 1];
-      size_t g0 = g;
-      while (g < ng && ghost[g] < qhi) g++;
-      int rcnt = (int)(g - g0);
-      (void)qlo;
-      memset(need, 0, n1);
-      for (size_t k = A.rowptr[qlo]; k < A.rowptr[qhi]; k++) {
-        size_t j = (size_t)A.col[k];
-        if (j >= lo && j < hi) need[j - lo] = 1;
-      }
-      int scnt = 0;
-      for (size_t i = 0; i < nloc; i++)
-        if (need[i]) {
-          if (pass == 1) sidx[sent + (size_t)scnt] = i;
-          scnt++;
-        }
-      if (rcnt == 0 && scnt == 0) continue;
-      if (pass == 1) {
-        b->nb_rank[nnb] = q + 1;
-        b->recv_cnt[nnb] = rcnt;
-        b->recv_off[nnb] = (int)g0;
-        b->send_cnt[nnb] = scnt;
-        b->send_off[nnb] = (int)sent;
-      }
-      sent += (size_t)scnt;
-      nnb++;
-    }
-    if (pass == 0) {
-      total_send = sent;
-      sidx = deco_alloc(ctx, total_send > 0 ? total_send : 1, sizeof(size_t));
-      if (!sidx) {
-        deco_free(ghost);
-        deco_free(need);
-        return DECO_ENOMEM;
-      }
-    }
-  }
-  b->nnb = nnb;
-  b->send_idx = sidx;
-  deco_free(ghost);
-  deco_free(need);
-  b->sendbuf = deco_alloc(ctx, total_send > 0 ? total_send : 1, sizeof(double));
-  b->sendbuff = deco_alloc(ctx, total_send > 0 ? total_send : 1, sizeof(float));
-  if (!b->sendbuf || !b->sendbuff) return DECO_ENOMEM;
-  /* The output rows held whole here, and the states C reads. */
+}
+
+/* The output rows held whole here, and the states C reads. */
+static int outputs_build(deco_ctx *ctx, mpib *b) {
+  const place *pl = &b->pl;
+  deco_csr C = deco_system_C(b->sys);
+  size_t lo = b->lo, hi = lo + b->nloc;
   int p = deco_system_noutputs(b->sys);
   b->nowned = pl->nowned[b->c];
   b->owned_row = deco_alloc(ctx, b->nowned > 0 ? (size_t)b->nowned : 1, sizeof(int));
@@ -511,7 +557,7 @@ static int slice_build(deco_ctx *ctx, mpib *b) {
   b->cval = deco_alloc(ctx, cn > 0 ? cn : 1, sizeof(double));
   b->ncread = pl->ncread[b->c];
   b->cread = deco_alloc(ctx, b->ncread > 0 ? (size_t)b->ncread : 1, sizeof(size_t));
-  unsigned char *rd = deco_alloc(ctx, n1, 1);
+  unsigned char *rd = deco_alloc(ctx, b->nloc > 0 ? b->nloc : 1, 1);
   if (!b->owned_row || !b->crow || !b->ccol || !b->cval || !b->cread || !rd) {
     deco_free(rd);
     return DECO_ENOMEM;
@@ -529,9 +575,99 @@ static int slice_build(deco_ctx *ctx, mpib *b) {
     }
     b->crow[++j] = o;
   }
-  for (size_t i = 0, j = 0; i < nloc; i++)
+  for (size_t i = 0, j = 0; i < b->nloc; i++)
     if (rd[i]) b->cread[j++] = i;
   deco_free(rd);
+  return DECO_OK;
+}
+
+/* The rows [lo, lo + nloc) of A and B with local columns, the exchange of
+ * A's ghost columns, and the outputs held here. */
+static int slice_build(deco_ctx *ctx, mpib *b) {
+  const place *pl = &b->pl;
+  deco_csr A = deco_system_A(b->sys), B = deco_system_B(b->sys);
+  size_t lo = b->lo, hi = pl->rank_lo[b->c + 1], nloc = b->nloc = hi - lo;
+  size_t n1 = nloc > 0 ? nloc : 1;
+  size_t annz = A.rowptr[hi] - A.rowptr[lo];
+  size_t bnnz = B.rowptr ? B.rowptr[hi] - B.rowptr[lo] : 0;
+  b->arow = deco_alloc(ctx, nloc + 1, sizeof(size_t));
+  b->acol = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(int));
+  b->aval = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(double));
+  b->avalf = deco_alloc(ctx, annz > 0 ? annz : 1, sizeof(float));
+  b->brow = deco_alloc(ctx, nloc + 1, sizeof(size_t));
+  b->bcol = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(int));
+  b->bval = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(double));
+  b->bvalf = deco_alloc(ctx, bnnz > 0 ? bnnz : 1, sizeof(float));
+  b->edge = deco_alloc(ctx, n1, 1);
+  b->edges = deco_alloc(ctx, n1, sizeof(size_t));
+  if (!b->arow || !b->acol || !b->aval || !b->avalf || !b->brow || !b->bcol || !b->bval ||
+      !b->bvalf || !b->edge || !b->edges)
+    return DECO_ENOMEM;
+  int rc = halo_build(ctx, &b->ah, pl, b->c, deco_system_nstates(b->sys), A.rowptr, A.col);
+  if (rc != DECO_OK) return rc;
+  rows_fill(b);
+  return outputs_build(ctx, b);
+}
+
+/* The held lists of the options: increasing held states, every index a
+ * state of the system. */
+static int held_check(deco_ctx *ctx, const deco_backend_opts *o, size_t n) {
+  if (!o->held || !o->source)
+    return DECO_RAISE(ctx, DECO_EINVAL, "mpi: %zu held states but no lists", o->nheld);
+  for (size_t i = 0; i < o->nheld; i++) {
+    if (o->held[i] >= n || o->source[i] >= n)
+      return DECO_RAISE(ctx, DECO_EINVAL, "held state %zu is not a state of the system", i + 1);
+    if (i > 0 && o->held[i] <= o->held[i - 1])
+      return DECO_RAISE(ctx, DECO_EINVAL, "mpi: the held states are not in increasing order");
+  }
+  return DECO_OK;
+}
+
+/* The pattern of the hold exchange over the whole system: the row of a
+ * held state reads its source, the other rows nothing. */
+static int hold_pattern(deco_ctx *ctx, const deco_backend_opts *o, size_t n, size_t **rowptr,
+                        int **col) {
+  *rowptr = deco_alloc(ctx, n + 1, sizeof(size_t));
+  *col = deco_alloc(ctx, o->nheld, sizeof(int));
+  if (!*rowptr || !*col) return DECO_ENOMEM;
+  for (size_t r = 0, i = 0; r < n; r++) {
+    if (i < o->nheld && o->held[i] == r) {
+      (*col)[i] = (int)o->source[i];
+      i++;
+    }
+    (*rowptr)[r + 1] = i;
+  }
+  return DECO_OK;
+}
+
+/* coupling = jacobi: the held states of the slice, each with where its
+ * source is (this slice, or a ghost of the hold exchange b->hh), and that
+ * exchange; then the rhs gets hold. */
+static int hold_build(deco_ctx *ctx, mpib *b, const deco_backend_opts *o) {
+  size_t n = deco_system_nstates(b->sys), lo = b->lo, hi = lo + b->nloc;
+  int rc = held_check(ctx, o, n);
+  if (rc != DECO_OK) return rc;
+  size_t *rowptr = NULL;
+  int *col = NULL;
+  rc = hold_pattern(ctx, o, n, &rowptr, &col);
+  if (rc == DECO_OK) rc = halo_build(ctx, &b->hh, &b->pl, b->c, n, rowptr, col);
+  deco_free(rowptr);
+  deco_free(col);
+  if (rc != DECO_OK) return rc;
+  size_t first = 0, end;
+  while (first < o->nheld && o->held[first] < lo) first++;
+  for (end = first; end < o->nheld && o->held[end] < hi; end++) continue;
+  b->nhold = end - first;
+  b->hold_dst = deco_alloc(ctx, b->nhold > 0 ? b->nhold : 1, sizeof(size_t));
+  b->hold_src = deco_alloc(ctx, b->nhold > 0 ? b->nhold : 1, sizeof(int));
+  if (!b->hold_dst || !b->hold_src) return DECO_ENOMEM;
+  for (size_t i = 0; i < b->nhold; i++) {
+    size_t s = o->source[first + i];
+    b->hold_dst[i] = o->held[first + i] - lo;
+    b->hold_src[i] = s >= lo && s < hi ? (int)(s - lo) : -(int)halo_find(&b->hh, s) - 1;
+  }
+  b->rhs.hold = hold;
+  b->rhs.hold_single = hold_single;
   return DECO_OK;
 }
 
@@ -626,7 +762,15 @@ static void *mpib_alloc(deco_ctx *ctx, const deco_system *sys, const deco_backen
   }
   int rc = place_build(ctx, &b->pl, sys, b->size - 1, threads);
   if (rc == DECO_OK && b->rank == 0) {
-    deco_backend_opts so = {1, NULL};
+    /* The same held states, so that runs made here have hold too. */
+    deco_backend_opts so;
+    memset(&so, 0, sizeof so);
+    so.threads = 1;
+    if (o) {
+      so.nheld = o->nheld;
+      so.held = o->held;
+      so.source = o->source;
+    }
     b->serial = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys, &so);
     if (!b->serial) rc = deco_ctx_status(ctx);
     else b->rhs = *deco_backend_rhs(b->serial);
@@ -636,6 +780,7 @@ static void *mpib_alloc(deco_ctx *ctx, const deco_system *sys, const deco_backen
     b->lo = b->pl.rank_lo[b->c];
     rc = slice_build(ctx, b);
     if (rc == DECO_OK) rc = layout_build(ctx, b);
+    if (rc == DECO_OK && o && o->nheld > 0) rc = hold_build(ctx, b, o);
   }
   if (rc != DECO_OK) {
     if (deco_ctx_status(ctx) == DECO_OK) DECO_RAISE(ctx, rc, "mpi: setting up the slice failed");
@@ -740,6 +885,7 @@ static int run_job(deco_ctx *ctx, mpib *b, const deco_env *env, const job_msg *j
   o.outputs_only = j->outputs_only;
   o.spectrum_center = j->center;
   o.spectrum_halfwidth = j->halfwidth;
+  o.coupling_step = j->coupling_step;
   deco_drive_stats st;
   memset(&st, 0, sizeof st);
   b->bfill = 0;
@@ -796,10 +942,12 @@ int deco_backend_serve(deco_ctx *ctx, deco_backend *be, const deco_env *env, int
 static int refuse(deco_ctx *ctx, const mpib *b, const deco_stepper_type *type,
                   const deco_drive_opts *opts) {
   unsigned fl = deco_stepper_type_flags(type);
-  if (fl & (DECO_STEPPER_IMPLICIT | DECO_STEPPER_EXACT))
+  /* Under coupling = jacobi the steppers factor each subsystem alone, and a
+   * subsystem is never split across ranks. */
+  if ((fl & (DECO_STEPPER_IMPLICIT | DECO_STEPPER_EXACT)) && !(opts->coupling_step > 0))
     return DECO_RAISE(ctx, DECO_EUNSUPPORTED,
                       "%s solves over all states at once: on mpi and hybrid it needs coupling "
-                      "= jacobi, which this build lacks (run it on serial or openmp)",
+                      "= jacobi (--coupling jacobi), or run it on serial or openmp",
                       deco_stepper_type_name(type));
   if (opts->outputs_only)
     for (int i = 0; i < deco_system_noutputs(b->sys); i++)
@@ -903,6 +1051,7 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
   j.atol = opts->atol;
   j.center = opts->spectrum_center;
   j.halfwidth = opts->spectrum_halfwidth;
+  j.coupling_step = opts->coupling_step;
   j.fixed_step = opts->fixed_step;
   j.precision = opts->precision;
   j.free_steps = opts->free_steps;

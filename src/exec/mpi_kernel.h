@@ -1,9 +1,11 @@
-/* The mpi backends' product dx = A x + B u on a computing rank's slice,
- * written once and instantiated per precision (mpi.c): include this file
- * with MK_REAL (the element type), MK_TYPE (its MPI type), MK_APPLY (the
- * function's name) and MK_AV, MK_BV, MK_XG, MK_SEND (the members of struct
- * mpib holding A's and B's values, the ghost buffer and the send buffer in
- * that type) defined; it undefines them.
+/* The mpi backends' product dx = A x + B u on a computing rank's slice, and
+ * the refresh of its held states (coupling = jacobi), written once and
+ * instantiated per precision (mpi.c): include this file with MK_REAL (the
+ * element type), MK_TYPE (its MPI type), MK_APPLY and MK_HOLD (the
+ * functions' names) and MK_AV, MK_BV (the members of struct mpib holding
+ * A's and B's values in that type), MK_XG, MK_SEND (the members of struct
+ * halo holding the ghost buffer and the send buffer in that type) defined;
+ * it undefines them.
  *
  * The coupling values the slice's rows read travel first (non-blocking:
  * received into the ghost buffer, sent from the send buffer); the rows that
@@ -13,6 +15,32 @@
  * buffer), then its B entries: serial's order. */
 #define MK_CAT_(a, b) a##b
 #define MK_CAT(a, b) MK_CAT_(a, b)
+
+/* Start h's exchange of x's values: the receives into h's ghost buffer,
+ * the sends from its send buffer.  Returns the requests posted (in
+ * h->req), for MK_APPLY_wait. */
+static int MK_CAT(MK_APPLY, _post)(mpib *b, halo *h, const MK_REAL *x, int tag) {
+  MK_REAL *xg = h->MK_XG, *sb = h->MK_SEND;
+  int nr = 0;
+  double t0 = MPI_Wtime();
+  for (int q = 0; q < h->nnb; q++)
+    if (h->recv_cnt[q] > 0)
+      MPI_Irecv(xg + h->recv_off[q], h->recv_cnt[q], MK_TYPE, h->nb_rank[q], tag, b->world,
+                &h->req[nr++]);
+  for (int q = 0; q < h->nnb; q++) {
+    int off = h->send_off[q], cnt = h->send_cnt[q];
+    for (int i = 0; i < cnt; i++) sb[off + i] = x[h->send_idx[off + i]];
+    if (cnt > 0) MPI_Isend(sb + off, cnt, MK_TYPE, h->nb_rank[q], tag, b->world, &h->req[nr++]);
+  }
+  b->comm_s += MPI_Wtime() - t0;
+  return nr;
+}
+
+static void MK_CAT(MK_APPLY, _wait)(mpib *b, halo *h, int nr) {
+  double t0 = MPI_Wtime();
+  if (nr > 0) MPI_Waitall(nr, h->req, MPI_STATUSES_IGNORE);
+  b->comm_s += MPI_Wtime() - t0;
+}
 
 static inline MK_REAL MK_CAT(MK_APPLY, _row)(const mpib *b, size_t i, const MK_REAL *x,
                                              const MK_REAL *xg, const MK_REAL *u) {
@@ -46,20 +74,7 @@ static void MK_CAT(MK_APPLY, _inner)(const mpib *b, size_t lo, size_t hi,
 static void MK_APPLY(void *self, const MK_REAL *restrict x, const MK_REAL *restrict u,
                      MK_REAL *restrict dx) {
   mpib *b = self;
-  MK_REAL *xg = b->MK_XG, *sb = b->MK_SEND;
-  int nr = 0;
-  double t0 = MPI_Wtime();
-  for (int q = 0; q < b->nnb; q++)
-    if (b->recv_cnt[q] > 0)
-      MPI_Irecv(xg + b->recv_off[q], b->recv_cnt[q], MK_TYPE, b->nb_rank[q], TAG_HALO, b->world,
-                &b->req[nr++]);
-  for (int q = 0; q < b->nnb; q++) {
-    int off = b->send_off[q], cnt = b->send_cnt[q];
-    for (int i = 0; i < cnt; i++) sb[off + i] = x[b->send_idx[off + i]];
-    if (cnt > 0)
-      MPI_Isend(sb + off, cnt, MK_TYPE, b->nb_rank[q], TAG_HALO, b->world, &b->req[nr++]);
-  }
-  b->comm_s += MPI_Wtime() - t0;
+  int nr = MK_CAT(MK_APPLY, _post)(b, &b->ah, x, TAG_HALO);
   if (b->nthreads <= 1) {
     MK_CAT(MK_APPLY, _inner)(b, 0, b->nloc, x, u, dx);
   } else {
@@ -67,13 +82,28 @@ static void MK_APPLY(void *self, const MK_REAL *restrict x, const MK_REAL *restr
     for (int w = omp_get_thread_num(); w < b->nthreads; w += omp_get_num_threads())
       MK_CAT(MK_APPLY, _inner)(b, b->tfirst[w], b->tfirst[w + 1], x, u, dx);
   }
-  t0 = MPI_Wtime();
-  if (nr > 0) MPI_Waitall(nr, b->req, MPI_STATUSES_IGNORE);
-  b->comm_s += MPI_Wtime() - t0;
+  MK_CAT(MK_APPLY, _wait)(b, &b->ah, nr);
+  const MK_REAL *xg = b->ah.MK_XG;
   for (size_t e = 0; e < b->nedges; e++) {
     size_t i = b->edges[e];
     dx[i] = MK_CAT(MK_APPLY, _row)(b, i, x, xg, u);
   }
+}
+
+/* deco_rhs.hold: every held state of the slice takes its source's bits, a
+ * local copy or a value of the hold exchange (b->hh, tag TAG_HOLD: between
+ * the ranks concerned alone).  A source is never held (deco_system_jacobi),
+ * so the copies may go in any order: the local ones while the others
+ * travel.  A few states a macro step: on the calling thread. */
+static void MK_HOLD(void *self, MK_REAL *x) {
+  mpib *b = self;
+  int nr = MK_CAT(MK_APPLY, _post)(b, &b->hh, x, TAG_HOLD);
+  for (size_t i = 0; i < b->nhold; i++)
+    if (b->hold_src[i] >= 0) x[b->hold_dst[i]] = x[b->hold_src[i]];
+  MK_CAT(MK_APPLY, _wait)(b, &b->hh, nr);
+  const MK_REAL *xg = b->hh.MK_XG;
+  for (size_t i = 0; i < b->nhold; i++)
+    if (b->hold_src[i] < 0) x[b->hold_dst[i]] = xg[-b->hold_src[i] - 1];
 }
 
 #undef MK_CAT
@@ -81,6 +111,7 @@ static void MK_APPLY(void *self, const MK_REAL *restrict x, const MK_REAL *restr
 #undef MK_REAL
 #undef MK_TYPE
 #undef MK_APPLY
+#undef MK_HOLD
 #undef MK_AV
 #undef MK_BV
 #undef MK_XG

@@ -35,6 +35,8 @@ typedef struct shared {
   int *thread_sub;   /* nthreads + 1 */
   size_t *tfirst;    /* nthreads + 1: the threads' row ranges */
   double *part;      /* 2 per thread: partial norms of the fused terms */
+  size_t nheld;      /* coupling = jacobi: the held states and their sources */
+  const size_t *held, *source;
 } shared;
 
 /* The combined maximum of slot j of the threads' partial norms. */
@@ -74,6 +76,18 @@ static void outputs(void *self, const double *x, const double *u, double *y) {
       for (size_t k = s->D.rowptr[i]; k < s->D.rowptr[i + 1]; k++) acc += s->D.val[k] * u[s->D.col[k]];
     y[i] = acc;
   }
+}
+
+/* coupling = jacobi: every held state takes its source's bits (one
+ * process: a copy; few states, on the calling thread). */
+static void hold(void *self, double *x) {
+  const shared *s = self;
+  for (size_t i = 0; i < s->nheld; i++) x[s->held[i]] = x[s->source[i]];
+}
+
+static void hold_single(void *self, float *x) {
+  const shared *s = self;
+  for (size_t i = 0; i < s->nheld; i++) x[s->held[i]] = x[s->source[i]];
 }
 
 static float *to_float(deco_ctx *ctx, const deco_csr *m) {
@@ -160,9 +174,24 @@ static int layout(deco_ctx *ctx, shared *s, const deco_system *sys, int threads,
   return rc;
 }
 
-static void *shared_alloc(deco_ctx *ctx, const deco_system *sys, int threads, int max_threads) {
+static void *shared_alloc(deco_ctx *ctx, const deco_system *sys, const deco_backend_opts *o,
+                          int threads, int max_threads) {
   shared *s = deco_alloc(ctx, 1, sizeof *s);
   if (!s) return NULL;
+  size_t n = deco_system_nstates(sys);
+  if (o && o->nheld > 0) {
+    for (size_t i = 0; i < o->nheld; i++)
+      if (!o->held || !o->source || o->held[i] >= n || o->source[i] >= n) {
+        DECO_RAISE(ctx, DECO_EINVAL, "held state %zu is not a state of the system", i + 1);
+        deco_free(s);
+        return NULL;
+      }
+    s->nheld = o->nheld;
+    s->held = o->held;
+    s->source = o->source;
+    s->rhs.hold = hold;
+    s->rhs.hold_single = hold_single;
+  }
   s->A = deco_system_A(sys);
   s->B = deco_system_B(sys);
   s->C = deco_system_C(sys);
@@ -188,8 +217,7 @@ static void *shared_alloc(deco_ctx *ctx, const deco_system *sys, int threads, in
 }
 
 static void *serial_alloc(deco_ctx *ctx, const deco_system *sys, const deco_backend_opts *o) {
-  (void)o;
-  return shared_alloc(ctx, sys, 1, 1);
+  return shared_alloc(ctx, sys, o, 1, 1);
 }
 
 /* The most threads openmp takes by default, whatever the machine: beyond
@@ -203,7 +231,7 @@ static void *openmp_alloc(deco_ctx *ctx, const deco_system *sys, const deco_back
     return NULL;
   }
   deco_blas_one_thread();
-  return shared_alloc(ctx, sys, threads, OPENMP_DEFAULT_MAX);
+  return shared_alloc(ctx, sys, o, threads, OPENMP_DEFAULT_MAX);
 }
 
 static const deco_rhs *shared_rhs(const void *self) { return &((const shared *)self)->rhs; }

@@ -47,7 +47,18 @@ struct deco_result {
   double *final, *exact_final, *max_abs, *max_rel;
   double *roundoff; /* single runs: max |y - y_double| per output; else NaN */
   int single;
+  /* coupling = jacobi: the macro step taken, the macro-step map's spectral
+   * radius (NaN: not computed) and whether it is exact (dense), and max |y
+   * - y_stage| per output (NaN: not computed) */
+  int jacobi, radius_dense;
+  double coupling_step, coupling_radius;
+  double *coupling_error;
+  char coupling_note[160]; /* why coupling_error is null, or "" */
 };
+
+/* The largest model whose jacobi runs get the stage run beside them (the
+ * coupling error): that run is serial, on the central node. */
+#define COUPLING_CHECK_MAX 2000000
 
 /* The stability of the model for the run's method (DESIGN section 5): known
  * when the dense analysis was possible and the method has a bounded region. */
@@ -78,6 +89,11 @@ typedef struct run {
   deco_companion *put;  /* a companion's own run: every sample goes here, or NULL */
   deco_companion *cmp;  /* the double run at the same step (single runs), or NULL */
   double *max_cmp;      /* p: largest |y - y_double| */
+  deco_companion *cpl;  /* jacobi: the stage run at the same step, or NULL */
+  double *max_cpl;      /* p: largest |y - y_stage| */
+  const deco_system *xsys; /* the system whose states the samples carry (jacobi: with
+                            * held states; its group g is sys's group g, its own
+                            * states first) */
   deco_sink *const *sinks;
   int nsinks;
   deco_ctx *ctx;
@@ -122,7 +138,7 @@ static int check_growth(run *r, double t, const double *x) {
   double worst_ratio = DIVERGE_FACTOR;
   for (int g = 0; g < deco_system_ngroups(r->sys); g++) {
     if (!(r->gpeak[g] > 0.0)) continue;
-    size_t first = deco_system_group_first(r->sys, g), cnt = deco_system_group_count(r->sys, g);
+    size_t first = deco_system_group_first(r->xsys, g), cnt = deco_system_group_count(r->sys, g);
     double mx = 0.0;
     for (size_t i = first; i < first + cnt; i++)
       if (fabs(x[i]) > mx) mx = fabs(x[i]);
@@ -169,6 +185,11 @@ static int take(run *r, size_t k, double t) {
       if (e > r->max_cmp[i]) r->max_cmp[i] = e;
     }
   }
+  if (r->cpl) {
+    const double *yc = NULL;
+    if ((rc = deco_companion_get(r->cpl, k, &yc))) return rc;
+    for (int i = 0; i < r->p; i++) r->max_cpl[i] = deco_absmax(r->max_cpl[i], r->y[i] - yc[i]);
+  }
   for (int s = 0; s < r->nsinks; s++)
     if ((rc = deco_sink_write(r->ctx, r->sinks[s], t, r->y))) return rc;
   if (r->put && (rc = deco_companion_put(r->put, k, r->y))) return rc;
@@ -196,6 +217,7 @@ void deco_result_free(deco_result *r) {
   deco_free(r->max_abs);
   deco_free(r->max_rel);
   deco_free(r->roundoff);
+  deco_free(r->coupling_error);
   deco_free(r);
 }
 
@@ -209,7 +231,11 @@ static deco_result *result_alloc(deco_ctx *ctx, int p) {
   r->max_abs = deco_alloc(ctx, n, sizeof(double));
   r->max_rel = deco_alloc(ctx, n, sizeof(double));
   r->roundoff = deco_alloc(ctx, n, sizeof(double));
-  if (!r->final || !r->exact_final || !r->max_abs || !r->max_rel || !r->roundoff) {
+  r->coupling_error = deco_alloc(ctx, n, sizeof(double));
+  r->coupling_radius = NAN;
+  for (size_t i = 0; r->coupling_error && i < n; i++) r->coupling_error[i] = NAN;
+  if (!r->final || !r->exact_final || !r->max_abs || !r->max_rel || !r->roundoff ||
+      !r->coupling_error) {
     deco_result_free(r);
     return NULL;
   }
@@ -220,7 +246,7 @@ static deco_result *result_alloc(deco_ctx *ctx, int p) {
 static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                         const deco_settings *s, const deco_stepper_type *type, double h,
                         double rtol, double atol, run *r, deco_drive_stats *stats,
-                        const deco_backend *backend, int precision, int distributed) {
+                        const deco_backend *backend, int precision, double H, int distributed) {
   deco_drive_opts o;
   memset(&o, 0, sizeof o);
   o.t_end = s->t_end;
@@ -233,6 +259,7 @@ static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *e
   o.spectrum_center = s->spectrum_center;
   o.spectrum_halfwidth = s->spectrum_halfwidth;
   o.precision = precision;
+  o.coupling_step = H;
   if (deco_stepper_type_flags(type) & DECO_STEPPER_FREE) o.outputs_only = 1;
   /* The main run goes where the backend runs it (other processes under
    * mpi); a companion, on its own thread, runs here with the backend's
@@ -245,19 +272,22 @@ static int integrate_in(deco_ctx *ctx, const deco_system *sys, const deco_env *e
 
 static int is_single(const deco_settings *s) { return strcmp(s->precision, "single") == 0; }
 
-/* In the run's precision. */
+/* In the run's precision, with its coupling (H 0: stage). */
 static int integrate(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                      const deco_settings *s, const deco_stepper_type *type, double h,
                      double rtol, double atol, run *r, deco_drive_stats *stats,
-                     const deco_backend *backend) {
+                     const deco_backend *backend, double H) {
   return integrate_in(ctx, sys, env, s, type, h, rtol, atol, r, stats, backend,
-                      is_single(s) ? DECO_PRECISION_SINGLE : DECO_PRECISION_DOUBLE, 1);
+                      is_single(s) ? DECO_PRECISION_SINGLE : DECO_PRECISION_DOUBLE, H, 1);
 }
 
-/* A run in double without sinks or reference whose outputs go to a
- * companion: the estimate reference, or the double run beside a single one.
- * It has its own outputs and last sample (the main run's are in use when
- * it takes its turn) and the main run's growth test. */
+/* A run without sinks or reference whose outputs go to a companion: the
+ * estimate reference and the double run beside a single one (in double),
+ * the stage run beside a jacobi one (in the run's precision).  It has its
+ * own outputs and last sample (the main run's are in use when it takes its
+ * turn) and the main run's growth test.  sys, backend and H: the system,
+ * products and coupling step it runs with (a jacobi run's stage companions
+ * run on the system without held states). */
 typedef struct kept_job {
   run q;
   const deco_system *sys;
@@ -266,6 +296,8 @@ typedef struct kept_job {
   const deco_stepper_type *type;
   double h, rtol, atol;
   const deco_backend *backend;
+  int precision;
+  double H;
   double *work; /* 2p: q.y and q.last */
 } kept_job;
 
@@ -274,7 +306,7 @@ static int kept_body(void *arg, deco_companion *c) {
   j->q.put = c;
   deco_drive_stats st;
   return integrate_in(j->q.ctx, j->sys, j->env, j->s, j->type, j->h, j->rtol, j->atol, &j->q,
-                      &st, j->backend, DECO_PRECISION_DOUBLE, 0);
+                      &st, j->backend, j->precision, j->H, 0);
 }
 
 /* The companion for a kept run at (h, rtol, atol), started and primed with
@@ -287,6 +319,8 @@ static deco_companion *kept_start(deco_ctx *ctx, kept_job *j, const run *r, doub
   j->q.xref = NULL;
   j->q.eref = NULL;
   j->q.cmp = NULL;
+  j->q.cpl = NULL;
+  j->q.xsys = j->sys;
   j->q.sinks = NULL;
   j->q.nsinks = 0;
   j->h = h;
@@ -313,8 +347,11 @@ static int choose_reference(deco_ctx *ctx, const deco_system *sys, const deco_en
   if (strcmp(s->reference, "exact") == 0) want = DECO_REF_EXACT;
   if (strcmp(s->reference, "estimate") == 0) want = DECO_REF_ESTIMATE;
   if (strcmp(s->reference, "none") == 0) want = DECO_REF_NONE;
-  /* A double exact run is its own reference; a single one is measured. */
-  if ((deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) && !is_single(s)) return DECO_REF_EXACT;
+  /* A double exact run is its own reference; a single one is measured, and
+   * so is a jacobi one (its coupling is not exact). */
+  if ((deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) && !is_single(s) &&
+      strcmp(s->coupling, "jacobi") != 0)
+    return DECO_REF_EXACT;
   if (want == DECO_REF_NONE || want == DECO_REF_ESTIMATE) return want;
   if (dim <= DECO_DENSE_MAX) return DECO_REF_EXACT;
   if (want == DECO_REF_EXACT)
@@ -481,6 +518,39 @@ static int open_sinks(deco_ctx *ctx, const deco_system *sys, size_t nt, deco_sin
   return rc;
 }
 
+/* Jacobi: the macro-step map's spectral radius into res, and a warning
+ * before a run whose macro step makes a model that is stable (or whose
+ * stability is not known) grow. */
+static int coupling_stability(deco_ctx *ctx, const deco_system *jsys, const deco_jacobi_map *jm,
+                              const deco_stepper_type *type, const deco_settings *s,
+                              double h_eff, const stab_info *si, deco_result *res) {
+  double rho = NAN, H = s->coupling_step;
+  int dense = 0;
+  int rc = deco_coupling_radius(ctx, jsys, jm, type, s, h_eff, &rho, &dense, &H);
+  if (rc == DECO_EDIVERGE || rc == DECO_ELIMIT || rc == DECO_EUNSUPPORTED) {
+    /* An analysis that cannot be made (a map that overflows at once, an
+     * exponential above the dense limit): no figure, no warning. */
+    deco_ctx_forget_error(ctx);
+    rc = DECO_OK;
+  }
+  if (rc != DECO_OK) return rc;
+  res->coupling_step = H;
+  res->coupling_radius = rho;
+  res->radius_dense = dense;
+  int unstable_model = si->known && si->stability == DECO_UNSTABLE;
+  /* Margin: a dense radius is within a few ulps of 1 for a marginal mode;
+   * ARPACK's converges to its tolerance (about 1e-12 here). */
+  double margin = dense ? 1e-9 : 1e-6;
+  if (!unstable_model && rho > 1.0 + margin)
+    deco_ctx_warn(ctx, DECO_NOLOC,
+                  "coupling = jacobi with a macro step of %g s makes this model grow: the "
+                  "macro-step map's spectral radius is %.6g%s (above 1: a perturbation grows by "
+                  "that factor every macro step); shorten the coupling step (--coupling-step) or "
+                  "use coupling = stage",
+                  H, rho, dense ? "" : ", from ARPACK");
+  return DECO_OK;
+}
+
 static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                                const deco_settings *s_in, deco_sink *const *sinks, int nsinks) {
   const deco_stepper_type *type = deco_stepper_type_lookup(s_in->method);
@@ -494,13 +564,18 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   int p = deco_system_noutputs(sys);
   size_t nt = deco_grid_count(s->t_end, s->dt_out), pp = p > 0 ? (size_t)p : 1;
   size_t n = deco_system_nstates(sys), ng = (size_t)deco_system_ngroups(sys);
-  deco_backend *backend = NULL;
+  deco_backend *backend = NULL, *sbackend = NULL;
   double *work = NULL, *xpeak = NULL;
   deco_exact_ref *xref = NULL;
-  deco_companion *eref = NULL, *cmp = NULL;
-  kept_job ej, cj;
+  deco_companion *eref = NULL, *cmp = NULL, *cpl = NULL;
+  kept_job ej, cj, pj;
   memset(&ej, 0, sizeof ej);
   memset(&cj, 0, sizeof cj);
+  memset(&pj, 0, sizeof pj);
+  const int jacobi = strcmp(s->coupling, "jacobi") == 0;
+  deco_system *jsys = NULL;
+  deco_jacobi_map jmap;
+  memset(&jmap, 0, sizeof jmap);
   int opened = 0, rc = DECO_OK, phase = deco_ctx_phase(ctx);
   deco_result *res = result_alloc(ctx, p);
   if (!res) return NULL;
@@ -525,16 +600,35 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   si.h = s->h;
   si.unresolved = deco_env_check_resolution(ctx, env, fixed_h ? s->h : 0.0);
 
-  work = deco_alloc(ctx, 6 * pp, sizeof(double));
+  /* Jacobi: the run is on the system with held states; the reference,
+   * the analysis and the stage companions on sys. */
+  if (jacobi && !(jsys = deco_experiment_system(ctx, sys, s, &jmap))) goto fail;
+  const deco_system *csys = jacobi ? jsys : sys;
+  const double H = jacobi ? s->coupling_step : 0.0;
+
+  work = deco_alloc(ctx, 7 * pp, sizeof(double));
   const char *bname = s->backend[0] ? s->backend : "serial";
   const deco_backend_type *btype = deco_backend_type_lookup(bname);
   if (!btype) {
     DECO_RAISE(ctx, DECO_EUNSUPPORTED, "backend %s is not built in this decosim", bname);
     goto fail;
   }
-  deco_backend_opts bopts = {s->threads, NULL};
-  if (work) backend = deco_backend_alloc(ctx, btype, sys, &bopts);
+  deco_backend_opts bopts;
+  memset(&bopts, 0, sizeof bopts);
+  bopts.threads = s->threads;
+  bopts.nheld = jmap.nheld;
+  bopts.held = jmap.held;
+  bopts.source = jmap.source;
+  if (work) backend = deco_backend_alloc(ctx, btype, csys, &bopts);
   if (!work || !backend) goto fail;
+  if (jacobi) {
+    /* The stage runs beside a jacobi one (its coupling error, the estimate
+     * reference) are serial, here. */
+    deco_backend_opts so;
+    memset(&so, 0, sizeof so);
+    so.threads = 1;
+    if (!(sbackend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys, &so))) goto fail;
+  }
 
   run r;
   memset(&r, 0, sizeof r);
@@ -546,19 +640,34 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   r.last = work + 3 * pp;
   r.max_cmp = work + 4 * pp;
   r.ref_last = work + 5 * pp;
+  r.max_cpl = work + 6 * pp;
   r.ref_scale = 1.0;
   r.ctx = ctx;
   r.sys = sys;
+  r.xsys = csys;
   r.si = &si;
-  ej.sys = cj.sys = sys;
-  ej.env = cj.env = env;
-  ej.s = cj.s = s;
-  ej.type = cj.type = type;
-  ej.backend = cj.backend = backend;
+  /* The estimate: the method at h/2 with stage coupling (under jacobi an
+   * estimate of the run's whole error, its coupling's included).  The
+   * double run of a single one: the same scheme.  The coupling error's:
+   * stage at the same step, in the run's precision. */
+  ej.sys = pj.sys = sys;
+  cj.sys = csys;
+  ej.env = cj.env = pj.env = env;
+  ej.s = cj.s = pj.s = s;
+  ej.type = cj.type = pj.type = type;
+  ej.backend = pj.backend = jacobi ? sbackend : backend;
+  cj.backend = backend;
+  ej.precision = cj.precision = DECO_PRECISION_DOUBLE;
+  pj.precision = is_single(s) ? DECO_PRECISION_SINGLE : DECO_PRECISION_DOUBLE;
+  cj.H = H;
+  if (jacobi) {
+    double h_eff = effective_step(fmin(s->dt_out, s->t_end), s->h);
+    if ((rc = coupling_stability(ctx, jsys, &jmap, type, s, h_eff, &si, res))) goto fail;
+  }
 
   deco_ctx_set_phase(ctx, DECO_PHASE_REFERENCE);
   int with_ref = refmode == DECO_REF_EXACT &&
-                 (!(deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) || is_single(s));
+                 (!(deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) || is_single(s) || jacobi);
   if (with_ref) {
     /* The divergence test needs the exact peaks before the run: a first
      * pass that stores nothing per sample, then the same stream rewound
@@ -581,6 +690,16 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
     if (!(cmp = kept_start(ctx, &cj, &r, s->h, s->rtol, s->atol, nt))) goto fail;
     r.cmp = cmp;
   }
+  if (jacobi && refmode != DECO_REF_NONE && n > COUPLING_CHECK_MAX) {
+    snprintf(res->coupling_note, sizeof res->coupling_note,
+             "not computed above %d states: the stage run beside a jacobi one is serial, as "
+             "long as a serial run and as large",
+             COUPLING_CHECK_MAX);
+    deco_ctx_warn(ctx, DECO_NOLOC, "coupling error %s", res->coupling_note);
+  } else if (jacobi && refmode != DECO_REF_NONE) {
+    if (!(cpl = kept_start(ctx, &pj, &r, s->h, s->rtol, s->atol, nt))) goto fail;
+    r.cpl = cpl;
+  }
   r.sinks = sinks;
   r.nsinks = nsinks;
 
@@ -588,12 +707,13 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   deco_drive_stats st;
   memset(&st, 0, sizeof st);
   double t0 = now_s();
-  rc = integrate(ctx, sys, env, s, type, s->h, s->rtol, s->atol, &r, &st, backend);
+  rc = integrate(ctx, csys, env, s, type, s->h, s->rtol, s->atol, &r, &st, backend, H);
   res->wall_s = now_s() - t0;
   if (rc == DECO_EDIVERGE) name_limit(ctx, &si);
   if (rc) goto fail;
   if (eref && (rc = deco_companion_finish(eref))) goto fail;
   if (cmp && (rc = deco_companion_finish(cmp))) goto fail;
+  if (cpl && (rc = deco_companion_finish(cpl))) goto fail;
   deco_ctx_set_phase(ctx, DECO_PHASE_WRITING);
   for (int i = 0; i < nsinks; i++)
     if ((rc = deco_sink_commit(ctx, sinks[i]))) goto fail;
@@ -610,7 +730,9 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   res->comm_max = st.comm_share_max;
   res->nsamples = nt;
   res->single = is_single(s);
+  res->jacobi = jacobi;
   for (int i = 0; i < p; i++) {
+    if (cpl) res->coupling_error[i] = r.max_cpl[i];
     res->roundoff[i] = cmp ? r.max_cmp[i] : NAN;
     res->final[i] = r.last[i];
     res->exact_final[i] = NAN;
@@ -633,14 +755,19 @@ fail:
   res = NULL;
 done:
   /* The companions unwind (if still running) before what they use goes. */
+  deco_companion_free(cpl);
   deco_companion_free(cmp);
   deco_companion_free(eref);
+  deco_free(pj.work);
   deco_free(cj.work);
   deco_free(ej.work);
   deco_exact_ref_free(xref);
   deco_free(xpeak);
   deco_free(work);
   deco_backend_free(backend);
+  deco_backend_free(sbackend);
+  deco_system_free(jsys);
+  deco_jacobi_map_clear(&jmap);
   return res;
 }
 
@@ -717,6 +844,16 @@ double deco_result_max_abs_error(const deco_result *r, int i) { return r->max_ab
 int deco_result_single(const deco_result *r) { return r->single; }
 double deco_result_roundoff_error(const deco_result *r, int i) { return r->roundoff[i]; }
 double deco_result_max_rel_error(const deco_result *r, int i) { return r->max_rel[i]; }
+int deco_result_jacobi(const deco_result *r) { return r->jacobi; }
+double deco_result_coupling_step(const deco_result *r) { return r->coupling_step; }
+double deco_result_coupling_radius(const deco_result *r, int *dense) {
+  if (dense) *dense = r->radius_dense;
+  return r->coupling_radius;
+}
+double deco_result_coupling_error(const deco_result *r, int i) { return r->coupling_error[i]; }
+const char *deco_result_coupling_note(const deco_result *r) {
+  return r->coupling_note[0] ? r->coupling_note : NULL;
+}
 
 /* A block to be split (decompose BLOCK into N) makes the run use the system
  * renumbered into subsystem order, whose groups are the subsystems: every
@@ -735,6 +872,17 @@ deco_system *deco_experiment_split(deco_ctx *ctx, const deco_system *sys) {
   deco_system *split = part ? deco_partition_system(ctx, part, sys) : NULL;
   deco_partition_free(part);
   return split;
+}
+
+deco_system *deco_experiment_system(deco_ctx *ctx, const deco_system *split,
+                                    const deco_settings *s, deco_jacobi_map *map) {
+  if (map) memset(map, 0, sizeof *map);
+  if (!split || !s || !map) {
+    DECO_RAISE(ctx, DECO_EINVAL, "deco_experiment_system: bad arguments");
+    return NULL;
+  }
+  if (strcmp(s->coupling, "jacobi") != 0) return NULL;
+  return deco_system_jacobi(ctx, split, map);
 }
 
 deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,

@@ -4,6 +4,9 @@
 #define DECO_EXPERIMENT_IMPL_H
 
 #include "decosim/core.h"
+#include "decosim/experiment.h"
+#include "decosim/integrate.h"
+#include "decosim/model.h"
 #include <stddef.h>
 
 /* A companion is a run (the estimate reference, the double run beside a
@@ -48,5 +51,14 @@ int deco_companion_finish(deco_companion *c);
  * thread while this one waits), joins the thread and frees.  NULL is a
  * no-op. */
 void deco_companion_free(deco_companion *c);
+
+/* The spectral radius of the macro-step map of coupling = jacobi for the
+ * run's method and settings on the jacobi system jsys (coupling.c): *H
+ * gets the macro step the run takes (a whole number of regular steps h_eff
+ * for the fixed walks), *dense 1 when rho comes from Phi's eigenvalues, 0
+ * when from ARPACK on the map.  Errors as the runs'. */
+int deco_coupling_radius(deco_ctx *ctx, const deco_system *jsys, const deco_jacobi_map *jm,
+                         const deco_stepper_type *type, const deco_settings *s, double h_eff,
+                         double *rho, int *dense, double *H);
 
 #endif

@@ -78,7 +78,7 @@ static int check_method(deco_ctx *ctx, const deco_settings *s) {
 int deco_settings_resolve(deco_ctx *ctx, deco_settings *s) {
   static const char *const precisions[] = {"double", "single", NULL},
                            *const precisions_later[] = {NULL};
-  static const char *const couplings[] = {"stage", NULL}, *const couplings_later[] = {"jacobi", NULL};
+  static const char *const couplings[] = {"stage", "jacobi", NULL}, *const couplings_later[] = {NULL};
   static const char *const references[] = {"exact", "estimate", "none", NULL};
   int rc;
   if (!given(s, DECO_KEY_T_END))

@@ -73,11 +73,11 @@ int deco_run_adaptive(deco_run *r) {
   int rejects = 0;
   double err_prev = ERR_PREV_MIN;
   r->stats->h_used = o->h;
-  int status = r->type->reset(r->ctx, r->st, &r->field, t, r->x);
+  int status = deco_run_reset(r, t);
   if (status == DECO_OK) status = deco_run_sample(r, 0, t, r->x);
   while (status == DECO_OK && t < o->t_end) {
-    int at_bp = r->ib < r->nb;
-    double stop = at_bp ? r->bp[r->ib] : o->t_end;
+    int kind;
+    double stop = deco_run_stop(r, &kind);
     double htry = h, tb = t + h;
     int land = t + 1.01 * h >= stop;
     if (land) {
@@ -108,9 +108,10 @@ int deco_run_adaptive(deco_run *r) {
     h = hnext;
     rejects = 0;
     r->stats->steps++;
-    if (status == DECO_OK && land && at_bp) {
-      r->ib++;
-      status = r->type->reset(r->ctx, r->st, &r->field, t, r->x);
+    if (status == DECO_OK && land) {
+      deco_run_stop_passed(r, kind);
+      if (kind == DECO_STOP_BREAK) status = deco_run_reset(r, t);
+      if (kind == DECO_STOP_MACRO) status = deco_run_macro(r, t);
     }
   }
   return status;

@@ -30,7 +30,32 @@ typedef struct deco_run {
   double *u;     /* the inputs passed to sample (at least one entry) */
   double *bp;    /* breakpoints in (0, t_end) */
   size_t nb, ib; /* their count, and the next one not yet reached */
+  /* coupling = jacobi (opts->coupling_step > 0): the fixed walk's steps a
+   * macro step (mq), counted from the start and every breakpoint; the free and adaptive walks' stretch [ma, me] up to
+   * the next breakpoint or t_end, cut into mm macro steps, the next to end
+   * being number mj (mm 0: not yet cut). */
+  int jacobi;
+  size_t mq, mcount; /* mcount: fixed-walk steps since the last macro start */
+  double ma, me;
+  size_t mm, mj;
 } deco_run;
+
+/* The kinds of stop of the free and adaptive walks. */
+enum { DECO_STOP_END = 0, DECO_STOP_BREAK = 1, DECO_STOP_MACRO = 2 };
+/* The next stop after the position of the walk: the next breakpoint not yet
+ * reached, t_end, or under jacobi the end of the current macro step when it
+ * comes before them; *kind says which. */
+double deco_run_stop(deco_run *r, int *kind);
+/* The walk has landed on the stop deco_run_stop gave (of that kind). */
+void deco_run_stop_passed(deco_run *r, int kind);
+/* The stepper forgets its history at t (the start, a breakpoint, a macro
+ * step's start); under jacobi the held states are refreshed first. */
+int deco_run_reset(deco_run *r, double t);
+/* A macro step of jacobi starts at t: the held states are refreshed and the
+ * stepper reset, except a multistep one, which keeps its history (the held
+ * values are an input constant over each macro step; a restart would make
+ * ab2 and ab3 take rk4 steps whenever a macro step is a few steps). */
+int deco_run_macro(deco_run *r, double t);
 
 /* Sample k at time t with state x: checks that x is finite (DECO_EDIVERGE
  * naming the block otherwise), computes the outputs and checks them, then

@@ -158,8 +158,42 @@ static int advance(deco_run *r, double t, double tb, double h_eff) {
   return status;
 }
 
-static int reset(deco_run *r, double t) {
+int deco_run_reset(deco_run *r, double t) {
+  if (r->jacobi && r->rhs->DECO_RHS_HOLD) r->rhs->DECO_RHS_HOLD(r->rhs->self, r->x);
   return r->type->reset(r->ctx, r->st, &r->field, t, r->x);
+}
+
+static int reset(deco_run *r, double t) { return deco_run_reset(r, t); }
+
+int deco_run_macro(deco_run *r, double t) {
+  if (!(r->type->flags & DECO_STEPPER_MULTISTEP)) return deco_run_reset(r, t);
+  if (r->rhs->DECO_RHS_HOLD) r->rhs->DECO_RHS_HOLD(r->rhs->self, r->x);
+  return DECO_OK;
+}
+
+double deco_run_stop(deco_run *r, int *kind) {
+  int k = r->ib < r->nb ? DECO_STOP_BREAK : DECO_STOP_END;
+  double e = k == DECO_STOP_BREAK ? r->bp[r->ib] : r->opts->t_end;
+  *kind = k;
+  if (!r->jacobi) return e;
+  if (r->mm == 0) {
+    r->me = e;
+    r->mm = e > r->ma ? steps_for(e - r->ma, r->opts->coupling_step, NULL) : 1;
+    r->mj = 1;
+  }
+  if (r->mj >= r->mm) return e;
+  *kind = DECO_STOP_MACRO;
+  return r->ma + (double)r->mj * ((r->me - r->ma) / (double)r->mm);
+}
+
+void deco_run_stop_passed(deco_run *r, int kind) {
+  if (kind == DECO_STOP_MACRO) {
+    r->mj++;
+    return;
+  }
+  if (kind == DECO_STOP_BREAK) r->ib++;
+  r->ma = r->me;
+  r->mm = 0;
 }
 
 /* From t to tn, splitting at the breakpoints inside and resetting after each
@@ -173,11 +207,13 @@ static int cover(deco_run *r, double t, double tn, double h_eff) {
       t = b;
     }
     if (status == DECO_OK) status = reset(r, t);
+    r->mcount = 0;
   }
   if (status == DECO_OK && tn > t) status = advance(r, t, tn, h_eff);
   if (status == DECO_OK && r->ib < r->nb && r->bp[r->ib] == tn) {
     r->ib++;
     status = reset(r, tn);
+    r->mcount = 0;
   }
   return status;
 }
@@ -197,6 +233,10 @@ static int run_fixed(deco_run *r) {
   double h_eff = grid_step(o, &exact);
   r->stats->h_used = h_eff;
   r->stats->h_adjusted = !exact;
+  if (r->jacobi) {
+    double q = nearbyint(o->coupling_step / h_eff);
+    r->mq = q < 1.0 ? 1 : q > 1e15 ? (size_t)1e15 : (size_t)q;
+  }
   int status = reset(r, 0.0);
   if (status == DECO_OK) status = deco_run_sample(r, 0, 0.0, r->x);
   for (size_t k = 0; status == DECO_OK && k + 1 < r->count; k++) {
@@ -207,7 +247,10 @@ static int run_fixed(deco_run *r) {
     for (size_t j = 1; status == DECO_OK && j <= mk; j++) {
       double tn = j == mk ? tk1 : tk + (double)j * h_eff;
       if (tn > tk1) tn = tk1;
-      status = cover(r, t, tn, h_eff);
+      /* Jacobi: a macro step starts every mq steps from the start or the
+       * last breakpoint. */
+      if (r->jacobi && r->mcount++ % r->mq == 0) status = deco_run_macro(r, t);
+      if (status == DECO_OK) status = cover(r, t, tn, h_eff);
       t = tn;
     }
     if (status == DECO_OK) status = deco_run_sample(r, k + 1, tk1, r->x);
@@ -290,9 +333,12 @@ static int run_free(deco_run *r) {
   r->stats->h_used = o->h;
   int status = reset(r, 0.0);
   if (status == DECO_OK) status = deco_run_sample(r, 0, 0.0, r->x);
-  for (size_t ib = 0; status == DECO_OK && ib <= r->nb; ib++) {
-    double b = ib < r->nb ? r->bp[ib] : o->t_end;
-    if (!(b > a)) continue;
+  for (int kind = DECO_STOP_BREAK; status == DECO_OK && kind != DECO_STOP_END;) {
+    double b = deco_run_stop(r, &kind);
+    if (!(b > a)) {
+      deco_run_stop_passed(r, kind);
+      continue;
+    }
     size_t m = steps_for(b - a, o->h, NULL);
     double hh = (b - a) / (double)m, t = a;
     if (herm) derivative(r, a, a + hh, r->hf);
@@ -320,7 +366,9 @@ static int run_free(deco_run *r) {
       }
       t = tn;
     }
-    if (status == DECO_OK && ib < r->nb) status = reset(r, b);
+    deco_run_stop_passed(r, kind);
+    if (status == DECO_OK && kind == DECO_STOP_BREAK) status = reset(r, b);
+    if (status == DECO_OK && kind == DECO_STOP_MACRO) status = deco_run_macro(r, b);
     a = b;
   }
   return status;
@@ -348,6 +396,10 @@ static int check_args(deco_ctx *ctx, const deco_stepper_type *type, const deco_s
     return DECO_RAISE(ctx, DECO_EINVAL, "dt_out must be positive and finite, not %g", o->dt_out);
   if (!(o->h > 0.0 && isfinite(o->h)))
     return DECO_RAISE(ctx, DECO_EINVAL, "the step h must be positive and finite, not %g", o->h);
+  if (!(o->coupling_step >= 0.0 && isfinite(o->coupling_step)))
+    return DECO_RAISE(ctx, DECO_EINVAL,
+                      "the coupling step must be positive and finite (or 0: stage), not %g",
+                      o->coupling_step);
   if ((type->flags & DECO_STEPPER_ADAPTIVE) && !o->fixed_step &&
       !(o->rtol >= 0.0 && o->atol >= 0.0 && isfinite(o->rtol) && isfinite(o->atol) &&
         o->rtol + o->atol > 0.0))
@@ -425,7 +477,8 @@ static int run_setup(deco_run *r) {
   }
   deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol,
                           r->opts->outputs_only == 0, r->opts->spectrum_center,
-                          r->opts->spectrum_halfwidth};
+                          r->opts->spectrum_halfwidth, r->jacobi, r->rhs->first,
+                          &r->field};
   if (!free_walk(r) && (!(r->type->flags & DECO_STEPPER_ADAPTIVE) || r->opts->fixed_step)) {
     int exact = 0;
     s.h = grid_step(r->opts, &exact);
@@ -458,6 +511,7 @@ static int drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system
   r.stats = stats;
   r.n = rhs->n;
   r.count = deco_grid_count(opts->t_end, opts->dt_out);
+  r.jacobi = opts->coupling_step > 0.0;
   status = run_setup(&r);
   if (status == DECO_OK) {
     if ((type->flags & DECO_STEPPER_ADAPTIVE) && !opts->fixed_step)
@@ -494,6 +548,74 @@ int deco_drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *
     return DECO_RAISE(ctx, DECO_EINVAL, "deco_drive: unknown precision %d", opts->precision);
   }
   return drive(ctx, type, sys, env, rhs, opts, sample, user, stats);
+}
+#endif
+
+#ifndef DECO_SINGLE
+/* ---- A run as a map of its initial state ---- */
+
+struct deco_map {
+  deco_run r;
+  deco_drive_stats stats;
+  double *y; /* the caller's output of the call under way */
+};
+
+/* The state at the last sample is the map's value. */
+static int map_sample(void *user, const deco_sample *s) {
+  deco_map *m = user;
+  if (s->k + 1 == m->r.count && s->x) memcpy(m->y, s->x, m->r.n * sizeof(double));
+  return DECO_OK;
+}
+
+deco_map *deco_map_alloc(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
+                         const deco_rhs *rhs, const deco_drive_opts *opts) {
+  if (!sys || deco_system_ninputs(sys) != 0) {
+    DECO_RAISE(ctx, DECO_EINVAL, "deco_map_alloc: a system without inputs");
+    return NULL;
+  }
+  if (check_args(ctx, type, sys, NULL, rhs, opts) != DECO_OK) return NULL;
+  if (opts->precision != DECO_PRECISION_DOUBLE || opts->outputs_only) {
+    DECO_RAISE(ctx, DECO_EINVAL, "deco_map_alloc: double precision with states at samples");
+    return NULL;
+  }
+  deco_map *m = deco_alloc(ctx, 1, sizeof *m);
+  if (!m) return NULL;
+  deco_run *r = &m->r;
+  r->ctx = ctx;
+  r->type = type;
+  r->sys = sys;
+  r->rhs = rhs;
+  r->opts = opts;
+  r->sample = map_sample;
+  r->user = m;
+  r->stats = &m->stats;
+  r->n = rhs->n;
+  r->count = deco_grid_count(opts->t_end, opts->dt_out);
+  r->jacobi = opts->coupling_step > 0.0;
+  if (run_setup(r) != DECO_OK) {
+    deco_map_free(m);
+    return NULL;
+  }
+  return m;
+}
+
+int deco_map_apply(deco_map *m, const double *x, double *y) {
+  deco_run *r = &m->r;
+  for (size_t i = 0; i < r->n; i++) r->x[i] = x[i];
+  m->y = y;
+  r->ib = 0;
+  r->ma = 0.0;
+  r->mm = 0;
+  r->mcount = 0;
+  memset(r->stats, 0, sizeof *r->stats);
+  if ((r->type->flags & DECO_STEPPER_ADAPTIVE) && !r->opts->fixed_step) return deco_run_adaptive(r);
+  return free_walk(r) ? run_free(r) : run_fixed(r);
+}
+
+void deco_map_free(deco_map *m) {
+  if (!m) return;
+  run_clear(&m->r);
+  deco_free(m);
 }
 #endif
 

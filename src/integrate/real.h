@@ -77,11 +77,16 @@ typedef float deco_real;
 #define deco_run_diverged deco_run_diverged_s
 #define deco_run_first_nonfinite deco_run_first_nonfinite_s
 #define deco_run_adaptive deco_run_adaptive_s
+#define deco_run_reset deco_run_reset_s
+#define deco_run_macro deco_run_macro_s
+#define deco_run_stop deco_run_stop_s
+#define deco_run_stop_passed deco_run_stop_passed_s
 #define deco_drive_by_name deco_drive_by_name_s
 #define DECO_RHS_APPLY apply_single
 #define DECO_RHS_TAYLOR taylor_term_single
 #define DECO_RHS_CHEB cheb_term_single
 #define DECO_RHS_OUTPUTS_OF outputs_of_single
+#define DECO_RHS_HOLD hold_single
 #define DECO_ABSMAX deco_absmaxf /* integrate.h: the max-norm rule in float */
 #define DECO_REAL_EPS 1.1920928955078125e-07 /* FLT_EPSILON */
 #else
@@ -90,6 +95,7 @@ typedef double deco_real;
 #define DECO_RHS_TAYLOR taylor_term
 #define DECO_RHS_CHEB cheb_term
 #define DECO_RHS_OUTPUTS_OF outputs_of
+#define DECO_RHS_HOLD hold
 #define DECO_ABSMAX deco_absmax
 #define DECO_REAL_EPS 2.220446049250313e-16 /* DBL_EPSILON */
 #endif

@@ -159,6 +159,15 @@ typedef struct deco_stepper_setup {
   double rtol, atol;
   int full_dense; /* FREE steppers: dense() will be called (keep full states) */
   double center, halfwidth; /* chebyshev: the spectrum's ellipse (deco_drive_opts) */
+  /* coupling = jacobi: the implicit and exact steppers treat each
+   * subsystem of the layout alone (the system is block diagonal by
+   * subsystem, model.h deco_system_jacobi): their matrices are the
+   * subsystems' diagonal blocks, so a subsystem's bits do not depend on
+   * where it runs.  first: the slice's first state in sys; layout: the
+   * field, whose subsystems and threads the stepper uses (borrowed). */
+  int jacobi;
+  size_t first;
+  const deco_field *layout;
 } deco_stepper_setup;
 
 /* The ops table.  Required for every type: alloc, free, reset, step.

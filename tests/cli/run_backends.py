@@ -11,6 +11,10 @@ The same for mpi (2 to 5 ranks, rank 0 central) and hybrid (ranks of 2
 threads) under mpirun, for the methods they take (the explicit ones and the
 series), when this build has them.
 
+With coupling = jacobi (a macro step of ten steps) on the ring and the chain:
+every method on every backend, implicit and exact ones on mpi and hybrid
+included, gives serial jacobi's bits.
+
 Also: the choices that cannot run are exit 2 with a message (more threads than
 subsystems, a backend not built, an unknown one, a bad thread count).
 
@@ -154,6 +158,11 @@ def main():
                 ["single"])
         battery(exe, work, "ring", ring, short, METHODS, [3] if sanitized else [3, 4],
                 ["double"] if sanitized else ["double", "single"])
+        jac = short + ["--coupling", "jacobi", "--coupling-step", "0.01"]
+        battery(exe, work, "ring_jacobi", ring, jac, METHODS,
+                [2, 4] if sanitized else [1, 2, 3, 4], ["double"])
+        battery(exe, work, "ring_jacobi", ring, jac, ["rk4", "backward-euler", "exact"],
+                [3], ["single"])
         if sanitized:
             print("skip the METIS chain in the sanitizer build")
         else:
@@ -165,6 +174,9 @@ def main():
                         "backward-euler"]
             battery(exe, work, "chain", chain, ["--t-end", "0.5"], explicit, [2, 3, 4],
                     ["double"])
+            battery(exe, work, "chain_jacobi", chain,
+                    ["--t-end", "0.5", "--coupling", "jacobi", "--coupling-step", "0.005"],
+                    ["dopri5", "taylor", "backward-euler", "trapezoid"], [2, 3, 4], ["double"])
         if not mpi_built(exe):
             print("skip mpi and hybrid: not built, or no mpirun")
         else:
@@ -181,8 +193,17 @@ def main():
             ring_methods = ("euler", "rk4", "dopri5", "ab3", "taylor") if sanitized else METHODS[:8]
             mpi_battery(exe, src, work, "ring", ring, short,
                         [(m, every) for m in ring_methods], ["double"])
+            jac = short + ["--coupling", "jacobi", "--coupling-step", "0.01"]
+            jmethods = (("rk4", "backward-euler", "exact", "dopri5") if sanitized else METHODS)
+            mpi_battery(exe, src, work, "ring_jacobi", ring, jac,
+                        [(m, many if m in ("rk4", "backward-euler", "exact") else every)
+                         for m in jmethods], ["double"])
             if not sanitized:
                 chain = os.path.join(work, "chain_1000.deco")
+                mpi_battery(exe, src, work, "chain_jacobi", chain,
+                            ["--t-end", "0.5", "--coupling", "jacobi", "--coupling-step", "0.005"],
+                            [(m, [("mpi", 3, 0), ("mpi", 5, 0), ("hybrid", 3, 2)])
+                             for m in ("dopri5", "backward-euler", "taylor")], ["double"])
                 mpi_battery(exe, src, work, "chain", chain, ["--t-end", "0.5"],
                             [(m, [("mpi", 3, 0), ("mpi", 5, 0), ("hybrid", 3, 2),
                                   ("hybrid", 5, 2)]) for m in ("rk4", "dopri5", "taylor")],

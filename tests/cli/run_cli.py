@@ -56,9 +56,11 @@ simulate t_end = 1
 """
 
 RUN_FIELDS = ["model", "method", "h", "t_end", "dt_out", "precision", "backend", "workers",
-              "coupling", "reference", "outputs", "steps", "rejected", "wall_s", "comm_share"]
+              "coupling", "coupling_step", "coupling_radius", "coupling_radius_method",
+              "coupling_error_note",
+              "reference", "outputs", "steps", "rejected", "wall_s", "comm_share"]
 OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error",
-                 "roundoff_error", "roundoff_share"]
+                 "roundoff_error", "roundoff_share", "coupling_error"]
 
 
 
@@ -123,7 +125,7 @@ def test_later_features(r, lag):
     # compare is there now (tests/cli/run_compare.py runs it).
     rc, out, err = r.run("compare", "--help")
     check("compare is available", rc == 0 and "Usage: decosim compare MODEL" in out, err)
-    later = [["--coupling", "jacobi"], ["--coupling-step", "0.1"], ["--plot", "x.png"],
+    later = [["--plot", "x.png"],
              ["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--realtime"],
              ["--overrun", "skip"], ["--workers", "4"]]
     for args in later:
@@ -135,6 +137,8 @@ def test_later_features(r, lag):
     rc, out, err = r.run("run", lag, "--quiet", "--precision", "double", "--backend=serial",
                          "--coupling", "stage")
     check("defaults of later options are accepted", rc == 0 and out == "", err)
+    rc, out, err = r.run("run", lag, "--quiet", "--coupling", "jacobi", "--coupling-step", "0.1")
+    check("--coupling jacobi and --coupling-step run", rc == 0 and out == "", err)
 
 
 def test_missing_file(r):
