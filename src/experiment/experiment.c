@@ -551,6 +551,234 @@ static int coupling_stability(deco_ctx *ctx, const deco_system *jsys, const deco
   return DECO_OK;
 }
 
+/* The status of a step that gave nothing: the error it raised (every one
+ * raises; ENOMEM should one not). */
+static int failed(deco_ctx *ctx) {
+  int st = deco_ctx_status(ctx);
+  return st != DECO_OK ? st : DECO_ENOMEM;
+}
+
+/* One experiment's state from set-up to the result (run_system's stages). */
+typedef struct exper {
+  deco_ctx *ctx;
+  const deco_system *sys; /* the system in subsystem order */
+  const deco_env *env;
+  deco_settings local;    /* the settings, with the spectrum's segment filled in */
+  const deco_settings *s;
+  const deco_stepper_type *type;
+  int p, jacobi, refmode, with_ref;
+  size_t nt, pp;
+  stab_info si;
+  /* jacobi: the system the run is on (held states) and where they are */
+  deco_system *jsys;
+  deco_jacobi_map jmap;
+  const deco_system *csys; /* jsys or sys */
+  double H;                /* the coupling step, 0 for stage */
+  const deco_backend_type *btype;
+  deco_backend *backend, *sbackend; /* the run's; the stage companions' (jacobi) */
+  double *work, *xpeak;
+  deco_exact_ref *xref;
+  deco_companion *eref, *cmp, *cpl;
+  kept_job ej, cj, pj; /* the estimate, the double run, the stage run */
+  run r;
+  deco_result *res;
+} exper;
+
+/* The analysis phase: the spectrum for chebyshev, the reference to use, the
+ * stability of the method's step and of the inputs' resolution. */
+static int exp_analyse(exper *e) {
+  deco_ctx *ctx = e->ctx;
+  const deco_settings *s = e->s;
+  unsigned tfl = deco_stepper_type_flags(e->type);
+  deco_ctx_set_phase(ctx, DECO_PHASE_ANALYSIS);
+  if ((tfl & DECO_STEPPER_SEGMENT) && !(e->local.spectrum_halfwidth > 0.0)) {
+    double spread = 0.0;
+    int rc = deco_analysis_enclosure(ctx, e->sys, e->env, &e->local.spectrum_center,
+                                     &e->local.spectrum_halfwidth, &spread);
+    if (rc) return rc;
+  }
+  e->refmode = choose_reference(ctx, e->sys, e->env, s, e->type);
+  if (e->refmode < 0) return failed(ctx);
+  int rc = analyse_stability(ctx, e->sys, s, e->type, &e->si);
+  if (rc) return rc;
+  /* A sine faster than the fixed step can follow (not exact or adaptive runs). */
+  int fixed_h = !(tfl & DECO_STEPPER_EXACT) && (!(tfl & DECO_STEPPER_ADAPTIVE) || s->fixed_step);
+  e->si.h = s->h;
+  e->si.unresolved = deco_env_check_resolution(ctx, e->env, fixed_h ? s->h : 0.0);
+  return DECO_OK;
+}
+
+/* The systems and the backends: under jacobi the run is on the system with
+ * held states; the reference, the analysis and the stage companions stay
+ * on sys, and the companions get a serial backend of their own. */
+static int exp_backends(exper *e) {
+  deco_ctx *ctx = e->ctx;
+  const deco_settings *s = e->s;
+  if (e->jacobi && !(e->jsys = deco_experiment_system(ctx, e->sys, s, &e->jmap)))
+    return failed(ctx);
+  e->csys = e->jacobi ? e->jsys : e->sys;
+  e->H = e->jacobi ? s->coupling_step : 0.0;
+  if (!(e->work = deco_alloc(ctx, 7 * e->pp, sizeof(double)))) return DECO_ENOMEM;
+  const char *bname = s->backend[0] ? s->backend : "serial";
+  if (!(e->btype = deco_backend_type_lookup(bname)))
+    return DECO_RAISE(ctx, DECO_EUNSUPPORTED, "backend %s is not built in this decosim", bname);
+  deco_backend_opts bopts;
+  memset(&bopts, 0, sizeof bopts);
+  bopts.threads = s->threads;
+  bopts.nheld = e->jmap.nheld;
+  bopts.held = e->jmap.held;
+  bopts.source = e->jmap.source;
+  if (!(e->backend = deco_backend_alloc(ctx, e->btype, e->csys, &bopts)))
+    return failed(ctx);
+  if (e->jacobi) {
+    deco_backend_opts so;
+    memset(&so, 0, sizeof so);
+    so.threads = 1;
+    e->sbackend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), e->sys, &so);
+    if (!e->sbackend) return failed(ctx);
+  }
+  return DECO_OK;
+}
+
+/* The sample callback's state, and the runs that may go beside: the
+ * estimate (the method at h/2 with stage coupling: under jacobi an
+ * estimate of the run's whole error, its coupling's included), the double
+ * run of a single one (the same scheme) and the stage run of a jacobi one
+ * (the same step, in the run's precision). */
+static void exp_jobs(exper *e) {
+  run *r = &e->r;
+  size_t pp = e->pp;
+  double *work = e->work;
+  memset(r, 0, sizeof *r);
+  r->p = e->p;
+  r->nt = e->nt;
+  r->y = work;
+  r->ref_peak = work + pp;
+  r->max_abs = work + 2 * pp;
+  r->last = work + 3 * pp;
+  r->max_cmp = work + 4 * pp;
+  r->ref_last = work + 5 * pp;
+  r->max_cpl = work + 6 * pp;
+  r->ref_scale = 1.0;
+  r->ctx = e->ctx;
+  r->sys = e->sys;
+  r->xsys = e->csys;
+  r->si = &e->si;
+  kept_job *jobs[3] = {&e->ej, &e->cj, &e->pj};
+  for (int i = 0; i < 3; i++) {
+    jobs[i]->sys = i == 1 ? e->csys : e->sys;
+    jobs[i]->env = e->env;
+    jobs[i]->s = e->s;
+    jobs[i]->type = e->type;
+    jobs[i]->backend = i == 1 || !e->jacobi ? e->backend : e->sbackend;
+    jobs[i]->precision = DECO_PRECISION_DOUBLE;
+    jobs[i]->H = i == 1 ? e->H : 0.0;
+  }
+  if (is_single(e->s)) e->pj.precision = DECO_PRECISION_SINGLE;
+}
+
+/* The reference phase: the exact reference (read once for the exact peaks
+ * of the divergence test) or the estimate's run, and the runs beside. */
+static int exp_references(exper *e) {
+  deco_ctx *ctx = e->ctx;
+  const deco_settings *s = e->s;
+  run *r = &e->r;
+  deco_ctx_set_phase(ctx, DECO_PHASE_REFERENCE);
+  e->with_ref = e->refmode == DECO_REF_EXACT &&
+                (!(deco_stepper_type_flags(e->type) & DECO_STEPPER_EXACT) || is_single(s) ||
+                 e->jacobi);
+  if (e->with_ref) {
+    /* The divergence test needs the exact peaks before the run: a first
+     * pass that stores nothing per sample, then the same stream rewound
+     * for the run (the same bits, without a second exponential). */
+    int growth = e->si.known && e->si.stability == DECO_STABLE;
+    size_t n = deco_system_nstates(e->sys), ng = (size_t)deco_system_ngroups(e->sys);
+    e->xref = deco_exact_ref_alloc(ctx, e->sys, e->env, s->t_end, s->dt_out, growth, 1);
+    if (!e->xref) return failed(ctx);
+    if (growth) {
+      int rc = deco_exact_ref_read(ctx, e->xref, e->nt, NULL, NULL);
+      if (rc) return rc;
+      if (!(e->xpeak = deco_alloc(ctx, n + ng + 1, sizeof *e->xpeak))) return DECO_ENOMEM;
+      memcpy(e->xpeak, deco_exact_ref_peaks(e->xref), n * sizeof *e->xpeak);
+      group_peaks(e->sys, e->xpeak, e->xpeak + n);
+      r->gpeak = e->xpeak + n;
+    }
+    r->xref = e->xref; /* the run's first sample rewinds it */
+  } else if (e->refmode == DECO_REF_ESTIMATE) {
+    if (!(e->eref = estimate_reference(ctx, s, e->type, &e->ej, r))) return failed(ctx);
+    r->eref = e->eref;
+  }
+  if (e->refmode == DECO_REF_NONE) return DECO_OK;
+  if (is_single(s)) {
+    if (!(e->cmp = kept_start(ctx, &e->cj, r, s->h, s->rtol, s->atol, e->nt)))
+      return failed(ctx);
+    r->cmp = e->cmp;
+  }
+  if (e->jacobi && deco_system_nstates(e->sys) > COUPLING_CHECK_MAX) {
+    snprintf(e->res->coupling_note, sizeof e->res->coupling_note,
+             "not computed above %d states: the stage run beside a jacobi one is serial, as "
+             "long as a serial run and as large",
+             COUPLING_CHECK_MAX);
+    deco_ctx_warn(ctx, DECO_NOLOC, "coupling error %s", e->res->coupling_note);
+  } else if (e->jacobi) {
+    if (!(e->cpl = kept_start(ctx, &e->pj, r, s->h, s->rtol, s->atol, e->nt)))
+      return failed(ctx);
+    r->cpl = e->cpl;
+  }
+  return DECO_OK;
+}
+
+/* The result from the run's statistics and the callback's maxima. */
+static void exp_fill(exper *e, const deco_drive_stats *st) {
+  deco_result *res = e->res;
+  const run *r = &e->r;
+  snprintf(res->method, sizeof res->method, "%.*s", (int)sizeof res->method - 1, e->s->method);
+  res->h = st->h_used;
+  res->h_adjusted = st->h_adjusted;
+  res->reference = e->refmode;
+  res->backend = deco_backend_type_name(e->btype);
+  res->workers = deco_backend_workers(e->backend);
+  res->steps = st->steps;
+  res->rejected = st->rejected;
+  res->comm_min = st->comm_share_min;
+  res->comm_max = st->comm_share_max;
+  res->nsamples = e->nt;
+  res->single = is_single(e->s);
+  res->jacobi = e->jacobi;
+  for (int i = 0; i < e->p; i++) {
+    if (e->cpl) res->coupling_error[i] = r->max_cpl[i];
+    res->roundoff[i] = e->cmp ? r->max_cmp[i] : NAN;
+    res->final[i] = r->last[i];
+    res->exact_final[i] = NAN;
+    res->max_abs[i] = NAN;
+    res->max_rel[i] = NAN;
+    if (e->refmode == DECO_REF_EXACT && !e->with_ref) {
+      res->exact_final[i] = r->last[i]; /* the run is the reference */
+    } else if (e->with_ref || e->eref) {
+      if (e->with_ref) res->exact_final[i] = r->ref_last[i];
+      res->max_abs[i] = r->max_abs[i];
+      res->max_rel[i] = r->ref_peak[i] > 0.0 ? r->max_abs[i] / r->ref_peak[i] : NAN;
+    }
+  }
+}
+
+static void exp_clear(exper *e) {
+  /* The companions unwind (if still running) before what they use goes. */
+  deco_companion_free(e->cpl);
+  deco_companion_free(e->cmp);
+  deco_companion_free(e->eref);
+  deco_free(e->pj.work);
+  deco_free(e->cj.work);
+  deco_free(e->ej.work);
+  deco_exact_ref_free(e->xref);
+  deco_free(e->xpeak);
+  deco_free(e->work);
+  deco_backend_free(e->backend);
+  deco_backend_free(e->sbackend);
+  deco_system_free(e->jsys);
+  deco_jacobi_map_clear(&e->jmap);
+}
+
 static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                                const deco_settings *s_in, deco_sink *const *sinks, int nsinks) {
   const deco_stepper_type *type = deco_stepper_type_lookup(s_in->method);
@@ -559,215 +787,60 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
                   s_in->method);
     return NULL;
   }
-  deco_settings local = *s_in;
-  const deco_settings *s = &local;
-  int p = deco_system_noutputs(sys);
-  size_t nt = deco_grid_count(s->t_end, s->dt_out), pp = p > 0 ? (size_t)p : 1;
-  size_t n = deco_system_nstates(sys), ng = (size_t)deco_system_ngroups(sys);
-  deco_backend *backend = NULL, *sbackend = NULL;
-  double *work = NULL, *xpeak = NULL;
-  deco_exact_ref *xref = NULL;
-  deco_companion *eref = NULL, *cmp = NULL, *cpl = NULL;
-  kept_job ej, cj, pj;
-  memset(&ej, 0, sizeof ej);
-  memset(&cj, 0, sizeof cj);
-  memset(&pj, 0, sizeof pj);
-  const int jacobi = strcmp(s->coupling, "jacobi") == 0;
-  deco_system *jsys = NULL;
-  deco_jacobi_map jmap;
-  memset(&jmap, 0, sizeof jmap);
+  exper e;
+  memset(&e, 0, sizeof e);
+  e.ctx = ctx;
+  e.sys = sys;
+  e.env = env;
+  e.local = *s_in;
+  e.s = &e.local;
+  e.type = type;
+  e.p = deco_system_noutputs(sys);
+  e.nt = deco_grid_count(e.s->t_end, e.s->dt_out);
+  e.pp = e.p > 0 ? (size_t)e.p : 1;
+  e.jacobi = strcmp(e.s->coupling, "jacobi") == 0;
   int opened = 0, rc = DECO_OK, phase = deco_ctx_phase(ctx);
-  deco_result *res = result_alloc(ctx, p);
-  if (!res) return NULL;
+  if (!(e.res = result_alloc(ctx, e.p))) return NULL;
   /* The sinks first: an output refused at open (more cells than a CSV
    * takes, more bytes than the disk has) fails before any work. */
-  if ((rc = open_sinks(ctx, sys, nt, sinks, nsinks, &opened))) goto fail;
-
-  deco_ctx_set_phase(ctx, DECO_PHASE_ANALYSIS);
-  if ((deco_stepper_type_flags(type) & DECO_STEPPER_SEGMENT) && !(local.spectrum_halfwidth > 0.0)) {
-    double spread = 0.0;
-    if ((rc = deco_analysis_enclosure(ctx, sys, env, &local.spectrum_center,
-                                      &local.spectrum_halfwidth, &spread)))
-      goto fail;
-  }
-  int refmode = choose_reference(ctx, sys, env, s, type);
-  if (refmode < 0) goto fail;
-  stab_info si = {0, 0, 0.0, NULL, 0, 0.0};
-  if ((rc = analyse_stability(ctx, sys, s, type, &si))) goto fail;
-  /* A sine faster than the fixed step can follow (not exact or adaptive runs). */
-  unsigned tfl = deco_stepper_type_flags(type);
-  int fixed_h = !(tfl & DECO_STEPPER_EXACT) && (!(tfl & DECO_STEPPER_ADAPTIVE) || s->fixed_step);
-  si.h = s->h;
-  si.unresolved = deco_env_check_resolution(ctx, env, fixed_h ? s->h : 0.0);
-
-  /* Jacobi: the run is on the system with held states; the reference,
-   * the analysis and the stage companions on sys. */
-  if (jacobi && !(jsys = deco_experiment_system(ctx, sys, s, &jmap))) goto fail;
-  const deco_system *csys = jacobi ? jsys : sys;
-  const double H = jacobi ? s->coupling_step : 0.0;
-
-  work = deco_alloc(ctx, 7 * pp, sizeof(double));
-  const char *bname = s->backend[0] ? s->backend : "serial";
-  const deco_backend_type *btype = deco_backend_type_lookup(bname);
-  if (!btype) {
-    DECO_RAISE(ctx, DECO_EUNSUPPORTED, "backend %s is not built in this decosim", bname);
-    goto fail;
-  }
-  deco_backend_opts bopts;
-  memset(&bopts, 0, sizeof bopts);
-  bopts.threads = s->threads;
-  bopts.nheld = jmap.nheld;
-  bopts.held = jmap.held;
-  bopts.source = jmap.source;
-  if (work) backend = deco_backend_alloc(ctx, btype, csys, &bopts);
-  if (!work || !backend) goto fail;
-  if (jacobi) {
-    /* The stage runs beside a jacobi one (its coupling error, the estimate
-     * reference) are serial, here. */
-    deco_backend_opts so;
-    memset(&so, 0, sizeof so);
-    so.threads = 1;
-    if (!(sbackend = deco_backend_alloc(ctx, deco_backend_type_lookup("serial"), sys, &so))) goto fail;
-  }
-
-  run r;
-  memset(&r, 0, sizeof r);
-  r.p = p;
-  r.nt = nt;
-  r.y = work;
-  r.ref_peak = work + pp;
-  r.max_abs = work + 2 * pp;
-  r.last = work + 3 * pp;
-  r.max_cmp = work + 4 * pp;
-  r.ref_last = work + 5 * pp;
-  r.max_cpl = work + 6 * pp;
-  r.ref_scale = 1.0;
-  r.ctx = ctx;
-  r.sys = sys;
-  r.xsys = csys;
-  r.si = &si;
-  /* The estimate: the method at h/2 with stage coupling (under jacobi an
-   * estimate of the run's whole error, its coupling's included).  The
-   * double run of a single one: the same scheme.  The coupling error's:
-   * stage at the same step, in the run's precision. */
-  ej.sys = pj.sys = sys;
-  cj.sys = csys;
-  ej.env = cj.env = pj.env = env;
-  ej.s = cj.s = pj.s = s;
-  ej.type = cj.type = pj.type = type;
-  ej.backend = pj.backend = jacobi ? sbackend : backend;
-  cj.backend = backend;
-  ej.precision = cj.precision = DECO_PRECISION_DOUBLE;
-  pj.precision = is_single(s) ? DECO_PRECISION_SINGLE : DECO_PRECISION_DOUBLE;
-  cj.H = H;
-  if (jacobi) {
-    double h_eff = effective_step(fmin(s->dt_out, s->t_end), s->h);
-    if ((rc = coupling_stability(ctx, jsys, &jmap, type, s, h_eff, &si, res))) goto fail;
-  }
-
-  deco_ctx_set_phase(ctx, DECO_PHASE_REFERENCE);
-  int with_ref = refmode == DECO_REF_EXACT &&
-                 (!(deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) || is_single(s) || jacobi);
-  if (with_ref) {
-    /* The divergence test needs the exact peaks before the run: a first
-     * pass that stores nothing per sample, then the same stream rewound
-     * for the run (the same bits, without a second exponential). */
-    int growth = si.known && si.stability == DECO_STABLE;
-    if (!(xref = deco_exact_ref_alloc(ctx, sys, env, s->t_end, s->dt_out, growth, 1))) goto fail;
-    if (growth) {
-      if ((rc = deco_exact_ref_read(ctx, xref, nt, NULL, NULL))) goto fail;
-      if (!(xpeak = deco_alloc(ctx, n + ng + 1, sizeof *xpeak))) goto fail;
-      memcpy(xpeak, deco_exact_ref_peaks(xref), n * sizeof *xpeak);
-      group_peaks(sys, xpeak, xpeak + n);
-      r.gpeak = xpeak + n;
+  rc = open_sinks(ctx, sys, e.nt, sinks, nsinks, &opened);
+  if (rc == DECO_OK) rc = exp_analyse(&e);
+  if (rc == DECO_OK) rc = exp_backends(&e);
+  if (rc == DECO_OK) {
+    exp_jobs(&e);
+    if (e.jacobi) {
+      double h_eff = effective_step(fmin(e.s->dt_out, e.s->t_end), e.s->h);
+      rc = coupling_stability(ctx, e.jsys, &e.jmap, type, e.s, h_eff, &e.si, e.res);
     }
-    r.xref = xref; /* the run's first sample rewinds it */
-  } else if (refmode == DECO_REF_ESTIMATE) {
-    if (!(eref = estimate_reference(ctx, s, type, &ej, &r))) goto fail;
-    r.eref = eref;
   }
-  if (is_single(s) && refmode != DECO_REF_NONE) {
-    if (!(cmp = kept_start(ctx, &cj, &r, s->h, s->rtol, s->atol, nt))) goto fail;
-    r.cmp = cmp;
-  }
-  if (jacobi && refmode != DECO_REF_NONE && n > COUPLING_CHECK_MAX) {
-    snprintf(res->coupling_note, sizeof res->coupling_note,
-             "not computed above %d states: the stage run beside a jacobi one is serial, as "
-             "long as a serial run and as large",
-             COUPLING_CHECK_MAX);
-    deco_ctx_warn(ctx, DECO_NOLOC, "coupling error %s", res->coupling_note);
-  } else if (jacobi && refmode != DECO_REF_NONE) {
-    if (!(cpl = kept_start(ctx, &pj, &r, s->h, s->rtol, s->atol, nt))) goto fail;
-    r.cpl = cpl;
-  }
-  r.sinks = sinks;
-  r.nsinks = nsinks;
-
-  deco_ctx_set_phase(ctx, DECO_PHASE_INTEGRATION);
+  if (rc == DECO_OK) rc = exp_references(&e);
+  e.r.sinks = sinks;
+  e.r.nsinks = nsinks;
   deco_drive_stats st;
   memset(&st, 0, sizeof st);
-  double t0 = now_s();
-  rc = integrate(ctx, csys, env, s, type, s->h, s->rtol, s->atol, &r, &st, backend, H);
-  res->wall_s = now_s() - t0;
-  if (rc == DECO_EDIVERGE) name_limit(ctx, &si);
-  if (rc) goto fail;
-  if (eref && (rc = deco_companion_finish(eref))) goto fail;
-  if (cmp && (rc = deco_companion_finish(cmp))) goto fail;
-  if (cpl && (rc = deco_companion_finish(cpl))) goto fail;
-  deco_ctx_set_phase(ctx, DECO_PHASE_WRITING);
-  for (int i = 0; i < nsinks; i++)
-    if ((rc = deco_sink_commit(ctx, sinks[i]))) goto fail;
-
-  snprintf(res->method, sizeof res->method, "%.*s", (int)sizeof res->method - 1, s->method);
-  res->h = st.h_used;
-  res->h_adjusted = st.h_adjusted;
-  res->reference = refmode;
-  res->backend = deco_backend_type_name(btype);
-  res->workers = deco_backend_workers(backend);
-  res->steps = st.steps;
-  res->rejected = st.rejected;
-  res->comm_min = st.comm_share_min;
-  res->comm_max = st.comm_share_max;
-  res->nsamples = nt;
-  res->single = is_single(s);
-  res->jacobi = jacobi;
-  for (int i = 0; i < p; i++) {
-    if (cpl) res->coupling_error[i] = r.max_cpl[i];
-    res->roundoff[i] = cmp ? r.max_cmp[i] : NAN;
-    res->final[i] = r.last[i];
-    res->exact_final[i] = NAN;
-    res->max_abs[i] = NAN;
-    res->max_rel[i] = NAN;
-    if (refmode == DECO_REF_EXACT && !with_ref) {
-      res->exact_final[i] = r.last[i]; /* the run is the reference */
-    } else if (with_ref || eref) {
-      if (with_ref) res->exact_final[i] = r.ref_last[i];
-      res->max_abs[i] = r.max_abs[i];
-      res->max_rel[i] = r.ref_peak[i] > 0.0 ? r.max_abs[i] / r.ref_peak[i] : NAN;
-    }
+  if (rc == DECO_OK) {
+    deco_ctx_set_phase(ctx, DECO_PHASE_INTEGRATION);
+    double t0 = now_s();
+    rc = integrate(ctx, e.csys, env, e.s, type, e.s->h, e.s->rtol, e.s->atol, &e.r, &st,
+                   e.backend, e.H);
+    e.res->wall_s = now_s() - t0;
+    if (rc == DECO_EDIVERGE) name_limit(ctx, &e.si);
   }
-  deco_ctx_set_phase(ctx, phase);
-  goto done;
-
-fail:
-  for (int i = 0; i < opened && i < nsinks; i++) deco_sink_abort(sinks[i]);
-  deco_result_free(res);
-  res = NULL;
-done:
-  /* The companions unwind (if still running) before what they use goes. */
-  deco_companion_free(cpl);
-  deco_companion_free(cmp);
-  deco_companion_free(eref);
-  deco_free(pj.work);
-  deco_free(cj.work);
-  deco_free(ej.work);
-  deco_exact_ref_free(xref);
-  deco_free(xpeak);
-  deco_free(work);
-  deco_backend_free(backend);
-  deco_backend_free(sbackend);
-  deco_system_free(jsys);
-  deco_jacobi_map_clear(&jmap);
+  if (rc == DECO_OK && e.eref) rc = deco_companion_finish(e.eref);
+  if (rc == DECO_OK && e.cmp) rc = deco_companion_finish(e.cmp);
+  if (rc == DECO_OK && e.cpl) rc = deco_companion_finish(e.cpl);
+  if (rc == DECO_OK) deco_ctx_set_phase(ctx, DECO_PHASE_WRITING);
+  for (int i = 0; rc == DECO_OK && i < nsinks; i++) rc = deco_sink_commit(ctx, sinks[i]);
+  deco_result *res = e.res;
+  if (rc == DECO_OK) {
+    exp_fill(&e, &st);
+    deco_ctx_set_phase(ctx, phase);
+  } else {
+    for (int i = 0; i < opened && i < nsinks; i++) deco_sink_abort(sinks[i]);
+    deco_result_free(res);
+    res = NULL;
+  }
+  exp_clear(&e);
   return res;
 }
 

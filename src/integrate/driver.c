@@ -488,6 +488,33 @@ static int run_setup(deco_run *r) {
   return DECO_OK;
 }
 
+static void run_init(deco_run *r, deco_ctx *ctx, const deco_stepper_type *type,
+                     const deco_system *sys, const deco_env *env, const deco_rhs *rhs,
+                     const deco_drive_opts *opts, deco_sample_fn sample, void *user,
+                     deco_drive_stats *stats) {
+  memset(r, 0, sizeof *r);
+  r->ctx = ctx;
+  r->type = type;
+  r->sys = sys;
+  r->env = env;
+  r->rhs = rhs;
+  r->ninputs = rhs->ninputs;
+  r->opts = opts;
+  r->sample = sample;
+  r->user = user;
+  r->stats = stats;
+  r->n = rhs->n;
+  r->count = deco_grid_count(opts->t_end, opts->dt_out);
+  r->jacobi = opts->coupling_step > 0.0;
+}
+
+/* The walk of the run's kind, from t = 0. */
+static int walk(deco_run *r) {
+  if ((r->type->flags & DECO_STEPPER_ADAPTIVE) && !r->opts->fixed_step)
+    return deco_run_adaptive(r);
+  return free_walk(r) ? run_free(r) : run_fixed(r);
+}
+
 static int drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system *sys,
                  const deco_env *env, const deco_rhs *rhs, const deco_drive_opts *opts,
                  deco_sample_fn sample, void *user, deco_drive_stats *stats) {
@@ -498,29 +525,9 @@ static int drive(deco_ctx *ctx, const deco_stepper_type *type, const deco_system
   int status = check_args(ctx, type, sys, env, rhs, opts);
   if (status != DECO_OK) return status;
   deco_run r;
-  memset(&r, 0, sizeof r);
-  r.ctx = ctx;
-  r.type = type;
-  r.sys = sys;
-  r.env = env;
-  r.rhs = rhs;
-  r.ninputs = rhs->ninputs;
-  r.opts = opts;
-  r.sample = sample;
-  r.user = user;
-  r.stats = stats;
-  r.n = rhs->n;
-  r.count = deco_grid_count(opts->t_end, opts->dt_out);
-  r.jacobi = opts->coupling_step > 0.0;
+  run_init(&r, ctx, type, sys, env, rhs, opts, sample, user, stats);
   status = run_setup(&r);
-  if (status == DECO_OK) {
-    if ((type->flags & DECO_STEPPER_ADAPTIVE) && !opts->fixed_step)
-      status = deco_run_adaptive(&r);
-    else if (free_walk(&r))
-      status = run_free(&r);
-    else
-      status = run_fixed(&r);
-  }
+  if (status == DECO_OK) status = walk(&r);
   stats->rhs_evals = r.field.evals;
   run_clear(&r);
   return status;
@@ -581,17 +588,7 @@ deco_map *deco_map_alloc(deco_ctx *ctx, const deco_stepper_type *type, const dec
   deco_map *m = deco_alloc(ctx, 1, sizeof *m);
   if (!m) return NULL;
   deco_run *r = &m->r;
-  r->ctx = ctx;
-  r->type = type;
-  r->sys = sys;
-  r->rhs = rhs;
-  r->opts = opts;
-  r->sample = map_sample;
-  r->user = m;
-  r->stats = &m->stats;
-  r->n = rhs->n;
-  r->count = deco_grid_count(opts->t_end, opts->dt_out);
-  r->jacobi = opts->coupling_step > 0.0;
+  run_init(r, ctx, type, sys, NULL, rhs, opts, map_sample, m, &m->stats);
   if (run_setup(r) != DECO_OK) {
     deco_map_free(m);
     return NULL;
@@ -608,8 +605,7 @@ int deco_map_apply(deco_map *m, const double *x, double *y) {
   r->mm = 0;
   r->mcount = 0;
   memset(r->stats, 0, sizeof *r->stats);
-  if ((r->type->flags & DECO_STEPPER_ADAPTIVE) && !r->opts->fixed_step) return deco_run_adaptive(r);
-  return free_walk(r) ? run_free(r) : run_fixed(r);
+  return walk(r);
 }
 
 void deco_map_free(deco_map *m) {

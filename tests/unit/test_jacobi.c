@@ -22,6 +22,7 @@
 #include "decosim/lang.h"
 #include "decosim/model.h"
 #include "testutil.h"
+#include "testmodel.h"
 
 /* Eight second-order blocks, each reading both neighbours (the ring of
  * tests/data/loop8.deco, shortened to its structure). */
@@ -37,33 +38,6 @@ static const char *const RING = "input r = step(1)\n"
                                 "block G4 = tf(1.4 / (s^2 + 1.2 s + 1.8), in = e4)\n"
                                 "output y1 = G1\n"
                                 "output y4 = G4\n";
-
-typedef struct loaded {
-  deco_ctx *ctx;
-  deco_model *m;
-  deco_env *env;
-  deco_settings set;
-  deco_system *sys;
-} loaded;
-
-static loaded load(const char *text) {
-  loaded l;
-  memset(&l, 0, sizeof l);
-  l.ctx = deco_ctx_alloc();
-  int rc = deco_lang_load(l.ctx, "t.deco", text, strlen(text), NULL, &l.m, &l.env, &l.set);
-  if (rc) print_error("%s\n", deco_ctx_message(l.ctx));
-  assert_int_equal(rc, DECO_OK);
-  l.sys = deco_system_assemble(l.ctx, l.m);
-  assert_non_null(l.sys);
-  return l;
-}
-
-static void done(loaded *l) {
-  deco_system_free(l->sys);
-  deco_env_free(l->env);
-  deco_model_free(l->m);
-  deco_ctx_free(l->ctx);
-}
 
 static int group_of(const deco_system *s, size_t i) {
   for (int g = 0; g < deco_system_ngroups(s); g++)
