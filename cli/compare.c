@@ -50,15 +50,15 @@
 /* ---- Options ---- */
 
 const char *const compare_opt_names[NOPTS] = {
-    "--method",  "--step",  "--t-end",        "--dt-out",         "--precision",
-    "--threads", "--ranks", "--hybrid-ranks", "--hybrid-threads", "--json",
-    "--quiet",   "--help",  "--version"};
+    "--method",         "--step",    "--t-end", "--dt-out",       "--precision",
+    "--coupling",       "--coupling-step", "--threads", "--ranks", "--hybrid-ranks",
+    "--hybrid-threads", "--json",    "--quiet", "--help",         "--version"};
 
 /* Options of run that compare does not take: named as such, not as unknown. */
 static const char *const run_only[] = {
     "--rtol",     "--atol",     "--target",        "--reference", "--fixed-step", "--output",
-    "-o",         "--coupling", "--coupling-step", "--plot",      "--live",       "--live-hold",
-    "--realtime", "--overrun",  "--workers",       "--csv-exact", "--set",        "--progress"};
+    "-o",         "--plot",     "--live",    "--live-hold", "--realtime", "--overrun",
+    "--workers",  "--csv-exact", "--set",    "--progress"};
 
 void cli_print_compare_help(FILE *out) {
   fputs("Usage: decosim compare MODEL [options]\n"
@@ -78,6 +78,10 @@ void cli_print_compare_help(FILE *out) {
         "  --dt-out T           output interval in seconds (default t_end/1000)\n"
         "  --precision P        double or single (default: both, double first; also\n"
         "                       the model's precision = when it gives one)\n"
+        "  --coupling C         stage (default) or jacobi, as for run: with jacobi\n"
+        "                       every backend runs every method, and each is\n"
+        "                       compared with serial jacobi\n"
+        "  --coupling-step H    the macro step of jacobi (default: the step)\n"
         "  --threads T          openmp threads (default 2)\n"
         "  --ranks P            mpi ranks: rank 0 gathers, P - 1 compute (default 3,\n"
         "                       at least 2)\n"
@@ -144,7 +148,12 @@ static int parse_value(compare_opts *o, int k, const char *val) {
   case OPT_STEP:
   case OPT_T_END:
   case OPT_DT_OUT:
+  case OPT_COUPLING_STEP:
     return parse_number(name, val, &o->number[k]);
+  case OPT_COUPLING:
+    if (strcmp(val, "stage") != 0 && strcmp(val, "jacobi") != 0)
+      return cli_usage_error("unknown --coupling '%s' (known: stage, jacobi)", val);
+    return CLI_CONTINUE;
   case OPT_THREADS:
   case OPT_HYBRID_THREADS:
     return parse_count(name, val, 1, &o->count[k]);
@@ -383,6 +392,14 @@ static int settings(compare_state *c) {
   if (o->text[OPT_PRECISION]) {
     snprintf(s->precision, sizeof s->precision, "%s", o->text[OPT_PRECISION]);
     give(s, DECO_KEY_PRECISION);
+  }
+  if (o->text[OPT_COUPLING]) {
+    snprintf(s->coupling, sizeof s->coupling, "%s", o->text[OPT_COUPLING]);
+    give(s, DECO_KEY_COUPLING);
+  }
+  if (o->text[OPT_COUPLING_STEP]) {
+    s->coupling_step = o->number[OPT_COUPLING_STEP];
+    give(s, DECO_KEY_COUPLING_STEP);
   }
   if (deco_settings_resolve(c->ctx, s) != DECO_OK) {
     if (deco_ctx_loc(c->ctx).file)

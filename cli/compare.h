@@ -24,6 +24,8 @@ enum compare_opt {
   OPT_T_END,
   OPT_DT_OUT,
   OPT_PRECISION,
+  OPT_COUPLING,
+  OPT_COUPLING_STEP,
   OPT_THREADS,
   OPT_RANKS,
   OPT_HYBRID_RANKS,
@@ -42,7 +44,7 @@ extern const char *const compare_opt_names[NOPTS];
 typedef struct compare_opts {
   const char *model;         /* MODEL, borrowed from argv */
   const char *text[NVALUED]; /* each valued option's argument as given, or NULL */
-  double number[NVALUED];    /* --step, --t-end, --dt-out */
+  double number[NVALUED];    /* --step, --t-end, --dt-out, --coupling-step */
   int count[NVALUED];        /* --threads ... --hybrid-threads; 0: not given */
   int quiet;
 } compare_opts;

@@ -120,6 +120,11 @@ static void print_header(FILE *out, const compare_state *c) {
   fprintf(out, "h          %s\n", a);
   fmt(a, doc_real(s, "t_end"), 10);
   fprintf(out, "t_end      %s\n", a);
+  const char *cpl = json_string_value(json_object_get(s->doc, "coupling"));
+  if (cpl && strcmp(cpl, "jacobi") == 0) {
+    fmt(a, doc_real(s, "coupling_step"), 10);
+    fprintf(out, "coupling   jacobi, macro step %s s (every backend against serial jacobi)\n", a);
+  }
   for (int i = 0; i < c->nlanes; i++)
     print_lane(out, c, &c->lanes[i]);
 }
@@ -324,6 +329,8 @@ static json_t *compare_object(const compare_state *c) {
   put_copy(o, "method", json_object_get(s->doc, "method"), &ok);
   put_copy(o, "h", json_object_get(s->doc, "h"), &ok);
   put_copy(o, "t_end", json_object_get(s->doc, "t_end"), &ok);
+  put_copy(o, "coupling", json_object_get(s->doc, "coupling"), &ok);
+  put_copy(o, "coupling_step", json_object_get(s->doc, "coupling_step"), &ok);
   put(o, "runs", runs_array(c, &ok), &ok);
   put(o, "exact", finals_array(s, "exact_final", &ok), &ok);
   put(o, "bitwise_identical", bitwise_object(c, &ok), &ok);

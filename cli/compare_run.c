@@ -59,7 +59,8 @@ static int build_cmd(const compare_state *c, const compare_run *r, child_cmd *k)
   add(k, l->name);
   add(k, "--precision");
   add(k, c->prec[r->prec]);
-  static const int passed[] = {OPT_METHOD, OPT_STEP, OPT_T_END, OPT_DT_OUT};
+  static const int passed[] = {OPT_METHOD, OPT_STEP, OPT_T_END, OPT_DT_OUT, OPT_COUPLING,
+                               OPT_COUPLING_STEP};
   for (size_t i = 0; i < sizeof passed / sizeof *passed; i++)
     if (c->o->text[passed[i]]) {
       add(k, compare_opt_names[passed[i]]);

@@ -121,7 +121,7 @@ typedef struct halo {
   size_t *send_idx; /* local indices of the states sent, increasing per neighbour */
   double *sendbuf;
   float *sendbuff;
-  MPI_Request *req; /* 2 nnb + 1 */
+  MPI_Request *req; /* room for a receive and a send per neighbour */
 } halo;
 
 typedef struct mpib {

@@ -34,7 +34,8 @@ OUTPUTS = ["dV_fuel", "dV_elevator", "dalpha_fuel", "dalpha_elev"]
 # tests/data/num_aircraft_ref.csv names the outputs by their blocks.
 REF_COLUMNS = ["A11", "A12", "A21", "A22"]
 DESIGN_BACKENDS = ["serial", "openmp", "mpi", "hybrid"]
-TOP_FIELDS = ["model", "method", "h", "t_end", "runs", "exact", "bitwise_identical", "skipped"]
+TOP_FIELDS = ["model", "method", "h", "t_end", "coupling", "coupling_step", "runs", "exact",
+              "bitwise_identical", "skipped"]
 RUN_FIELDS = ["backend", "workers", "precision", "outputs", "identical_to_serial", "wall_s"]
 BAD = """input u = step(1)
 block g = tf(1 / (s + 1), in = nosuch)
@@ -53,6 +54,7 @@ class Env:
         self.work = work
         self.tmp = os.path.join(work, "tmp")
         os.mkdir(self.tmp)
+        self.src = src
         self.aircraft = os.path.join(src, "examples", "aircraft.deco")
         # In the sanitizer build LeakSanitizer skips only what Open MPI keeps in
         # the mpi and hybrid runs (tests/lsan.supp, as run_backends.py does:
@@ -164,6 +166,28 @@ def test_aircraft(e, src, backends, have_mpirun):
               re.search(r"^precision %s\n(?:.*\n)*?bitwise identical to serial: yes" % prec,
                         err, re.M) is not None, err[-1500:])
     check_json(doc, backends, ran, ref)
+
+
+def test_jacobi(e, backends, have_mpirun):
+    """With --coupling jacobi backward-euler runs on every backend (on mpi and
+    hybrid it needs jacobi), each identical to serial jacobi."""
+    ring = os.path.join(e.src, "tests", "data", "loop8.deco")
+    rc, out, err = e.run("compare", ring, "--method", "backward-euler", "--coupling", "jacobi",
+                         "--coupling-step", "0.05", "--t-end", "2", "--precision", "double",
+                         "--json", "-")
+    check("jacobi compare exits 0", rc == 0, err[-2000:])
+    if rc != 0:
+        return
+    doc = json.loads(out)
+    ran = [b for b in backends if have_mpirun or b not in ("mpi", "hybrid")]
+    check("jacobi compare: every backend ran", [r["backend"] for r in doc["runs"]] == ran,
+          str(doc["runs"]))
+    check("jacobi compare: coupling in the JSON",
+          doc["coupling"] == "jacobi" and doc["coupling_step"] == 0.05, str(doc))
+    check("jacobi compare: bitwise identical", doc["bitwise_identical"]["double"] is True,
+          str(doc["bitwise_identical"]))
+    check("jacobi compare: the header says jacobi", "coupling   jacobi, macro step 0.05 s" in err,
+          err[:800])
 
 
 def check_json(doc, backends, ran, ref):
@@ -339,6 +363,7 @@ def main():
         test_bad_input(e)
         test_aircraft(e, src, backends, have_mpirun)
         test_no_mpirun(e, backends)
+        test_jacobi(e, backends, have_mpirun)
         if mpi_built and have_mpirun and os.geteuid() == 0:
             test_root(e)
         else:
