@@ -179,6 +179,13 @@ typedef struct mpib {
 
 /* Probe for a message from src (any tag) until one comes; DECO_EINTERRUPT
  * when ctx's stop flag is set first (ctx may be NULL). */
+/* One sleep of a wait, *ns long, and the next one's length. */
+static void nap(long *ns) {
+  struct timespec ts = {*ns / 1000000000L, *ns % 1000000000L};
+  nanosleep(&ts, NULL);
+  if (*ns < WAIT_NS_MAX) *ns = *ns * 2 < WAIT_NS_MAX ? *ns * 2 : WAIT_NS_MAX;
+}
+
 static int wait_probe(deco_ctx *ctx, MPI_Comm comm, int src, MPI_Status *st) {
   long ns = WAIT_NS_MIN;
   for (;;) {
@@ -187,9 +194,28 @@ static int wait_probe(deco_ctx *ctx, MPI_Comm comm, int src, MPI_Status *st) {
     if (flag) return DECO_OK;
     if (ctx && deco_ctx_stopping(ctx))
       return DECO_RAISE(ctx, DECO_EINTERRUPT, "interrupted during integration");
-    struct timespec ts = {ns / 1000000000L, ns % 1000000000L};
-    nanosleep(&ts, NULL);
-    if (ns < WAIT_NS_MAX) ns = ns * 2 < WAIT_NS_MAX ? ns * 2 : WAIT_NS_MAX;
+    nap(&ns);
+  }
+}
+
+/* Receive a probed message from a computing rank, giving up when ctx's
+ * stop flag is set: a batch of 64 KiB travels in pieces, and when its
+ * sender is killed half way (mpirun's SIGKILL of a lost rank) a blocking
+ * MPI_Recv never returns, so that rank 0 would not cut and name its partial
+ * file before mpirun kills it too (seen in 1 of 5 runs of the test of a
+ * killed rank).  The abandoned receive is left to MPI_Finalize's end. */
+static int recv_wait(deco_ctx *ctx, void *buf, int count, MPI_Datatype type, int src, int tag,
+                     MPI_Comm comm) {
+  MPI_Request req;
+  MPI_Irecv(buf, count, type, src, tag, comm, &req);
+  long ns = WAIT_NS_MIN;
+  for (;;) {
+    int flag = 0;
+    MPI_Test(&req, &flag, MPI_STATUS_IGNORE);
+    if (flag) return DECO_OK;
+    if (deco_ctx_stopping(ctx))
+      return DECO_RAISE(ctx, DECO_EINTERRUPT, "interrupted during integration");
+    nap(&ns);
   }
 }
 
@@ -973,8 +999,9 @@ static void drain(deco_ctx *ctx, mpib *b, int *ended) {
       MPI_Get_count(&st, MPI_BYTE, &cnt);
       char *junk = deco_alloc(ctx, cnt > 0 ? (size_t)cnt : 1, 1);
       if (!junk) return;
-      MPI_Recv(junk, cnt, MPI_BYTE, c + 1, st.MPI_TAG, b->world, MPI_STATUS_IGNORE);
+      int rc = recv_wait(ctx, junk, cnt, MPI_BYTE, c + 1, st.MPI_TAG, b->world);
       deco_free(junk);
+      if (rc != DECO_OK) return;
       if (st.MPI_TAG == TAG_END) ended[c] = 1;
     }
   }
@@ -1067,7 +1094,7 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
       MPI_Status st;
       if ((rc = wait_probe(ctx, b->world, c + 1, &st)) != DECO_OK) break;
       if (st.MPI_TAG == TAG_END) {
-        MPI_Recv(&e, (int)sizeof e, MPI_BYTE, c + 1, TAG_END, b->world, MPI_STATUS_IGNORE);
+        if ((rc = recv_wait(ctx, &e, (int)sizeof e, MPI_BYTE, c + 1, TAG_END, b->world))) break;
         ended[c] = 1;
         e.message[sizeof e.message - 1] = '\0';
         if (e.status != DECO_OK) {
@@ -1089,7 +1116,8 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
         }
         continue;
       }
-      MPI_Recv(buf[c], (int)bsize, MPI_DOUBLE, c + 1, TAG_BATCH, b->world, MPI_STATUS_IGNORE);
+      if ((rc = recv_wait(ctx, buf[c], (int)bsize, MPI_DOUBLE, c + 1, TAG_BATCH, b->world)))
+        break;
       int m = (int)buf[c][0];
       if (nb >= 0 && m != nb)
         rc = DECO_RAISE(ctx, DECO_EINVAL, "mpi: batches of %d and %d samples", nb, m);
@@ -1102,7 +1130,7 @@ static int central_drive(void *self, deco_ctx *ctx, const deco_stepper_type *typ
         if (ended[c]) continue;
         MPI_Status st;
         if ((rc = wait_probe(ctx, b->world, c + 1, &st)) != DECO_OK) break;
-        MPI_Recv(&e, (int)sizeof e, MPI_BYTE, c + 1, TAG_END, b->world, MPI_STATUS_IGNORE);
+        if ((rc = recv_wait(ctx, &e, (int)sizeof e, MPI_BYTE, c + 1, TAG_END, b->world))) break;
         ended[c] = 1;
         share(&e, &smin, &smax);
         if (e.status != DECO_OK) {

@@ -352,7 +352,25 @@ static int choose_reference(deco_ctx *ctx, const deco_system *sys, const deco_en
   if ((deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) && !is_single(s) &&
       strcmp(s->coupling, "jacobi") != 0)
     return DECO_REF_EXACT;
-  if (want == DECO_REF_NONE || want == DECO_REF_ESTIMATE) return want;
+  if (want == DECO_REF_NONE) return want;
+  if (dim > DECO_DENSE_MAX && (deco_stepper_type_flags(type) & DECO_STEPPER_EXACT) &&
+      strcmp(s->coupling, "jacobi") == 0) {
+    /* exact under jacobi: exponentials of the subsystems alone; its error
+     * is its coupling's, and the stage run that would measure it, exact or
+     * at h/2, needs the exponential of the whole system. */
+    if (want == DECO_REF_EXACT)
+      return DECO_RAISE_AT(ctx, DECO_ELIMIT, s->loc[DECO_KEY_REFERENCE],
+                           "reference = exact needs a dense exponential of %zu states; the "
+                           "limit is %d",
+                           dim, DECO_DENSE_MAX);
+    deco_ctx_warn(ctx, DECO_NOLOC,
+                  "exact under coupling = jacobi on %zu states: no reference (the exact one "
+                  "and the stage run that would give the coupling error need a dense "
+                  "exponential of the whole system, limited to %d states)",
+                  dim, DECO_DENSE_MAX);
+    return DECO_REF_NONE;
+  }
+  if (want == DECO_REF_ESTIMATE) return want;
   if (dim <= DECO_DENSE_MAX) return DECO_REF_EXACT;
   if (want == DECO_REF_EXACT)
     return DECO_RAISE_AT(ctx, DECO_ELIMIT, s->loc[DECO_KEY_REFERENCE],

@@ -14,6 +14,9 @@ over a macro step, reading the others as they were at its start.
   macro step (a first-order hold) on the ring of tests/data/loop8.deco, is
   null with reference none, and is part of the JSON.
 - Bad coupling steps are exit 2 with the place named.
+- exact under jacobi above the dense limit (a 2400-state chain in 4 parts)
+  runs, each subsystem's exponential being small, without a reference, and
+  says why; under stage it is refused.
 - Under mpirun (when built): backward-euler and exact, which need jacobi on
   mpi, give serial jacobi's JSON (errors, coupling error and radius, all
   computed on rank 0) and CSV.
@@ -26,6 +29,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 import tempfile
 
 from clitest import arguments, check, finish
@@ -148,6 +152,26 @@ def under_mpi(exe, src, work, ring):
                   for o in a["outputs"]))
 
 
+def exact_large(exe, src, work):
+    """exact under jacobi above the dense limit: each subsystem's exponential
+    is small, the whole one is not: the run goes, without a reference."""
+    subprocess.run([sys.executable, os.path.join(src, "bench", "gen_chain.py"), "600", work,
+                    "--decompose", "4"], check=True, capture_output=True)
+    chain = os.path.join(work, "chain_600.deco")
+    out = os.path.join(work, "big.json")
+    rc, _, err = run(exe, ["run", chain, "--method", "exact", "--coupling", "jacobi",
+                           "--t-end", "0.1", "--step", "0.01", "--json", out, "--quiet"], work)
+    check("exact jacobi on 2400 states runs", rc == 0, err)
+    check("exact jacobi on 2400 states: says why there is no reference",
+          "no reference" in err and "limited to 2000" in err, err)
+    if rc == 0:
+        d = json.load(open(out))
+        check("exact jacobi on 2400 states: reference none", d["reference"] == "none", str(d))
+    rc, _, err = run(exe, ["run", chain, "--method", "exact", "--t-end", "0.1", "--step", "0.01",
+                           "--quiet"], work)
+    check("exact stage on 2400 states: refused", rc != 0 and "limited to 2000" in err, err)
+
+
 def main():
     exe, src = arguments(__doc__)
     aircraft = os.path.join(src, "examples", "aircraft.deco")
@@ -159,6 +183,7 @@ def main():
         coupling_error(exe, work, ring)
         refusals(exe, work, ring)
         under_mpi(exe, src, work, ring)
+        exact_large(exe, src, work)
     finish()
 
 
