@@ -201,8 +201,9 @@ def main():
                   wall, doc.get("coupling_radius"), doc.get("coupling_radius_method")), ""]
     lines += ["| output | coupling_error | max_abs_error (vs estimate) |", "|---|---|---|"]
     for o in doc["outputs"]:
-        lines.append("| %s | %.3g | %.3g |" % (o["name"], o["coupling_error"] or float("nan"),
-                                               o["max_abs_error"] or float("nan")))
+        cells = [o[k] for k in ("coupling_error", "max_abs_error")]
+        lines.append("| %s | %s | %s |" % (o["name"], *("null" if v is None else "%.3g" % v
+                                                          for v in cells)))
     text = "\n".join(lines)
     if peers:
         text += "\n\nPeers at the same N, same sitting (bench.py one; t_end 10 s):\n"

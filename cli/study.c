@@ -64,6 +64,11 @@ static int settings(study_state *c) {
     cli_model_warnings(&c->mf);
     return cli_usage_error("%s", deco_ctx_message(c->ctx));
   }
+  /* The study measures each method's own error against its step. */
+  if (strcmp(s->coupling, "jacobi") == 0)
+    deco_ctx_warn(c->ctx, s->loc[DECO_KEY_COUPLING],
+                  "study measures the methods with coupling = stage; the model's coupling = "
+                  "jacobi is not studied (its error is the 'coupling error' of 'decosim run')");
   c->target = (s->given & (1u << DECO_KEY_TARGET)) ? s->target : DECO_STUDY_DEFAULT_TARGET;
   if (s->given & (1u << DECO_KEY_PRECISION)) {
     c->nprec = 1;
