@@ -545,9 +545,11 @@ static int coupling_stability(deco_ctx *ctx, const deco_system *jsys, const deco
   double rho = NAN, H = s->coupling_step;
   int dense = 0;
   int rc = deco_coupling_radius(ctx, jsys, jm, type, s, h_eff, &rho, &dense, &H);
-  if (rc == DECO_EDIVERGE || rc == DECO_ELIMIT || rc == DECO_EUNSUPPORTED) {
+  if (rc == DECO_EDIVERGE || rc == DECO_ELIMIT || rc == DECO_EUNSUPPORTED ||
+      rc == DECO_ELAPACK) {
     /* An analysis that cannot be made (a map that overflows at once, an
-     * exponential above the dense limit): no figure, no warning. */
+     * exponential above the dense limit, ARPACK failing): no figure, no
+     * warning; the run itself may still go. */
     deco_ctx_forget_error(ctx);
     rc = DECO_OK;
   }
