@@ -29,6 +29,8 @@ endif()
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(JANSSON REQUIRED IMPORTED_TARGET jansson)
 pkg_check_modules(CMOCKA REQUIRED IMPORTED_TARGET cmocka)
+# PLplot with its cairo drivers: the figures (src/observe/plot.c).
+pkg_check_modules(PLPLOT REQUIRED IMPORTED_TARGET plplot)
 find_path(LAPACKE_INCLUDE_DIR lapack.h PATHS /usr/include /usr/include/x86_64-linux-gnu)
 find_library(LAPACK_LIB NAMES lapack REQUIRED)
 find_library(BLAS_LIB NAMES blas openblas REQUIRED)
@@ -80,7 +82,7 @@ target_include_directories(decosim_single PRIVATE ${CMAKE_SOURCE_DIR}/include
 add_library(decosim STATIC ${DECO_SOURCES} $<TARGET_OBJECTS:decosim_single>)
 target_include_directories(decosim PUBLIC ${CMAKE_SOURCE_DIR}/include
                            PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR})
-target_link_libraries(decosim PUBLIC PkgConfig::JANSSON ${ARPACK_LIB} ${LAPACK_LIB} ${BLAS_LIB} ${M_LIB}
+target_link_libraries(decosim PUBLIC PkgConfig::JANSSON PkgConfig::PLPLOT ${ARPACK_LIB} ${LAPACK_LIB} ${BLAS_LIB} ${M_LIB}
                       ${KLU_LIBS} Threads::Threads OpenMP::OpenMP_C)
 target_include_directories(decosim PRIVATE ${METIS_INCLUDE_DIR})
 target_link_libraries(decosim PUBLIC ${METIS_LIB})

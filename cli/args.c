@@ -183,6 +183,16 @@ static int opt_json(cli_run_opts *o, const opt_def *d, const char *val) {
   return CLI_CONTINUE;
 }
 
+static int opt_plot(cli_run_opts *o, const opt_def *d, const char *val) {
+  const char *dot = strrchr(val, '.');
+  if (!dot || (strcmp(dot, ".png") != 0 && strcmp(dot, ".svg") != 0 && strcmp(dot, ".pdf") != 0))
+    return cli_usage_error("%s '%s': the figure's format comes from its name, which must end "
+                           "in .png, .svg or .pdf",
+                           d->name, val);
+  o->plot = val;
+  return CLI_CONTINUE;
+}
+
 static int opt_flag(cli_run_opts *o, const opt_def *d, const char *val) {
   (void)val;
   if (strcmp(d->name, "--quiet") == 0) o->quiet = 1;
@@ -235,7 +245,7 @@ static const opt_def options[] = {
     {"--coupling", NULL, ARG_NEEDED, DECO_KEY_COUPLING, opt_choice, &coupling_choice},
     {"--threads", NULL, ARG_NEEDED, -1, opt_threads, NULL},
     {"--coupling-step", NULL, ARG_NEEDED, DECO_KEY_COUPLING_STEP, opt_number, NULL},
-    LATER("--plot", ARG_NEEDED, "this build cannot draw figures"),
+    {"--plot", NULL, ARG_NEEDED, -1, opt_plot, NULL},
     LATER("--live", ARG_OPTIONAL, "this build has no live view"),
     LATER("--live-hold", ARG_NEEDED, "this build has no live view"),
     LATER("--realtime", ARG_OPTIONAL, "this build does not pace runs to the wall clock"),
@@ -571,6 +581,9 @@ void cli_print_run_help(FILE *out) {
         "                       the summary then goes to standard error)\n"
         "  --json FILE          write the run summary as JSON to FILE ('-': standard\n"
         "                       output; the summary then goes to standard error)\n"
+        "  --plot FILE          draw every output (the first 16) over t into FILE,\n"
+        "                       .png (1600x1200), .svg or .pdf: the exact solution\n"
+        "                       dashed under the run, the error below each panel\n"
         "  --quiet              print no summary (warnings and errors still appear)\n"
         "  -h, --help           show this help\n"
         "  --version            show the version\n"

@@ -27,6 +27,7 @@ typedef struct cli_run_opts {
   deco_settings over;
   const char *output; /* -o FILE, or NULL */
   const char *json;   /* --json FILE or "-", or NULL */
+  const char *plot;   /* --plot FILE (.png, .svg, .pdf), or NULL */
   int quiet;
 } cli_run_opts;
 

@@ -34,7 +34,8 @@ typedef struct run_state {
   cli_outputs outs;
   deco_outfile *csv_out;  /* -o, borrowed from outs */
   deco_outfile *json_out; /* --json, borrowed from outs */
-  deco_sink *csv;
+  deco_outfile *plot_out; /* --plot, borrowed from outs */
+  deco_sink *csv, *plot;
   int running;            /* the work has started (exit codes) */
   deco_result *result;
   int has_target;          /* --target or `target =`: the step (and method) were chosen */
@@ -68,6 +69,9 @@ static int plan_outputs(run_state *r) {
   if (rc == CLI_OK)
     rc = cli_outputs_plan(&r->outs, r->ctx, r->o->json, "--json", DECO_OUTFILE_WHOLE,
                           &r->json_out);
+  if (rc == CLI_OK)
+    rc = cli_outputs_plan(&r->outs, r->ctx, r->o->plot, "--plot", DECO_OUTFILE_WHOLE,
+                          &r->plot_out);
   return rc;
 }
 
@@ -138,6 +142,8 @@ static int create_sinks(run_state *r) {
   int rc = cli_outputs_create(&r->outs, r->ctx);
   if (rc != CLI_OK) return rc;
   if (r->csv_out && !(r->csv = deco_sink_csv_alloc_file(r->ctx, r->csv_out)))
+    return report(r, 0, 0);
+  if (r->plot_out && !(r->plot = deco_sink_plot_alloc_file(r->ctx, r->plot_out)))
     return report(r, 0, 0);
   r->running = 1;
   return CLI_OK;
@@ -337,14 +343,17 @@ static void print_target(FILE *out, const run_state *r) {
 static void name_partials(run_state *r) {
   const char *p = deco_sink_abort(r->csv);
   if (!p) p = deco_outfile_abort(r->csv_out);
+  deco_sink_abort(r->plot);
+  deco_outfile_abort(r->plot_out);
   deco_outfile_abort(r->json_out);
   if (p) fprintf(stderr, "decosim: partial output left in %s\n", p);
 }
 
 static int simulate(run_state *r) {
-  deco_sink *sinks[1];
+  deco_sink *sinks[2];
   int nsinks = 0;
   if (r->csv) sinks[nsinks++] = r->csv;
+  if (r->plot) sinks[nsinks++] = r->plot;
   r->result = deco_experiment_run(r->ctx, r->sys, r->m.env, &r->m.settings, sinks, nsinks);
   if (r->result) {
     if (r->has_target) r->target_met = met_target(r->result, r->m.settings.target);
@@ -399,6 +408,7 @@ static int present(run_state *r) {
 static void cleanup(run_state *r) {
   deco_result_free(r->result);
   deco_sink_free(r->csv);
+  deco_sink_free(r->plot);
   cli_outputs_free(&r->outs);
   deco_system_free(r->sys);
   cli_model_clear(&r->m);

@@ -16,6 +16,7 @@ PACKAGES="
 cmake make gcc clang libclang-rt-14-dev pkg-config
 liblapacke-dev libopenblas-dev libarpack2-dev libjansson-dev libcmocka-dev libmetis-dev
 libsuitesparse-dev libopenmpi-dev openmpi-bin libomp-14-dev
+libplplot-dev plplot-driver-cairo fonts-dejavu-core
 python3 python3-mpmath python3-numpy python3-scipy
 hyperfine
 "

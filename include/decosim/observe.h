@@ -124,6 +124,8 @@ typedef struct deco_sink_header {
   const char *const *names;
   const char *const *units; /* "" for none */
   size_t nsamples;          /* expected number of samples */
+  double t_end;             /* the samples' span [0, t_end] (0: not known) */
+  const char *title;        /* what the run is, for a figure's head; may be NULL */
 } deco_sink_header;
 
 /* Capabilities, for the producer that feeds sinks (the later ring buffer and
@@ -144,11 +146,29 @@ deco_sink *deco_sink_csv_alloc_file(deco_ctx *ctx, deco_outfile *out);
  * DECO_EIO "cannot create 'path': <strerror>". */
 deco_sink *deco_sink_csv_alloc(deco_ctx *ctx, const char *path);
 
+/* The figure sink (PLplot's cairo drivers): one panel per output (the
+ * first 16, with a warning), 1600x1200 px for PNG and the same aspect for
+ * SVG and PDF, the format from out's name (.png, .svg, .pdf).  The exact
+ * outputs (deco_sink_write_exact) are drawn dashed under the run, with the
+ * error in a small axis under each panel; without them the figure says
+ * there is no reference.  Memory O(outputs x 800), whatever the samples;
+ * the figure is drawn at commit.  Borrows out as the CSV sink does.
+ * Errors: DECO_EINVAL (a name without one of those endings). */
+deco_sink *deco_sink_plot_alloc_file(deco_ctx *ctx, deco_outfile *out);
+/* DECO_OK when path names a figure format, else DECO_EINVAL naming the
+ * option what. */
+int deco_sink_plot_check(deco_ctx *ctx, const char *path, const char *what);
+
 int deco_sink_open(deco_ctx *ctx, deco_sink *s, const deco_sink_header *h);
 /* One sample: time t and noutputs values.  A failing write is DECO_EIO
  * ("cannot write 'FILE.XXXXXX.partial': ..."); the error may surface one
  * buffer later, or at commit. */
 int deco_sink_write(deco_ctx *ctx, deco_sink *s, double t, const double *y);
+/* The same with the exact outputs at t beside (yexact: noutputs values, or
+ * NULL when the run has no exact reference); a sink that draws them (the
+ * figure) keeps them, the others ignore them. */
+int deco_sink_write_exact(deco_ctx *ctx, deco_sink *s, double t, const double *y,
+                          const double *yexact);
 /* Complete the output (flush, fsync, close, rename).  DECO_EIO on failure,
  * after which the temporary stays when it holds a sample (deco_sink_abort
  * names it). */

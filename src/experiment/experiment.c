@@ -167,6 +167,7 @@ static int ref_row(run *r, size_t k, const double **yr) {
  * sinks, and to the companion that waits for it. */
 static int take(run *r, size_t k, double t) {
   int rc;
+  const double *yexact = NULL; /* the exact outputs at t, for the figure */
   if (r->xref || r->eref) {
     const double *yr = NULL;
     if ((rc = ref_row(r, k, &yr))) return rc;
@@ -176,6 +177,7 @@ static int take(run *r, size_t k, double t) {
       if (fabs(yr[i]) > r->ref_peak[i]) r->ref_peak[i] = fabs(yr[i]);
     }
     if (k + 1 == r->nt) memcpy(r->ref_last, yr, (size_t)r->p * sizeof(double));
+    if (r->xref) yexact = yr;
   }
   if (r->cmp) {
     const double *yc = NULL;
@@ -191,7 +193,7 @@ static int take(run *r, size_t k, double t) {
     for (int i = 0; i < r->p; i++) r->max_cpl[i] = deco_absmax(r->max_cpl[i], r->y[i] - yc[i]);
   }
   for (int s = 0; s < r->nsinks; s++)
-    if ((rc = deco_sink_write(r->ctx, r->sinks[s], t, r->y))) return rc;
+    if ((rc = deco_sink_write_exact(r->ctx, r->sinks[s], t, r->y, yexact))) return rc;
   if (r->put && (rc = deco_companion_put(r->put, k, r->y))) return rc;
   memcpy(r->last, r->y, (size_t)r->p * sizeof(double));
   return DECO_OK;
@@ -507,10 +509,11 @@ static void name_limit(deco_ctx *ctx, const stab_info *si) {
   DECO_RAISE(ctx, DECO_EDIVERGE, "%s%s", msg, lim);
 }
 
-/* Opens every sink with the header of sys's outputs and nt samples;
- * *opened gets how many were opened. */
-static int open_sinks(deco_ctx *ctx, const deco_system *sys, size_t nt, deco_sink *const *sinks,
-                      int nsinks, int *opened) {
+/* Opens every sink with the header of sys's outputs, nt samples over
+ * [0, t_end] and a title from the settings; *opened gets how many were
+ * opened. */
+static int open_sinks(deco_ctx *ctx, const deco_system *sys, const deco_settings *s, size_t nt,
+                      deco_sink *const *sinks, int nsinks, int *opened) {
   int p = deco_system_noutputs(sys), rc = DECO_OK;
   size_t pp = p > 0 ? (size_t)p : 1;
   const char *names[256], *units[256];
@@ -527,7 +530,10 @@ static int open_sinks(deco_ctx *ctx, const deco_system *sys, size_t nt, deco_sin
       pn[i] = deco_system_output_name(sys, i);
       pu[i] = deco_system_output_unit(sys, i);
     }
-    deco_sink_header hdr = {p, pn, pu, nt};
+    char title[512];
+    snprintf(title, sizeof title, "%s, h = %g s, %s precision, %s coupling", s->method, s->h,
+             s->precision, s->coupling);
+    deco_sink_header hdr = {p, pn, pu, nt, s->t_end, title};
     for (; *opened < nsinks; (*opened)++)
       if ((rc = deco_sink_open(ctx, sinks[*opened], &hdr))) break;
   }
@@ -823,7 +829,7 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   if (!(e.res = result_alloc(ctx, e.p))) return NULL;
   /* The sinks first: an output refused at open (more cells than a CSV
    * takes, more bytes than the disk has) fails before any work. */
-  rc = open_sinks(ctx, sys, e.nt, sinks, nsinks, &opened);
+  rc = open_sinks(ctx, sys, e.s, e.nt, sinks, nsinks, &opened);
   if (rc == DECO_OK) rc = exp_analyse(&e);
   if (rc == DECO_OK) rc = exp_backends(&e);
   if (rc == DECO_OK) {

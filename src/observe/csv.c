@@ -166,7 +166,7 @@ static void csv_free(void *self) {
 
 static const deco_sink_ops csv_ops = {
     "csv", DECO_SINK_FILE | DECO_SINK_LOSSLESS, csv_open, csv_write, csv_commit, csv_abort,
-    csv_free,
+    csv_free, NULL,
 };
 
 static deco_sink *csv_on(deco_ctx *ctx, deco_outfile *out, int owns) {

@@ -24,6 +24,10 @@ typedef struct deco_sink_ops {
   const char *(*abort)(void *self, int opened);
   /* Required.  Release memory only: the wrapper has committed or aborted. */
   void (*free)(void *self);
+  /* Optional: one sample with the exact outputs beside it (yexact NULL: no
+   * reference); NULL: write, the exact values unused. */
+  int (*write_exact)(deco_ctx *ctx, void *self, double t, const double *y,
+                     const double *yexact);
 } deco_sink_ops;
 
 /* Wrap self in a sink.  Takes ownership of self: on failure (an ops entry

@@ -51,8 +51,14 @@ int deco_sink_open(deco_ctx *ctx, deco_sink *s, const deco_sink_header *h) {
 }
 
 int deco_sink_write(deco_ctx *ctx, deco_sink *s, double t, const double *y) {
+  return deco_sink_write_exact(ctx, s, t, y, NULL);
+}
+
+int deco_sink_write_exact(deco_ctx *ctx, deco_sink *s, double t, const double *y,
+                          const double *yexact) {
   if (s->state != SINK_OPEN) return out_of_order(ctx, s, "write");
-  int rc = s->ops->write(ctx, s->self, t, y);
+  int rc = s->ops->write_exact && yexact ? s->ops->write_exact(ctx, s->self, t, y, yexact)
+                                         : s->ops->write(ctx, s->self, t, y);
   if (rc != DECO_OK) s->state = SINK_FAILED;
   return rc;
 }

@@ -125,8 +125,7 @@ def test_later_features(r, lag):
     # compare is there now (tests/cli/run_compare.py runs it).
     rc, out, err = r.run("compare", "--help")
     check("compare is available", rc == 0 and "Usage: decosim compare MODEL" in out, err)
-    later = [["--plot", "x.png"],
-             ["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--realtime"],
+    later = [["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--realtime"],
              ["--overrun", "skip"], ["--workers", "4"]]
     for args in later:
         rc, out, err = r.run("run", lag, *args)

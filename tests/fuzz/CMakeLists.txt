@@ -27,7 +27,7 @@ target_include_directories(decosim_fuzzlib PUBLIC ${CMAKE_SOURCE_DIR}/include
                            PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR}
                            ${METIS_INCLUDE_DIR})
 target_compile_options(decosim_fuzzlib PRIVATE ${DECO_FUZZ_FLAGS})
-target_link_libraries(decosim_fuzzlib PUBLIC PkgConfig::JANSSON ${ARPACK_LIB} ${LAPACK_LIB}
+target_link_libraries(decosim_fuzzlib PUBLIC PkgConfig::JANSSON PkgConfig::PLPLOT ${ARPACK_LIB} ${LAPACK_LIB}
                       ${BLAS_LIB} ${M_LIB} ${KLU_LIBS} ${METIS_LIB} Threads::Threads
                       OpenMP::OpenMP_C)
 if(MPI_C_FOUND)
