@@ -196,6 +196,7 @@ static int opt_plot(cli_run_opts *o, const opt_def *d, const char *val) {
 static int opt_flag(cli_run_opts *o, const opt_def *d, const char *val) {
   (void)val;
   if (strcmp(d->name, "--quiet") == 0) o->quiet = 1;
+  else if (strcmp(d->name, "--csv-exact") == 0) o->csv_exact = 1;
   else o->over.fixed_step = 1;
   return CLI_CONTINUE;
 }
@@ -238,6 +239,7 @@ static const opt_def options[] = {
     {"--output", "-o", ARG_NEEDED, -1, opt_output, NULL},
     {"--json", NULL, ARG_NEEDED, -1, opt_json, NULL},
     {"--quiet", NULL, ARG_NONE, -1, opt_flag, NULL},
+    {"--csv-exact", NULL, ARG_NONE, -1, opt_flag, NULL},
     {"--help", "-h", ARG_NONE, -1, opt_help, NULL},
     {"--version", NULL, ARG_NONE, -1, opt_version, NULL},
     {"--precision", NULL, ARG_NEEDED, DECO_KEY_PRECISION, opt_choice, &precision_choice},
@@ -361,7 +363,10 @@ static int run_option(int argc, char **argv, int *i, void *o) {
 int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
   memset(o, 0, sizeof *o);
   deco_settings_init(&o->over);
-  return parse_command(argc, argv, "run", run_option, o, &o->model);
+  int rc = parse_command(argc, argv, "run", run_option, o, &o->model);
+  if (rc == CLI_CONTINUE && o->csv_exact && !o->output)
+    return cli_usage_error("--csv-exact adds columns to the CSV: it needs -o FILE");
+  return rc;
 }
 
 /* The options check accepts; every other option of the table belongs to run. */
@@ -492,6 +497,7 @@ void cli_print_help(FILE *out) {
         "  compare MODEL        every backend of this build in both precisions: the\n"
         "                       values at t_end beside the exact ones, and whether\n"
         "                       each run is bitwise serial's\n"
+        "  plot RUN.csv -o FILE the figure of a saved run (the CSV of 'run -o')\n"
         "\n"
         "Options:\n"
         "  -h, --help           show this help ('decosim run --help', 'decosim check\n"
@@ -581,6 +587,8 @@ void cli_print_run_help(FILE *out) {
         "                       the summary then goes to standard error)\n"
         "  --json FILE          write the run summary as JSON to FILE ('-': standard\n"
         "                       output; the summary then goes to standard error)\n"
+        "  --csv-exact          with -o: a column NAME exact [unit] after the outputs\n"
+        "                       for each, the exact solution ('decosim plot' draws it)\n"
         "  --plot FILE          draw every output (the first 16) over t into FILE,\n"
         "                       .png (1600x1200), .svg or .pdf: the exact solution\n"
         "                       dashed under the run, the error below each panel\n"

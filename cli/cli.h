@@ -28,6 +28,7 @@ typedef struct cli_run_opts {
   const char *output; /* -o FILE, or NULL */
   const char *json;   /* --json FILE or "-", or NULL */
   const char *plot;   /* --plot FILE (.png, .svg, .pdf), or NULL */
+  int csv_exact;      /* --csv-exact: the CSV has the exact columns too */
   int quiet;
 } cli_run_opts;
 
@@ -180,6 +181,9 @@ int cli_study(int argc, char **argv);
  * (cli/decompose.c); returns the exit status. */
 int cli_decompose(int argc, char **argv);
 void cli_print_decompose_help(FILE *out);
+/* `decosim plot`: a saved run's figure (cli/plot.c). */
+int cli_plot(int argc, char **argv);
+void cli_print_plot_help(FILE *out);
 
 /* `decosim compare`: the whole command, its options and its help
  * (cli/compare.c, its child processes through cli/child.c); returns the exit

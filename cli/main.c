@@ -14,7 +14,7 @@ typedef struct command {
 
 static const command commands[] = {
     {"run", cli_run},      {"check", cli_check}, {"study", cli_study},
-    {"compare", cli_compare}, {"decompose", cli_decompose}, {"plot", NULL},
+    {"compare", cli_compare}, {"decompose", cli_decompose}, {"plot", cli_plot},
 };
 
 static const command *find_command(const char *name) {
@@ -36,6 +36,7 @@ static int help(int argc, char **argv) {
   else if (c->fn == cli_study) cli_print_study_help(stdout);
   else if (c->fn == cli_decompose) cli_print_decompose_help(stdout);
   else if (c->fn == cli_compare) cli_print_compare_help(stdout);
+  else if (c->fn == cli_plot) cli_print_plot_help(stdout);
   else cli_print_run_help(stdout);
   return CLI_OK;
 }

@@ -141,7 +141,8 @@ static int assemble(run_state *r) {
 static int create_sinks(run_state *r) {
   int rc = cli_outputs_create(&r->outs, r->ctx);
   if (rc != CLI_OK) return rc;
-  if (r->csv_out && !(r->csv = deco_sink_csv_alloc_file(r->ctx, r->csv_out)))
+  if (r->csv_out && !(r->csv = r->o->csv_exact ? deco_sink_csv_alloc_exact(r->ctx, r->csv_out)
+                                                : deco_sink_csv_alloc_file(r->ctx, r->csv_out)))
     return report(r, 0, 0);
   if (r->plot_out && !(r->plot = deco_sink_plot_alloc_file(r->ctx, r->plot_out)))
     return report(r, 0, 0);

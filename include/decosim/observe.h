@@ -133,7 +133,8 @@ typedef struct deco_sink_header {
 enum deco_sink_caps {
   DECO_SINK_FILE = 1u << 0,     /* writes a file through the output module */
   DECO_SINK_LOSSLESS = 1u << 1, /* must see every sample: the producer waits */
-  DECO_SINK_THINNABLE = 1u << 2 /* may be given a subset of the samples (live view) */
+  DECO_SINK_THINNABLE = 1u << 2, /* may be given a subset of the samples (live view) */
+  DECO_SINK_EXACT = 1u << 3      /* needs the exact outputs of every sample */
 };
 
 /* A CSV sink writing to out, a created output file (DECO_OUTFILE_LINES);
@@ -145,6 +146,11 @@ deco_sink *deco_sink_csv_alloc_file(deco_ctx *ctx, deco_outfile *out);
  * now, so an uncreatable path is found before the run starts: NULL with
  * DECO_EIO "cannot create 'path': <strerror>". */
 deco_sink *deco_sink_csv_alloc(deco_ctx *ctx, const char *path);
+/* A CSV sink as deco_sink_csv_alloc_file whose lines also carry the exact
+ * outputs (deco_sink_write_exact): a column "NAME exact [unit]" after the
+ * outputs for each, empty where a sample came without them.  Its caps have
+ * DECO_SINK_EXACT: a run without the exact reference refuses it. */
+deco_sink *deco_sink_csv_alloc_exact(deco_ctx *ctx, deco_outfile *out);
 
 /* The figure sink (PLplot's cairo drivers): one panel per output (the
  * first 16, with a warning), 1600x1200 px for PNG and the same aspect for

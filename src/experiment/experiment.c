@@ -90,6 +90,7 @@ typedef struct run {
   deco_companion *cmp;  /* the double run at the same step (single runs), or NULL */
   double *max_cmp;      /* p: largest |y - y_double| */
   deco_companion *cpl;  /* jacobi: the stage run at the same step, or NULL */
+  int self_exact;       /* the run is its own exact reference (exact in double) */
   double *max_cpl;      /* p: largest |y - y_stage| */
   const deco_system *xsys; /* the system whose states the samples carry (jacobi: with
                             * held states; its group g is sys's group g, its own
@@ -179,6 +180,7 @@ static int take(run *r, size_t k, double t) {
     if (k + 1 == r->nt) memcpy(r->ref_last, yr, (size_t)r->p * sizeof(double));
     if (r->xref) yexact = yr;
   }
+  if (r->self_exact) yexact = r->y;
   if (r->cmp) {
     const double *yc = NULL;
     if ((rc = deco_companion_get(r->cmp, k, &yc))) return rc;
@@ -713,6 +715,14 @@ static int exp_references(exper *e) {
   e->with_ref = e->refmode == DECO_REF_EXACT &&
                 (!(deco_stepper_type_flags(e->type) & DECO_STEPPER_EXACT) || is_single(s) ||
                  e->jacobi);
+  r->self_exact = e->refmode == DECO_REF_EXACT && !e->with_ref;
+  for (int i = 0; i < r->nsinks; i++)
+    if ((deco_sink_caps(r->sinks[i]) & DECO_SINK_EXACT) && e->refmode != DECO_REF_EXACT)
+      return DECO_RAISE(ctx, DECO_EUNSUPPORTED,
+                        "the exact columns (--csv-exact) need the exact reference; this run's "
+                        "is %s",
+                        e->refmode == DECO_REF_NONE ? "none" : "an estimate (the model is too "
+                                                              "large for a dense exponential)");
   if (e->with_ref) {
     /* The divergence test needs the exact peaks before the run: a first
      * pass that stores nothing per sample, then the same stream rewound
@@ -839,9 +849,9 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
       rc = coupling_stability(ctx, e.jsys, &e.jmap, type, e.s, h_eff, &e.si, e.res);
     }
   }
-  if (rc == DECO_OK) rc = exp_references(&e);
   e.r.sinks = sinks;
   e.r.nsinks = nsinks;
+  if (rc == DECO_OK) rc = exp_references(&e);
   deco_drive_stats st;
   memset(&st, 0, sizeof st);
   if (rc == DECO_OK) {

@@ -40,6 +40,7 @@ typedef struct csv_sink {
   char *line;    /* one sample line */
   size_t line_cap;
   int noutputs;
+  int exact; /* the exact columns follow the outputs (deco_sink_csv_alloc_exact) */
 } csv_sink;
 
 static int raise_io(deco_ctx *ctx, const char *verb, const char *path, int err) {
@@ -58,10 +59,11 @@ static void put_text(FILE *f, const char *s, int quoted) {
 
 /* One header cell "name [unit]" (or "name" for no unit), quoted as a whole
  * when any part needs it. */
-static void put_header_cell(FILE *f, const char *name, const char *unit) {
+static void put_header_cell(FILE *f, const char *name, const char *suffix, const char *unit) {
   int quoted = needs_quotes(name) || needs_quotes(unit);
   if (quoted) fputc('"', f);
   put_text(f, name, quoted);
+  fputs(suffix, f);
   if (unit[0]) {
     fputs(" [", f);
     put_text(f, unit, quoted);
@@ -73,7 +75,7 @@ static void put_header_cell(FILE *f, const char *name, const char *unit) {
 /* Refuses, before the run, a CSV above CELLS_MAX cells or one that would
  * not fit on its file system. */
 static int check_size(deco_ctx *ctx, csv_sink *c, const deco_sink_header *h) {
-  double cells = (double)h->nsamples * ((double)h->noutputs + 1.0);
+  double cells = (double)h->nsamples * ((double)h->noutputs * (c->exact ? 2.0 : 1.0) + 1.0);
   if (cells > CELLS_MAX)
     return DECO_RAISE(ctx, DECO_ELIMIT,
                       "the CSV output '%s' would have %.4g cells (%zu samples x %d columns); "
@@ -96,13 +98,19 @@ static int csv_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
   int rc = check_size(ctx, c, h);
   if (rc != DECO_OK) return rc;
   c->noutputs = h->noutputs;
-  c->line_cap = ((size_t)h->noutputs + 1) * (CELL_MAX + 1) + 2;
+  c->line_cap = ((size_t)h->noutputs * (c->exact ? 2 : 1) + 1) * (CELL_MAX + 1) + 2;
   c->line = deco_alloc(ctx, c->line_cap, 1);
   if (!c->line) return DECO_ENOMEM;
   fputs("t [s]", c->f);
   for (int i = 0; i < h->noutputs; i++) {
     fputc(',', c->f);
-    put_header_cell(c->f, h->names[i] ? h->names[i] : "", h->units[i] ? h->units[i] : "");
+    put_header_cell(c->f, h->names[i] ? h->names[i] : "", "", h->units[i] ? h->units[i] : "");
+  }
+  /* "NAME exact [unit]": names have no spaces, so the suffix is unambiguous. */
+  for (int i = 0; c->exact && i < h->noutputs; i++) {
+    fputc(',', c->f);
+    put_header_cell(c->f, h->names[i] ? h->names[i] : "", " exact",
+                    h->units[i] ? h->units[i] : "");
   }
   fputc('\n', c->f);
   if (ferror(c->f)) return raise_io(ctx, "write", c->name, errno ? errno : EIO);
@@ -120,11 +128,13 @@ static void put_cell(csv_sink *c, size_t *pos, double v, int first) {
   }
 }
 
-static int csv_write(deco_ctx *ctx, void *self, double t, const double *y) {
+static int csv_write_exact(deco_ctx *ctx, void *self, double t, const double *y,
+                           const double *yexact) {
   csv_sink *c = self;
   size_t pos = 0;
   put_cell(c, &pos, t, 1);
   for (int i = 0; i < c->noutputs; i++) put_cell(c, &pos, y[i], 0);
+  for (int i = 0; c->exact && i < c->noutputs; i++) put_cell(c, &pos, yexact ? yexact[i] : NAN, 0);
   c->line[pos++] = '\n';
   errno = 0;
   /* A write into a FIFO whose reader is slow waits in write(2), and stdio
@@ -136,6 +146,10 @@ static int csv_write(deco_ctx *ctx, void *self, double t, const double *y) {
   if (c->may_block) deco_ctx_block_end(ctx);
   if (put != pos) return raise_io(ctx, "write", c->name, errno ? errno : EIO);
   return DECO_OK;
+}
+
+static int csv_write(deco_ctx *ctx, void *self, double t, const double *y) {
+  return csv_write_exact(ctx, self, t, y, NULL);
 }
 
 static int csv_commit(deco_ctx *ctx, void *self) {
@@ -168,8 +182,12 @@ static const deco_sink_ops csv_ops = {
     "csv", DECO_SINK_FILE | DECO_SINK_LOSSLESS, csv_open, csv_write, csv_commit, csv_abort,
     csv_free, NULL,
 };
+static const deco_sink_ops csv_exact_ops = {
+    "csv", DECO_SINK_FILE | DECO_SINK_LOSSLESS | DECO_SINK_EXACT, csv_open, csv_write,
+    csv_commit, csv_abort, csv_free, csv_write_exact,
+};
 
-static deco_sink *csv_on(deco_ctx *ctx, deco_outfile *out, int owns) {
+static deco_sink *csv_on(deco_ctx *ctx, deco_outfile *out, int owns, int exact) {
   FILE *f = deco_outfile_stream(out);
   if (!f) {
     DECO_RAISE(ctx, DECO_EINVAL, "a CSV sink needs a created output file");
@@ -183,6 +201,7 @@ static deco_sink *csv_on(deco_ctx *ctx, deco_outfile *out, int owns) {
   }
   c->out = out;
   c->owns_out = owns;
+  c->exact = exact;
   c->may_block = deco_outfile_may_block(out);
   c->f = f;
   c->name = deco_outfile_temp(out) ? deco_outfile_temp(out) : deco_outfile_path(out);
@@ -192,11 +211,15 @@ static deco_sink *csv_on(deco_ctx *ctx, deco_outfile *out, int owns) {
     csv_free(c);
     return NULL;
   }
-  return deco_sink_wrap(ctx, &csv_ops, c);
+  return deco_sink_wrap(ctx, exact ? &csv_exact_ops : &csv_ops, c);
 }
 
 deco_sink *deco_sink_csv_alloc_file(deco_ctx *ctx, deco_outfile *out) {
-  return csv_on(ctx, out, 0);
+  return csv_on(ctx, out, 0, 0);
+}
+
+deco_sink *deco_sink_csv_alloc_exact(deco_ctx *ctx, deco_outfile *out) {
+  return csv_on(ctx, out, 0, 1);
 }
 
 deco_sink *deco_sink_csv_alloc(deco_ctx *ctx, const char *path) {
@@ -210,5 +233,5 @@ deco_sink *deco_sink_csv_alloc(deco_ctx *ctx, const char *path) {
     deco_outfile_free(out);
     return NULL;
   }
-  return csv_on(ctx, out, 1);
+  return csv_on(ctx, out, 1, 0);
 }

@@ -105,7 +105,9 @@ static int plot_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
   plot_sink *s = self;
   s->p = h->noutputs;
   s->np = h->noutputs < MAX_PANELS ? h->noutputs : MAX_PANELS;
-  s->t_end = h->t_end;
+  /* PLplot ends the process on an empty window (plwind with equal limits):
+   * a span of one sample at t = 0 draws over [0, 1]. */
+  s->t_end = h->t_end > 0.0 && isfinite(h->t_end) ? h->t_end : 1.0;
   if (h->title) snprintf(s->title, sizeof s->title, "%s", h->title);
   if (h->noutputs > MAX_PANELS)
     deco_ctx_warn(ctx, DECO_NOLOC, "the figure shows the first %d of the %d outputs",
@@ -169,7 +171,8 @@ static void range_of(const lane *a, const lane *b, double *lo, double *hi) {
   }
   if (!(mn <= mx)) mn = mx = 0.0;
   double pad = 0.05 * (mx - mn);
-  if (!(pad > 0.0)) pad = mn != 0.0 ? 0.05 * fabs(mn) : 1.0;
+  if (!isfinite(pad)) pad = 0.0; /* a range beyond DBL_MAX: its ends as they are */
+  else if (!(pad > 0.0)) pad = mn != 0.0 ? 0.05 * fabs(mn) : 1.0;
   *lo = mn - pad;
   *hi = mx + pad;
 }

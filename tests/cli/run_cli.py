@@ -72,8 +72,7 @@ def test_help_version(r):
     rc, out, err = r.run("--help")
     check("--help exits 0", rc == 0, err)
     check("--help names the run command and its form", "run MODEL" in out, out)
-    check("--help lists no command of a later issue",
-          not re.search(r"^\s+plot\b", out, re.M), out)
+    check("--help lists plot", re.search(r"^\s+plot RUN.csv -o FILE", out, re.M), out)
     rc, out, err = r.run("-h")
     check("-h exits 0", rc == 0 and "run MODEL" in out)
     rc, out, err = r.run("run", "--help")
@@ -120,8 +119,8 @@ def test_usage_errors(r, lag):
 
 
 def test_later_features(r, lag):
-    rc, out, err = r.run("plot", lag)
-    check("plot is refused", rc == 2 and "'plot' is not available" in err, err)
+    rc, out, err = r.run("plot", "--help")
+    check("plot is available", rc == 0 and "Usage: decosim plot RUN.csv" in out, err)
     # compare is there now (tests/cli/run_compare.py runs it).
     rc, out, err = r.run("compare", "--help")
     check("compare is available", rc == 0 and "Usage: decosim compare MODEL" in out, err)

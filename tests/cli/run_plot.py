@@ -12,10 +12,17 @@
 - More than 16 outputs: the first 16, with a warning.
 - Refused with exit status 2 and no file: a name without .png/.svg/.pdf, a
   directory.
+- run --csv-exact: the CSV gains a column "NAME exact [unit]" per output,
+  whose last value is the JSON's exact_final to the bit; refused without -o
+  or without the exact reference.
+- decosim plot RUN.csv -o FILE [--json RUN.json] draws the saved run: the
+  same amount of blue and red as run --plot's figure, no red without the
+  exact columns; a CSV that is not run's is named at its line and column.
 
 Usage: run_plot.py --decosim PATH --source SRCDIR
 """
 
+import json
 import os
 import re
 import struct
@@ -199,6 +206,61 @@ def test_mpi(exe, src, work, serial_fig):
               open(fig, "rb").read() == open(serial_fig, "rb").read())
 
 
+def test_saved(exe, src, work):
+    aircraft = os.path.join(src, "examples", "aircraft.deco")
+    csv, js = os.path.join(work, "run.csv"), os.path.join(work, "run.json")
+    live = os.path.join(work, "live.png")
+    base = ["run", aircraft, "--method", "euler", "--step", "0.05", "--quiet"]
+    rc, _, err = run(exe, base + ["-o", csv, "--csv-exact", "--json", js, "--plot", live], work)
+    check("run --csv-exact runs", rc == 0, err)
+    if rc != 0:
+        return
+    lines = open(csv).read().splitlines()
+    head = lines[0].split(",")
+    check("--csv-exact header", head[5:] == ["dV_fuel exact [m/s]", "dV_elevator exact [m/s]",
+                                             "dalpha_fuel exact [rad]", "dalpha_elev exact [rad]"],
+          str(head))
+    last = [float(v) for v in lines[-1].split(",")]
+    doc = json.load(open(js))
+    check("--csv-exact: the last exact values are the JSON's exact_final",
+          last[5:] == [o["exact_final"] for o in doc["outputs"]], str(last))
+    rc, _, err = run(exe, ["run", aircraft, "--csv-exact"], work)
+    check("--csv-exact without -o refused", rc == 2 and "needs -o" in err, err)
+    rc, _, err = run(exe, ["run", aircraft, "--csv-exact", "-o", os.path.join(work, "n.csv"),
+                           "--reference", "none"], work)
+    check("--csv-exact with reference none refused",
+          rc == 2 and "need the exact reference" in err and
+          not os.path.exists(os.path.join(work, "n.csv")), err)
+    fig = os.path.join(work, "saved.png")
+    rc, out, err = run(exe, ["plot", csv, "-o", fig, "--json", js], work)
+    check("decosim plot runs", rc == 0 and "figure" in out, err)
+    if rc == 0:
+        _, _, rows = png_pixels(fig)
+        _, _, rl = png_pixels(live)
+        b, r, b0, r0 = count(rows, BLUE), count(rows, RED), count(rl, BLUE), count(rl, RED)
+        check("plot draws the run's blue and red as run --plot does (%d %d vs %d %d)" %
+              (b, r, b0, r0), abs(b - b0) <= 0.05 * b0 and abs(r - r0) <= 0.05 * r0)
+    plain = os.path.join(work, "plain.csv")
+    rc, _, err = run(exe, base + ["-o", plain], work)
+    fig2 = os.path.join(work, "plain.png")
+    rc, _, err = run(exe, ["plot", plain, "-o", fig2, "--quiet"], work)
+    check("plot of a CSV without exact columns: no error curve",
+          rc == 0 and count(png_pixels(fig2)[2], RED) == 0, err)
+    bad = os.path.join(work, "bad.csv")
+    with open(bad, "w") as f:
+        f.write("t [s],y\n0,1\n0.1,x\n")
+    rc, _, err = run(exe, ["plot", bad, "-o", os.path.join(work, "bad.png")], work)
+    check("plot: a bad number named at its place",
+          rc == 2 and "bad.csv:3:5: error" in err and
+          not os.path.exists(os.path.join(work, "bad.png")), err)
+    with open(bad, "w") as f:
+        f.write("time,y\n0,1\n")
+    rc, _, err = run(exe, ["plot", bad, "-o", os.path.join(work, "bad.png")], work)
+    check("plot: not run's CSV", rc == 2 and "bad.csv:1:1: error" in err, err)
+    rc, _, err = run(exe, ["plot", csv], work)
+    check("plot without -o refused", rc == 2 and "needs -o" in err, err)
+
+
 def main():
     exe, src = arguments(__doc__)
     with tempfile.TemporaryDirectory() as work:
@@ -207,6 +269,7 @@ def main():
         test_many(exe, work)
         test_refused(exe, src, work)
         test_mpi(exe, src, work, fig)
+        test_saved(exe, src, work)
     finish()
 
 
