@@ -193,6 +193,26 @@ static int opt_plot(cli_run_opts *o, const opt_def *d, const char *val) {
   return CLI_CONTINUE;
 }
 
+/* --realtime[=FACTOR]: 1 when no factor is given. */
+static int opt_realtime(cli_run_opts *o, const opt_def *d, const char *val) {
+  double v = 1.0;
+  if (val) {
+    int rc = parse_number(d, val, &v);
+    if (rc != CLI_CONTINUE) return rc;
+    if (!(v > 0.0)) return cli_usage_error("%s must be positive, not '%s'", d->name, val);
+  }
+  o->over.realtime = v;
+  return CLI_CONTINUE;
+}
+
+static int opt_overrun(cli_run_opts *o, const opt_def *d, const char *val) {
+  if (strcmp(val, "catchup") != 0 && strcmp(val, "skip") != 0)
+    return cli_usage_error("unknown %s '%s' (known: catchup, skip)", d->name, val);
+  o->over.realtime_skip = strcmp(val, "skip") == 0;
+  o->overrun = val;
+  return CLI_CONTINUE;
+}
+
 static int opt_flag(cli_run_opts *o, const opt_def *d, const char *val) {
   (void)val;
   if (strcmp(d->name, "--quiet") == 0) o->quiet = 1;
@@ -250,8 +270,8 @@ static const opt_def options[] = {
     {"--plot", NULL, ARG_NEEDED, -1, opt_plot, NULL},
     LATER("--live", ARG_OPTIONAL, "this build has no live view"),
     LATER("--live-hold", ARG_NEEDED, "this build has no live view"),
-    LATER("--realtime", ARG_OPTIONAL, "this build does not pace runs to the wall clock"),
-    LATER("--overrun", ARG_NEEDED, "it needs --realtime, which this build lacks"),
+    {"--realtime", NULL, ARG_OPTIONAL, -1, opt_realtime, NULL},
+    {"--overrun", NULL, ARG_NEEDED, -1, opt_overrun, NULL},
     LATER("--workers", ARG_NEEDED, "it is an option of 'decompose' in this version"),
 };
 
@@ -366,6 +386,9 @@ int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
   int rc = parse_command(argc, argv, "run", run_option, o, &o->model);
   if (rc == CLI_CONTINUE && o->csv_exact && !o->output)
     return cli_usage_error("--csv-exact adds columns to the CSV: it needs -o FILE");
+  if (rc == CLI_CONTINUE && o->overrun && !(o->over.realtime > 0.0))
+    return cli_usage_error("--overrun says what a late frame of --realtime does: it needs "
+                           "--realtime");
   return rc;
 }
 
@@ -587,6 +610,11 @@ void cli_print_run_help(FILE *out) {
         "                       the summary then goes to standard error)\n"
         "  --json FILE          write the run summary as JSON to FILE ('-': standard\n"
         "                       output; the summary then goes to standard error)\n"
+        "  --realtime[=F]       release each output sample at its time on the wall\n"
+        "                       clock (F: that many times faster; default 1)\n"
+        "  --overrun M          catchup (default) or skip: a late frame of --realtime\n"
+        "                       is released at once either way; skip lets a live view\n"
+        "                       drop it (files never lose one)\n"
         "  --csv-exact          with -o: a column NAME exact [unit] after the outputs\n"
         "                       for each, the exact solution ('decosim plot' draws it)\n"
         "  --plot FILE          draw every output (the first 16) over t into FILE,\n"

@@ -29,6 +29,7 @@ typedef struct cli_run_opts {
   const char *json;   /* --json FILE or "-", or NULL */
   const char *plot;   /* --plot FILE (.png, .svg, .pdf), or NULL */
   int csv_exact;      /* --csv-exact: the CSV has the exact columns too */
+  const char *overrun; /* --overrun as given, or NULL */
   int quiet;
 } cli_run_opts;
 

@@ -87,6 +87,18 @@ static json_t *run_object(const char *model, const deco_settings *s, const deco_
     put(comm, "max", json_real(c1), &ok);
   }
   put(o, "comm_share", comm, &ok);
+  deco_realtime rt;
+  json_t *rto = deco_result_realtime(r, &rt) ? json_object() : json_null();
+  if (rto && json_is_object(rto)) {
+    put(rto, "factor", real_or_null(rt.factor), &ok);
+    put(rto, "overrun", json_string(rt.skip ? "skip" : "catchup"), &ok);
+    put(rto, "frames", json_integer(rt.frames), &ok);
+    put(rto, "overruns", json_integer(rt.overruns), &ok);
+    put(rto, "lateness_p50_us", real_or_null(rt.lateness_p50_us), &ok);
+    put(rto, "lateness_p99_us", real_or_null(rt.lateness_p99_us), &ok);
+    put(rto, "lateness_max_us", real_or_null(rt.lateness_max_us), &ok);
+  }
+  put(o, "realtime", rto, &ok);
   if (t) {
     put(o, "target", real_or_null(t->target), &ok);
     put(o, "target_met", json_boolean(t->met), &ok);

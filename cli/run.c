@@ -120,6 +120,8 @@ static int settings(run_state *r) {
   if (f->fixed_step) r->m.settings.fixed_step = 1;
   if (f->backend[0]) memcpy(r->m.settings.backend, f->backend, sizeof f->backend);
   if (f->threads) r->m.settings.threads = f->threads;
+  r->m.settings.realtime = f->realtime;
+  r->m.settings.realtime_skip = f->realtime_skip;
   if (deco_settings_resolve(r->ctx, &r->m.settings) == DECO_OK) {
     print_warnings(r);
     return CLI_OK;

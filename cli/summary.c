@@ -76,6 +76,12 @@ static void print_header(FILE *out, const char *model, const deco_settings *s,
   else
     fprintf(out, "steps      %ld\n", deco_result_steps(r));
   fprintf(out, "wall time  %.3g s\n", deco_result_wall_s(r));
+  deco_realtime rt;
+  if (deco_result_realtime(r, &rt))
+    fprintf(out, "real time  x%g (%s): %ld frames, %ld overruns, lateness p50 %.0f us, p99 %.0f "
+                 "us, max %.0f us\n",
+            rt.factor, rt.skip ? "skip" : "catchup", rt.frames, rt.overruns, rt.lateness_p50_us,
+            rt.lateness_p99_us, rt.lateness_max_us);
 }
 
 /* The numeric cells of output i. */

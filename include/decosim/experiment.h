@@ -60,6 +60,11 @@ typedef struct deco_settings {
   int stab_known, stab_stability;
   double stab_limit;
   char stab_method[DECO_WORD_MAX];
+  /* --realtime: the output frames paced to the wall clock at this factor
+   * (deco_pacer, observe.h; 0: not paced), realtime_skip for
+   * --overrun=skip.  Not model keys. */
+  double realtime;
+  int realtime_skip;
   unsigned given;                /* bit (1u << key) set for each key given */
   deco_loc loc[DECO_NKEYS];      /* where each key was given (file), or NOLOC (flag) */
 } deco_settings;
@@ -164,6 +169,8 @@ double deco_result_coupling_error(const deco_result *r, int i);
 /* Why a jacobi run with a reference has no coupling error (above 2 000 000
  * states the stage run beside it is not made), or NULL. */
 const char *deco_result_coupling_note(const deco_result *r);
+/* A paced run (settings realtime > 0): 1 with its figures in *out, else 0. */
+int deco_result_realtime(const deco_result *r, deco_realtime *out);
 
 /* ---- Error against step (study.c) ----
  *

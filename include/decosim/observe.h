@@ -194,6 +194,44 @@ void deco_sink_free(deco_sink *s);
 unsigned deco_sink_caps(const deco_sink *s);
 const char *deco_sink_kind(const deco_sink *s);
 
+/* ---- Real time (pace.c) ---- */
+
+/* A clock the pacer reads and sleeps on: now() in seconds, sleep_until(t)
+ * returns at or after now() == t.  Tests inject a fake one. */
+typedef struct deco_clock {
+  double (*now)(void *self);
+  void (*sleep_until)(void *self, double t);
+  void *self;
+} deco_clock;
+/* CLOCK_MONOTONIC, sleeping with clock_nanosleep(TIMER_ABSTIME). */
+const deco_clock *deco_clock_monotonic(void);
+
+/* Paces output frames to the clock: frame at simulated time t is released
+ * no earlier than start + t / factor (absolute deadlines: no drift), start
+ * being the clock at the first frame.  factor 2: twice as fast as real
+ * time.  skip: late frames may be dropped by the consumers that tolerate it
+ * (DECO_SINK_THINNABLE); files never lose one. */
+typedef struct deco_pacer deco_pacer;
+deco_pacer *deco_pacer_alloc(deco_ctx *ctx, const deco_clock *clk, double factor, int skip);
+void deco_pacer_free(deco_pacer *p);
+/* Wait for the frame at t (times increasing); returns 1 when it was
+ * already late (released at once), 0 otherwise.  Does not allocate. */
+int deco_pacer_frame(deco_pacer *p, double t);
+/* The deadline of a frame at t (after the first frame has come). */
+double deco_pacer_deadline(const deco_pacer *p, double t);
+
+/* What a paced run reports: frames, overruns (a frame released after the
+ * next frame's deadline), and the lateness (release - deadline) quantiles
+ * in microseconds (p50, p99 within 1 % above; max exact; NaN without
+ * frames). */
+typedef struct deco_realtime {
+  double factor;
+  long frames, overruns;
+  double lateness_p50_us, lateness_p99_us, lateness_max_us;
+  int skip;
+} deco_realtime;
+void deco_pacer_stats(const deco_pacer *p, deco_realtime *s);
+
 #ifdef __cplusplus
 }
 #endif

@@ -54,6 +54,8 @@ struct deco_result {
   double coupling_step, coupling_radius;
   double *coupling_error;
   char coupling_note[160]; /* why coupling_error is null, or "" */
+  int paced;
+  deco_realtime rt;
 };
 
 /* The largest model whose jacobi runs get the stage run beside them (the
@@ -91,6 +93,7 @@ typedef struct run {
   double *max_cmp;      /* p: largest |y - y_double| */
   deco_companion *cpl;  /* jacobi: the stage run at the same step, or NULL */
   int self_exact;       /* the run is its own exact reference (exact in double) */
+  deco_pacer *pace;     /* --realtime: the frames' pacing, or NULL */
   double *max_cpl;      /* p: largest |y - y_stage| */
   const deco_system *xsys; /* the system whose states the samples carry (jacobi: with
                             * held states; its group g is sys's group g, its own
@@ -181,6 +184,7 @@ static int take(run *r, size_t k, double t) {
     if (r->xref) yexact = yr;
   }
   if (r->self_exact) yexact = r->y;
+  if (r->pace) deco_pacer_frame(r->pace, t);
   if (r->cmp) {
     const double *yc = NULL;
     if ((rc = deco_companion_get(r->cmp, k, &yc))) return rc;
@@ -324,6 +328,7 @@ static deco_companion *kept_start(deco_ctx *ctx, kept_job *j, const run *r, doub
   j->q.eref = NULL;
   j->q.cmp = NULL;
   j->q.cpl = NULL;
+  j->q.pace = NULL;
   j->q.xsys = j->sys;
   j->q.sinks = NULL;
   j->q.nsinks = 0;
@@ -852,6 +857,10 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   e.r.sinks = sinks;
   e.r.nsinks = nsinks;
   if (rc == DECO_OK) rc = exp_references(&e);
+  if (rc == DECO_OK && e.s->realtime > 0.0 &&
+      !(e.r.pace = deco_pacer_alloc(ctx, deco_clock_monotonic(), e.s->realtime,
+                                    e.s->realtime_skip)))
+    rc = failed(ctx);
   deco_drive_stats st;
   memset(&st, 0, sizeof st);
   if (rc == DECO_OK) {
@@ -868,6 +877,11 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   if (rc == DECO_OK) deco_ctx_set_phase(ctx, DECO_PHASE_WRITING);
   for (int i = 0; rc == DECO_OK && i < nsinks; i++) rc = deco_sink_commit(ctx, sinks[i]);
   deco_result *res = e.res;
+  if (e.r.pace) {
+    e.res->paced = 1;
+    deco_pacer_stats(e.r.pace, &e.res->rt);
+    deco_pacer_free(e.r.pace);
+  }
   if (rc == DECO_OK) {
     exp_fill(&e, &st);
     deco_ctx_set_phase(ctx, phase);
@@ -960,6 +974,11 @@ double deco_result_coupling_radius(const deco_result *r, int *dense) {
   return r->coupling_radius;
 }
 double deco_result_coupling_error(const deco_result *r, int i) { return r->coupling_error[i]; }
+int deco_result_realtime(const deco_result *r, deco_realtime *out) {
+  if (r->paced && out) *out = r->rt;
+  return r->paced;
+}
+
 const char *deco_result_coupling_note(const deco_result *r) {
   return r->coupling_note[0] ? r->coupling_note : NULL;
 }
