@@ -183,14 +183,19 @@ static int opt_json(cli_run_opts *o, const opt_def *d, const char *val) {
   return CLI_CONTINUE;
 }
 
-static int opt_plot(cli_run_opts *o, const opt_def *d, const char *val) {
-  const char *dot = strrchr(val, '.');
+int cli_check_figure(const char *what, const char *path) {
+  const char *dot = strrchr(path, '.');
   if (!dot || (strcmp(dot, ".png") != 0 && strcmp(dot, ".svg") != 0 && strcmp(dot, ".pdf") != 0))
     return cli_usage_error("%s '%s': the figure's format comes from its name, which must end "
                            "in .png, .svg or .pdf",
-                           d->name, val);
-  o->plot = val;
+                           what, path);
   return CLI_CONTINUE;
+}
+
+static int opt_plot(cli_run_opts *o, const opt_def *d, const char *val) {
+  int rc = cli_check_figure(d->name, val);
+  if (rc == CLI_CONTINUE) o->plot = val;
+  return rc;
 }
 
 /* --realtime[=FACTOR]: 1 when no factor is given. */

@@ -182,6 +182,9 @@ int cli_study(int argc, char **argv);
  * (cli/decompose.c); returns the exit status. */
 int cli_decompose(int argc, char **argv);
 void cli_print_decompose_help(FILE *out);
+/* CLI_CONTINUE when path names a figure format (.png, .svg, .pdf), else a
+ * usage error naming the option what (cli/args.c). */
+int cli_check_figure(const char *what, const char *path);
 /* `decosim plot`: a saved run's figure (cli/plot.c). */
 int cli_plot(int argc, char **argv);
 void cli_print_plot_help(FILE *out);

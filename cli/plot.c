@@ -317,11 +317,7 @@ int cli_plot(int argc, char **argv) {
   int rc = cli_parse_command(argc, argv, "plot", option, &o, &o.csv);
   if (rc != CLI_CONTINUE) return rc;
   if (!o.output) return cli_usage_error("plot needs -o FILE (.png, .svg or .pdf)");
-  const char *dot = strrchr(o.output, '.');
-  if (!dot || (strcmp(dot, ".png") != 0 && strcmp(dot, ".svg") != 0 && strcmp(dot, ".pdf") != 0))
-    return cli_usage_error("-o '%s': the figure's format comes from its name, which must end "
-                           "in .png, .svg or .pdf",
-                           o.output);
+  if ((rc = cli_check_figure("-o", o.output)) != CLI_CONTINUE) return rc;
   char title[600] = "";
   if (o.json && (rc = title_from(o.json, title, sizeof title)) != CLI_OK) return rc;
   FILE *f = fopen(o.csv, "r");

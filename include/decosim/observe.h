@@ -161,9 +161,6 @@ deco_sink *deco_sink_csv_alloc_exact(deco_ctx *ctx, deco_outfile *out);
  * the figure is drawn at commit.  Borrows out as the CSV sink does.
  * Errors: DECO_EINVAL (a name without one of those endings). */
 deco_sink *deco_sink_plot_alloc_file(deco_ctx *ctx, deco_outfile *out);
-/* DECO_OK when path names a figure format, else DECO_EINVAL naming the
- * option what. */
-int deco_sink_plot_check(deco_ctx *ctx, const char *path, const char *what);
 
 int deco_sink_open(deco_ctx *ctx, deco_sink *s, const deco_sink_header *h);
 /* One sample: time t and noutputs values.  A failing write is DECO_EIO

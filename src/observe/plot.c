@@ -336,15 +336,6 @@ static const deco_sink_ops plot_ops = {
     plot_abort, plot_free, plot_write_exact,
 };
 
-int deco_sink_plot_check(deco_ctx *ctx, const char *path, const char *what) {
-  if (!device_for(path))
-    return DECO_RAISE(ctx, DECO_EINVAL,
-                      "%s '%s': the figure's format comes from its name, which must end in "
-                      ".png, .svg or .pdf",
-                      what, path);
-  return DECO_OK;
-}
-
 deco_sink *deco_sink_plot_alloc_file(deco_ctx *ctx, deco_outfile *out) {
   const char *dev = out ? device_for(deco_outfile_path(out)) : NULL;
   if (!dev) {
