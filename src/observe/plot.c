@@ -139,10 +139,11 @@ static int plot_write_exact(deco_ctx *ctx, void *self, double t, const double *y
                             const double *yex) {
   (void)ctx;
   plot_sink *s = self;
-  double f = s->t_end > 0.0 ? t / s->t_end : 0.0;
+  double f = t / s->t_end; /* t_end > 0 (plot_open) */
+  if (!(f > 0.0)) f = 0.0;
+  if (f > 1.0) f = 1.0;
   int c = (int)(f * COLS);
   if (c >= COLS) c = COLS - 1;
-  if (c < 0) c = 0;
   for (int i = 0; i < s->np; i++) {
     widen(&s->y[i], c, y[i]);
     s->last[i] = y[i];
