@@ -38,7 +38,8 @@ build: deps
 	$(CMAKE) --build $(BUILD) -j $(JOBS)
 
 demo: build
-	$(BUILD)/decosim run examples/aircraft.deco
+	$(BUILD)/decosim run examples/aircraft.deco --plot $(BUILD)/aircraft.png
+	@echo "figure: $(BUILD)/aircraft.png"
 
 # Both suites always run, so one report shows every failure; the target fails if
 # either build or either suite fails.
