@@ -222,6 +222,7 @@ static int opt_flag(cli_run_opts *o, const opt_def *d, const char *val) {
   (void)val;
   if (strcmp(d->name, "--quiet") == 0) o->quiet = 1;
   else if (strcmp(d->name, "--csv-exact") == 0) o->csv_exact = 1;
+  else if (strcmp(d->name, "--progress") == 0) o->progress = 1;
   else o->over.fixed_step = 1;
   return CLI_CONTINUE;
 }
@@ -265,6 +266,7 @@ static const opt_def options[] = {
     {"--json", NULL, ARG_NEEDED, -1, opt_json, NULL},
     {"--quiet", NULL, ARG_NONE, -1, opt_flag, NULL},
     {"--csv-exact", NULL, ARG_NONE, -1, opt_flag, NULL},
+    {"--progress", NULL, ARG_NONE, -1, opt_flag, NULL},
     {"--help", "-h", ARG_NONE, -1, opt_help, NULL},
     {"--version", NULL, ARG_NONE, -1, opt_version, NULL},
     {"--precision", NULL, ARG_NEEDED, DECO_KEY_PRECISION, opt_choice, &precision_choice},
@@ -626,6 +628,9 @@ void cli_print_run_help(FILE *out) {
         "                       .png (1600x1200), .svg or .pdf: the exact solution\n"
         "                       dashed under the run, the error below each panel\n"
         "  --quiet              print no summary (warnings and errors still appear)\n"
+        "  --progress           the phase and its percentage on standard error from\n"
+        "                       1 s on, also when it is not a terminal (on a terminal\n"
+        "                       it is shown anyway, unless --quiet)\n"
         "  -h, --help           show this help\n"
         "  --version            show the version\n"
         "\n"

@@ -30,6 +30,7 @@ typedef struct cli_run_opts {
   const char *plot;   /* --plot FILE (.png, .svg, .pdf), or NULL */
   int csv_exact;      /* --csv-exact: the CSV has the exact columns too */
   const char *overrun; /* --overrun as given, or NULL */
+  int progress;        /* --progress: the progress line even without a terminal */
   int quiet;
 } cli_run_opts;
 
@@ -182,6 +183,16 @@ int cli_study(int argc, char **argv);
  * (cli/decompose.c); returns the exit status. */
 int cli_decompose(int argc, char **argv);
 void cli_print_decompose_help(FILE *out);
+/* ---- The progress line (cli/progress.c) ---- */
+/* Whether to show it: not with --quiet; with --progress (forced); else when
+ * stderr is a terminal, or under mpirun (mpi) stdout. */
+int cli_progress_wanted(int forced, int quiet, int mpi);
+/* Start the thread that draws it from 1 s on; stop it and clear the line;
+ * clear the line before printing a diagnostic (diag_print does). */
+void cli_progress_start(void);
+void cli_progress_stop(void);
+void cli_progress_clear(void);
+
 /* CLI_CONTINUE when path names a figure format (.png, .svg, .pdf), else a
  * usage error naming the option what (cli/args.c). */
 int cli_check_figure(const char *what, const char *path);

@@ -114,8 +114,11 @@ static int is_model(const diag_source *src, const char *file) {
   return src && src->path && src->buf && strcmp(src->path, file) == 0;
 }
 
+void (*diag_before_print)(void) = NULL;
+
 void diag_print(FILE *out, const diag_source *src, const char *kind, deco_loc loc,
                 const char *msg, int about_model, int show_line) {
+  if (diag_before_print) diag_before_print();
   if (!loc.file) {
     const char *prefix = about_model && src && src->path ? src->path : "decosim";
     fprintf(out, "%s: %s: %s\n", prefix, kind, msg);

@@ -39,6 +39,9 @@ typedef struct diag_source {
  * about_model is set, else "decosim". */
 void diag_print(FILE *out, const diag_source *src, const char *kind, deco_loc loc,
                 const char *msg, int about_model, int show_line);
+/* Called before each diagnostic is printed (NULL: nothing): the progress
+ * line clears itself there (cli/progress.c). */
+extern void (*diag_before_print)(void);
 
 /* Print the current error of ctx and all its notes. */
 void diag_print_error(FILE *out, const diag_source *src, const deco_ctx *ctx, int about_model);

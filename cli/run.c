@@ -409,6 +409,7 @@ static int present(run_state *r) {
 /* Frees everything; an output not committed is aborted by its rule (an
  * unfinished JSON is removed, never the device or link itself). */
 static void cleanup(run_state *r) {
+  cli_progress_stop();
   deco_result_free(r->result);
   deco_sink_free(r->csv);
   deco_sink_free(r->plot);
@@ -421,7 +422,10 @@ static void cleanup(run_state *r) {
 static int stages(run_state *r) {
   int (*const steps[])(run_state *) = {plan_outputs, read_model, load, settings, assemble,
                                        create_sinks, choose_step, simulate, present};
+  if (cli_progress_wanted(r->o->progress, r->o->quiet, r->mpi)) cli_progress_start();
   for (size_t i = 0; i < sizeof steps / sizeof steps[0]; i++) {
+    /* The summary goes where the line was. */
+    if (steps[i] == present) cli_progress_stop();
     int rc = steps[i](r);
     if (rc != CLI_OK) return rc;
     /* A signal between stages (while a large model loads) stops here; one

@@ -143,6 +143,7 @@ typedef struct deco_watch {
   volatile sig_atomic_t stop;
   volatile sig_atomic_t phase;    /* enum deco_phase */
   volatile sig_atomic_t blocking; /* > 0 inside a call that cannot poll */
+  volatile sig_atomic_t permille; /* the phase's progress in 1/1000, -1: not known */
 } deco_watch;
 
 /* Attach w (borrowed; it must outlive its use by ctx; NULL detaches).  A
@@ -153,6 +154,9 @@ deco_watch *deco_ctx_watched(const deco_ctx *ctx);
 /* Set the phase; returns the previous one (to restore it). */
 int deco_ctx_set_phase(deco_ctx *ctx, int phase);
 int deco_ctx_phase(const deco_ctx *ctx);
+/* The current phase's fraction done (0 to 1), for a progress display: kept
+ * in the watch (permille); set_phase makes it unknown again.  One store. */
+void deco_ctx_set_progress(deco_ctx *ctx, double fraction);
 /* DECO_OK, or, when the watch's stop flag is set, raises DECO_EINTERRUPT
  * ("interrupted during <phase>") and returns it.  One load when not set. */
 int deco_ctx_poll(deco_ctx *ctx);

@@ -305,6 +305,7 @@ int deco_exact_ref_read(deco_ctx *ctx, deco_exact_ref *r, size_t max, double *Y,
     if ((rc = deco_ctx_poll(ctx)) != DECO_OK)
       break;
     size_t k = r->next;
+    if ((k & 255) == 0) deco_ctx_set_progress(ctx, (double)k / (double)r->count);
     double *y = Y ? Y + done * p : NULL;
     if (k == 0) {
       const double *x0 = deco_system_x0(sys);

@@ -247,7 +247,14 @@ int deco_ctx_set_phase(deco_ctx *ctx, int phase) {
   if (!ctx || !ctx->watch) return DECO_PHASE_IDLE;
   int old = (int)ctx->watch->phase;
   ctx->watch->phase = (sig_atomic_t)phase;
+  ctx->watch->permille = -1;
   return old;
+}
+
+void deco_ctx_set_progress(deco_ctx *ctx, double fraction) {
+  if (!ctx || !ctx->watch) return;
+  int m = fraction > 0.0 ? (fraction < 1.0 ? (int)(1000.0 * fraction) : 1000) : 0;
+  ctx->watch->permille = (sig_atomic_t)m;
 }
 
 int deco_ctx_phase(const deco_ctx *ctx) {

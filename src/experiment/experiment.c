@@ -185,6 +185,7 @@ static int take(run *r, size_t k, double t) {
   }
   if (r->self_exact) yexact = r->y;
   if (r->pace) deco_pacer_frame(r->pace, t);
+  if (!r->put && (k & 255) == 0) deco_ctx_set_progress(r->ctx, (double)(k + 1) / (double)r->nt);
   if (r->cmp) {
     const double *yc = NULL;
     if ((rc = deco_companion_get(r->cmp, k, &yc))) return rc;

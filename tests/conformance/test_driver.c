@@ -365,7 +365,7 @@ static void test_interrupt_and_stop(void **state) {
   problem_make(&p, 1, lag_A, lag_B, NULL, deco_signal_step(p.ctx, 1.0, 0.0));
   static record rec;
   memset(&rec, 0, sizeof rec);
-  deco_watch w = {0, 0, 0};
+  deco_watch w = {0, 0, 0, 0};
   deco_ctx_watch(p.ctx, &w);
   rec.stop_at = 3;
   rec.flag = &w.stop;
