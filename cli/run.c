@@ -344,6 +344,7 @@ static void print_target(FILE *out, const run_state *r) {
 
 /* Names the partial file a failed run leaves (the JSON is never partial). */
 static void name_partials(run_state *r) {
+  cli_progress_stop();
   const char *p = deco_sink_abort(r->csv);
   if (!p) p = deco_outfile_abort(r->csv_out);
   deco_sink_abort(r->plot);
