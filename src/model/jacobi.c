@@ -26,13 +26,6 @@ void deco_jacobi_map_clear(deco_jacobi_map *m) {
   memset(m, 0, sizeof *m);
 }
 
-static int copy_names(deco_ctx *ctx, char **dst, char *const *src, int n) {
-  for (int i = 0; i < n; i++)
-    if (!(dst[i] = deco_strdup(ctx, src[i])))
-      return DECO_ENOMEM;
-  return DECO_OK;
-}
-
 /* The groups of s cover its states in order. */
 static int check_groups(deco_ctx *ctx, const deco_system *s) {
   size_t at = 0;
@@ -225,9 +218,9 @@ static int fill_jacobi(deco_ctx *ctx, deco_system *t, const deco_system *s, cons
   for (size_t h = 0; h < l->nheld; h++)
     t->x0[map->held[h]] = t->x0[map->source[h]];
   if ((st = deco_system_names_alloc(ctx, t, s->nin, s->nout, ng)) ||
-      (st = copy_names(ctx, t->in_name, s->in_name, s->nin)) ||
-      (st = copy_names(ctx, t->out_name, s->out_name, s->nout)) ||
-      (st = copy_names(ctx, t->out_unit, s->out_unit, s->nout)))
+      (st = deco_system_copy_names(ctx, t->in_name, s->in_name, s->nin)) ||
+      (st = deco_system_copy_names(ctx, t->out_name, s->out_name, s->nout)) ||
+      (st = deco_system_copy_names(ctx, t->out_unit, s->out_unit, s->nout)))
     return st;
   for (int g = 0; g < ng; g++) {
     t->groups[g].first = l->first[g];
@@ -319,7 +312,7 @@ deco_system *deco_system_block(deco_ctx *ctx, const deco_system *s, size_t lo, s
     st = deco_system_names_alloc(ctx, t, s->nin, 0, 1);
   }
   if (!st)
-    st = copy_names(ctx, t->in_name, s->in_name, s->nin);
+    st = deco_system_copy_names(ctx, t->in_name, s->in_name, s->nin);
   if (!st) {
     t->groups[0].first = 0;
     t->groups[0].count = m;

@@ -227,5 +227,7 @@ struct deco_system {
 deco_system *deco_system_new(deco_ctx *ctx);
 /* Allocates the name arrays (nin inputs, nout outputs) and the groups. */
 int deco_system_names_alloc(deco_ctx *ctx, deco_system *s, int nin, int nout, int ngroups);
+/* dst[i] = a copy of src[i] for i < n (the names of another system). */
+int deco_system_copy_names(deco_ctx *ctx, char **dst, char *const *src, int n);
 
 #endif

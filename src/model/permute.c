@@ -83,13 +83,6 @@ static int check_args(deco_ctx *ctx, const deco_system *s, const size_t *perm, i
   return DECO_OK;
 }
 
-static int copy_names(deco_ctx *ctx, char **dst, char *const *src, int n) {
-  for (int i = 0; i < n; i++)
-    if (!(dst[i] = deco_strdup(ctx, src[i])))
-      return DECO_ENOMEM;
-  return DECO_OK;
-}
-
 /* The groups: the new ones when given, else those of s (with their
  * decompose requests). */
 static int fill_groups(deco_ctx *ctx, deco_system *t, const deco_system *s,
@@ -129,11 +122,11 @@ static int fill(deco_ctx *ctx, deco_system *t, const deco_system *s, const size_
     t->x0[i] = s->x0[perm ? perm[i] : i];
   if ((st = deco_system_names_alloc(ctx, t, s->nin, s->nout, group_first ? ngroups : s->ngroups)))
     return st;
-  if ((st = copy_names(ctx, t->in_name, s->in_name, s->nin)))
+  if ((st = deco_system_copy_names(ctx, t->in_name, s->in_name, s->nin)))
     return st;
-  if ((st = copy_names(ctx, t->out_name, s->out_name, s->nout)))
+  if ((st = deco_system_copy_names(ctx, t->out_name, s->out_name, s->nout)))
     return st;
-  if ((st = copy_names(ctx, t->out_unit, s->out_unit, s->nout)))
+  if ((st = deco_system_copy_names(ctx, t->out_unit, s->out_unit, s->nout)))
     return st;
   return fill_groups(ctx, t, s, group_first, group_names);
 }

@@ -22,6 +22,13 @@ int deco_system_names_alloc(deco_ctx *ctx, deco_system *s, int nin, int nout, in
   return DECO_OK;
 }
 
+int deco_system_copy_names(deco_ctx *ctx, char **dst, char *const *src, int n) {
+  for (int i = 0; i < n; i++)
+    if (!(dst[i] = deco_strdup(ctx, src[i])))
+      return DECO_ENOMEM;
+  return DECO_OK;
+}
+
 static void free_strings(char **v, int n) {
   if (!v)
     return;
