@@ -230,6 +230,12 @@ const char *deco_ctx_input(const deco_ctx *ctx, int i, unsigned long long *dev,
  * 1e-9 (relative) of an integer is taken as that integer, so 25 / 0.01 gives
  * 2501 samples and not 2502. */
 size_t deco_grid_count(double t_end, double dt_out);
+
+/* In v[0 .. n-1], increasing: the position of the last entry <= key (0
+ * when n <= 1 or when none is; a binary search, O(log n)).  For finding a
+ * state among sorted lists of states (ghosts, held states, ranks' first
+ * states). */
+size_t deco_sorted_find(const size_t *v, size_t n, size_t key);
 double deco_grid_time(size_t k, size_t count, double t_end, double dt_out);
 
 /* Version string, e.g. "0.1.0". */

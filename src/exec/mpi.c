@@ -232,13 +232,7 @@ static void place_clear(place *pl) {
 }
 
 static int owner_of(const place *pl, size_t i) {
-  int a = 0, b = pl->ncomp;
-  while (b - a > 1) {
-    int m = (a + b) / 2;
-    if (pl->rank_lo[m] <= i) a = m;
-    else b = m;
-  }
-  return a;
+  return (int)deco_sorted_find(pl->rank_lo, (size_t)pl->ncomp, i);
 }
 
 static int place_build(deco_ctx *ctx, place *pl, const deco_system *sys, int ncomp, int threads) {
@@ -504,13 +498,7 @@ static int halo_build(deco_ctx *ctx, halo *h, const place *pl, int me, size_t n,
 
 /* The position of global state j among the ghosts of h (j must be one). */
 static size_t halo_find(const halo *h, size_t j) {
-  size_t a = 0, z = h->nghost;
-  while (z - a > 1) {
-    size_t m = (a + z) / 2;
-    if (h->ghost[m] <= j) a = m;
-    else z = m;
-  }
-  return a;
+  return deco_sorted_find(h->ghost, h->nghost, j);
 }
 
 static void mpib_free(void *self) {

@@ -69,19 +69,6 @@ static size_t outside_reads(const deco_system *s, size_t f, size_t e, unsigned c
   return m;
 }
 
-/* The position of c in the sorted cols[0 .. m-1]. */
-static size_t find(const size_t *cols, size_t m, size_t c) {
-  size_t a = 0, z = m;
-  while (z - a > 1) {
-    size_t mid = (a + z) / 2;
-    if (cols[mid] <= c)
-      a = mid;
-    else
-      z = mid;
-  }
-  return a;
-}
-
 /* Pass 1 sizes everything; the layout: group g at first[g], its own states
  * then its held ones (nh[g], sources in hcols from hoff[g]). */
 typedef struct jlayout {
@@ -173,7 +160,7 @@ static int fill_jacobi(deco_ctx *ctx, deco_system *t, const deco_system *s, cons
       for (size_t p = s->A.rowptr[r]; p < s->A.rowptr[r + 1]; p++) {
         size_t c = (size_t)s->A.col[p];
         if (c < f || c >= e) {
-          t->A.col[qa] = (int)(own_end + find(hc, nh, c));
+          t->A.col[qa] = (int)(own_end + deco_sorted_find(hc, nh, c));
           t->A.val[qa++] = s->A.val[p];
         }
       }
