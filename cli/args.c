@@ -184,8 +184,7 @@ static int opt_json(cli_run_opts *o, const opt_def *d, const char *val) {
 }
 
 int cli_check_figure(const char *what, const char *path) {
-  const char *dot = strrchr(path, '.');
-  if (!dot || (strcmp(dot, ".png") != 0 && strcmp(dot, ".svg") != 0 && strcmp(dot, ".pdf") != 0))
+  if (!deco_sink_plot_format(path))
     return cli_usage_error("%s '%s': the figure's format comes from its name, which must end "
                            "in .png, .svg or .pdf",
                            what, path);

@@ -161,6 +161,9 @@ deco_sink *deco_sink_csv_alloc_exact(deco_ctx *ctx, deco_outfile *out);
  * the figure is drawn at commit.  Borrows out as the CSV sink does.
  * Errors: DECO_EINVAL (a name without one of those endings). */
 deco_sink *deco_sink_plot_alloc_file(deco_ctx *ctx, deco_outfile *out);
+/* 1 when path's ending names a figure format the sink draws (.png, .svg,
+ * .pdf), else 0: for checking an option before any work. */
+int deco_sink_plot_format(const char *path);
 
 int deco_sink_open(deco_ctx *ctx, deco_sink *s, const deco_sink_header *h);
 /* One sample: time t and noutputs values.  A failing write is DECO_EIO

@@ -163,8 +163,6 @@ int deco_run_reset(deco_run *r, double t) {
   return r->type->reset(r->ctx, r->st, &r->field, t, r->x);
 }
 
-static int reset(deco_run *r, double t) { return deco_run_reset(r, t); }
-
 int deco_run_macro(deco_run *r, double t) {
   if (!(r->type->flags & DECO_STEPPER_MULTISTEP)) return deco_run_reset(r, t);
   if (r->rhs->DECO_RHS_HOLD) r->rhs->DECO_RHS_HOLD(r->rhs->self, r->x);
@@ -206,13 +204,13 @@ static int cover(deco_run *r, double t, double tn, double h_eff) {
       status = advance(r, t, b, h_eff);
       t = b;
     }
-    if (status == DECO_OK) status = reset(r, t);
+    if (status == DECO_OK) status = deco_run_reset(r, t);
     r->mcount = 0;
   }
   if (status == DECO_OK && tn > t) status = advance(r, t, tn, h_eff);
   if (status == DECO_OK && r->ib < r->nb && r->bp[r->ib] == tn) {
     r->ib++;
-    status = reset(r, tn);
+    status = deco_run_reset(r, tn);
     r->mcount = 0;
   }
   return status;
@@ -237,7 +235,7 @@ static int run_fixed(deco_run *r) {
     double q = nearbyint(o->coupling_step / h_eff);
     r->mq = q < 1.0 ? 1 : q > 1e15 ? (size_t)1e15 : (size_t)q;
   }
-  int status = reset(r, 0.0);
+  int status = deco_run_reset(r, 0.0);
   if (status == DECO_OK) status = deco_run_sample(r, 0, 0.0, r->x);
   for (size_t k = 0; status == DECO_OK && k + 1 < r->count; k++) {
     double tk = deco_grid_time(k, r->count, o->t_end, o->dt_out);
@@ -331,7 +329,7 @@ static int run_free(deco_run *r) {
   size_t knext = 1;
   double a = 0.0;
   r->stats->h_used = o->h;
-  int status = reset(r, 0.0);
+  int status = deco_run_reset(r, 0.0);
   if (status == DECO_OK) status = deco_run_sample(r, 0, 0.0, r->x);
   for (int kind = DECO_STOP_BREAK; status == DECO_OK && kind != DECO_STOP_END;) {
     double b = deco_run_stop(r, &kind);
@@ -367,7 +365,7 @@ static int run_free(deco_run *r) {
       t = tn;
     }
     deco_run_stop_passed(r, kind);
-    if (status == DECO_OK && kind == DECO_STOP_BREAK) status = reset(r, b);
+    if (status == DECO_OK && kind == DECO_STOP_BREAK) status = deco_run_reset(r, b);
     if (status == DECO_OK && kind == DECO_STOP_MACRO) status = deco_run_macro(r, b);
     a = b;
   }

@@ -337,6 +337,8 @@ static const deco_sink_ops plot_ops = {
     plot_abort, plot_free, plot_write_exact,
 };
 
+int deco_sink_plot_format(const char *path) { return path && device_for(path) != NULL; }
+
 deco_sink *deco_sink_plot_alloc_file(deco_ctx *ctx, deco_outfile *out) {
   const char *dev = out ? device_for(deco_outfile_path(out)) : NULL;
   if (!dev) {
