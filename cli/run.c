@@ -465,15 +465,9 @@ static int compute_rank(run_state *r) {
     const deco_system *run_sys = split ? split : r->sys;
     if (deco_ctx_status(r->ctx) == DECO_OK) jsys = deco_experiment_system(r->ctx, run_sys, set, &jmap);
     if (jsys) run_sys = jsys;
-    if (deco_ctx_status(r->ctx) == DECO_OK) {
-      deco_backend_opts bo;
-      memset(&bo, 0, sizeof bo);
-      bo.threads = set->threads;
-      bo.nheld = jmap.nheld;
-      bo.held = jmap.held;
-      bo.source = jmap.source;
-      b = deco_backend_alloc(r->ctx, deco_backend_type_lookup(set->backend), run_sys, &bo);
-    }
+    if (deco_ctx_status(r->ctx) == DECO_OK)
+      b = deco_experiment_backend(r->ctx, deco_backend_type_lookup(set->backend), run_sys, set,
+                                  &jmap);
   }
   /* Whatever failed here fails on rank 0 too (the same model, the same
    * placement), which reports it: wait for its word rather than leave the

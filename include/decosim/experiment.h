@@ -14,6 +14,7 @@
 #include "decosim/model.h"
 #include "decosim/signal.h"
 #include "decosim/observe.h"
+#include "decosim/exec.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -130,6 +131,13 @@ deco_system *deco_experiment_split(deco_ctx *ctx, const deco_system *sys);
  * (split itself is used) or on failure (an error in ctx). */
 deco_system *deco_experiment_system(deco_ctx *ctx, const deco_system *split,
                                     const deco_settings *s, deco_jacobi_map *map);
+/* The backend of type t over sys (deco_experiment_system's, or split) with
+ * the settings' threads and map's held states (map may be NULL: none):
+ * what the experiment allocates, so that a computing rank of mpi, which
+ * sets its own up, builds the same one.  NULL on failure (in ctx). */
+deco_backend *deco_experiment_backend(deco_ctx *ctx, const deco_backend_type *t,
+                                      const deco_system *sys, const deco_settings *s,
+                                      const deco_jacobi_map *map);
 int deco_result_workers(const deco_result *r);
 long deco_result_steps(const deco_result *r);
 long deco_result_rejected(const deco_result *r);

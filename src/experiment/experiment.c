@@ -656,13 +656,7 @@ static int exp_backends(exper *e) {
   const char *bname = s->backend[0] ? s->backend : "serial";
   if (!(e->btype = deco_backend_type_lookup(bname)))
     return DECO_RAISE(ctx, DECO_EUNSUPPORTED, "backend %s is not built in this decosim", bname);
-  deco_backend_opts bopts;
-  memset(&bopts, 0, sizeof bopts);
-  bopts.threads = s->threads;
-  bopts.nheld = e->jmap.nheld;
-  bopts.held = e->jmap.held;
-  bopts.source = e->jmap.source;
-  if (!(e->backend = deco_backend_alloc(ctx, e->btype, e->csys, &bopts)))
+  if (!(e->backend = deco_experiment_backend(ctx, e->btype, e->csys, s, &e->jmap)))
     return failed(ctx);
   if (e->jacobi) {
     deco_backend_opts so;
@@ -1012,6 +1006,20 @@ deco_system *deco_experiment_system(deco_ctx *ctx, const deco_system *split,
   }
   if (strcmp(s->coupling, "jacobi") != 0) return NULL;
   return deco_system_jacobi(ctx, split, map);
+}
+
+deco_backend *deco_experiment_backend(deco_ctx *ctx, const deco_backend_type *t,
+                                      const deco_system *sys, const deco_settings *s,
+                                      const deco_jacobi_map *map) {
+  deco_backend_opts o;
+  memset(&o, 0, sizeof o);
+  o.threads = s->threads;
+  if (map) {
+    o.nheld = map->nheld;
+    o.held = map->held;
+    o.source = map->source;
+  }
+  return deco_backend_alloc(ctx, t, sys, &o);
 }
 
 deco_result *deco_experiment_run(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
