@@ -209,6 +209,22 @@ static int opt_realtime(cli_run_opts *o, const opt_def *d, const char *val) {
   return CLI_CONTINUE;
 }
 
+/* --live[=ADDR:PORT]: the address is checked when the server binds it. */
+static int opt_live(cli_run_opts *o, const opt_def *d, const char *val) {
+  if (val && !val[0]) return cli_usage_error("%s= needs ADDR:PORT (127.0.0.1:8088)", d->name);
+  o->live = 1;
+  o->live_addr = val;
+  return CLI_CONTINUE;
+}
+
+static int opt_live_hold(cli_run_opts *o, const opt_def *d, const char *val) {
+  int rc = parse_number(d, val, &o->live_hold);
+  if (rc != CLI_CONTINUE) return rc;
+  if (!(o->live_hold >= 0.0) || o->live_hold > 86400.0)
+    return cli_usage_error("%s is seconds from 0 to 86400, not '%s'", d->name, val);
+  return CLI_CONTINUE;
+}
+
 static int opt_overrun(cli_run_opts *o, const opt_def *d, const char *val) {
   if (strcmp(val, "catchup") != 0 && strcmp(val, "skip") != 0)
     return cli_usage_error("unknown %s '%s' (known: catchup, skip)", d->name, val);
@@ -274,8 +290,8 @@ static const opt_def options[] = {
     {"--threads", NULL, ARG_NEEDED, -1, opt_threads, NULL},
     {"--coupling-step", NULL, ARG_NEEDED, DECO_KEY_COUPLING_STEP, opt_number, NULL},
     {"--plot", NULL, ARG_NEEDED, -1, opt_plot, NULL},
-    LATER("--live", ARG_OPTIONAL, "this build has no live view"),
-    LATER("--live-hold", ARG_NEEDED, "this build has no live view"),
+    {"--live", NULL, ARG_OPTIONAL, -1, opt_live, NULL},
+    {"--live-hold", NULL, ARG_NEEDED, -1, opt_live_hold, NULL},
     {"--realtime", NULL, ARG_OPTIONAL, -1, opt_realtime, NULL},
     {"--overrun", NULL, ARG_NEEDED, -1, opt_overrun, NULL},
     LATER("--workers", ARG_NEEDED, "it is an option of 'decompose' in this version"),
@@ -392,6 +408,8 @@ int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
   int rc = parse_command(argc, argv, "run", run_option, o, &o->model);
   if (rc == CLI_CONTINUE && o->csv_exact && !o->output)
     return cli_usage_error("--csv-exact adds columns to the CSV: it needs -o FILE");
+  if (rc == CLI_CONTINUE && o->live_hold > 0.0 && !o->live)
+    return cli_usage_error("--live-hold keeps the live view up after the run: it needs --live");
   if (rc == CLI_CONTINUE && o->overrun && !(o->over.realtime > 0.0))
     return cli_usage_error("--overrun says what a late frame of --realtime does: it needs "
                            "--realtime");
@@ -621,6 +639,11 @@ void cli_print_run_help(FILE *out) {
         "  --overrun M          catchup (default) or skip: a late frame of --realtime\n"
         "                       is released at once either way; skip lets a live view\n"
         "                       drop it (files never lose one)\n"
+        "  --live[=ADDR:PORT]   serve the run to a browser while it goes on (default\n"
+        "                       127.0.0.1:8088; port 0 picks a free one): every output\n"
+        "                       and its error charted live; the address goes to\n"
+        "                       standard error\n"
+        "  --live-hold S        keep the live view up S seconds after the run\n"
         "  --csv-exact          with -o: a column NAME exact [unit] after the outputs\n"
         "                       for each, the exact solution ('decosim plot' draws it)\n"
         "  --plot FILE          draw every output (the first 16) over t into FILE,\n"

@@ -31,6 +31,9 @@ typedef struct cli_run_opts {
   int csv_exact;      /* --csv-exact: the CSV has the exact columns too */
   const char *overrun; /* --overrun as given, or NULL */
   int progress;        /* --progress: the progress line even without a terminal */
+  int live;            /* --live given */
+  const char *live_addr; /* --live=ADDR:PORT, or NULL: the default */
+  double live_hold;    /* --live-hold S: seconds the page stays up after the run */
   int quiet;
 } cli_run_opts;
 
@@ -93,6 +96,7 @@ int cli_exit_code(int status, int during);
  * status (2); CLI_OK otherwise.  Zero-initialise; cli_outputs_free aborts
  * and frees whatever was not committed. */
 #define CLI_MAX_OUTPUTS 4
+#define CLI_MAX_SINKS 4 /* -o, --plot, --live */
 typedef struct cli_outputs {
   struct deco_outfile *f[CLI_MAX_OUTPUTS];
   int slot[CLI_MAX_OUTPUTS]; /* signal registry slots */

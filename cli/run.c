@@ -17,6 +17,7 @@
 #include <math.h>
 #include <signal.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
 
@@ -35,7 +36,11 @@ typedef struct run_state {
   deco_outfile *csv_out;  /* -o, borrowed from outs */
   deco_outfile *json_out; /* --json, borrowed from outs */
   deco_outfile *plot_out; /* --plot, borrowed from outs */
-  deco_sink *csv, *plot;
+  /* Every sink of the run (CSV, figure, live view), in the order the
+   * experiment drives them; live is the live view among them, or NULL. */
+  deco_sink *sinks[CLI_MAX_SINKS];
+  int nsinks;
+  deco_sink *live;
   int running;            /* the work has started (exit codes) */
   deco_result *result;
   int has_target;          /* --target or `target =`: the step (and method) were chosen */
@@ -140,16 +145,33 @@ static int assemble(run_state *r) {
   return CLI_OK;
 }
 
+/* Adds s (NULL: the constructor failed, reported) to the run's sinks. */
+static int add_sink(run_state *r, deco_sink *s) {
+  if (!s) return report(r, 0, 0);
+  r->sinks[r->nsinks++] = s;
+  return CLI_OK;
+}
+
+/* The live view listens before the run (a busy port is exit 2 now, not
+ * after the analysis), and says where, also with --quiet: without the
+ * address the view cannot be found. */
 static int create_sinks(run_state *r) {
   int rc = cli_outputs_create(&r->outs, r->ctx);
-  if (rc != CLI_OK) return rc;
-  if (r->csv_out && !(r->csv = r->o->csv_exact ? deco_sink_csv_alloc_exact(r->ctx, r->csv_out)
-                                                : deco_sink_csv_alloc_file(r->ctx, r->csv_out)))
-    return report(r, 0, 0);
-  if (r->plot_out && !(r->plot = deco_sink_plot_alloc_file(r->ctx, r->plot_out)))
-    return report(r, 0, 0);
-  r->running = 1;
-  return CLI_OK;
+  if (rc == CLI_OK && r->csv_out)
+    rc = add_sink(r, r->o->csv_exact ? deco_sink_csv_alloc_exact(r->ctx, r->csv_out)
+                                     : deco_sink_csv_alloc_file(r->ctx, r->csv_out));
+  if (rc == CLI_OK && r->plot_out)
+    rc = add_sink(r, deco_sink_plot_alloc_file(r->ctx, r->plot_out));
+  if (rc == CLI_OK && r->o->live) {
+    rc = add_sink(r, deco_sink_live_alloc(r->ctx, r->o->live_addr));
+    if (rc == CLI_OK) {
+      r->live = r->sinks[r->nsinks - 1];
+      cli_progress_clear();
+      fprintf(stderr, "decosim: live view at %s\n", deco_sink_live_url(r->live));
+    }
+  }
+  if (rc == CLI_OK) r->running = 1;
+  return rc;
 }
 
 /* ---- A target accuracy (DESIGN section 4: --target) ----
@@ -345,20 +367,20 @@ static void print_target(FILE *out, const run_state *r) {
 /* Names the partial file a failed run leaves (the JSON is never partial). */
 static void name_partials(run_state *r) {
   cli_progress_stop();
-  const char *p = deco_sink_abort(r->csv);
-  if (!p) p = deco_outfile_abort(r->csv_out);
-  deco_sink_abort(r->plot);
+  for (int i = 0; i < r->nsinks; i++) {
+    const char *p = deco_sink_abort(r->sinks[i]);
+    if (p) fprintf(stderr, "decosim: partial output left in %s\n", p);
+  }
+  /* An output whose sink was never made (a failure before the run). */
+  const char *p = deco_outfile_abort(r->csv_out);
+  if (p) fprintf(stderr, "decosim: partial output left in %s\n", p);
   deco_outfile_abort(r->plot_out);
   deco_outfile_abort(r->json_out);
-  if (p) fprintf(stderr, "decosim: partial output left in %s\n", p);
 }
 
 static int simulate(run_state *r) {
-  deco_sink *sinks[2];
-  int nsinks = 0;
-  if (r->csv) sinks[nsinks++] = r->csv;
-  if (r->plot) sinks[nsinks++] = r->plot;
-  r->result = deco_experiment_run(r->ctx, r->sys, r->m.env, &r->m.settings, sinks, nsinks);
+  r->result =
+      deco_experiment_run(r->ctx, r->sys, r->m.env, &r->m.settings, r->sinks, r->nsinks);
   if (r->result) {
     if (r->has_target) r->target_met = met_target(r->result, r->m.settings.target);
     return CLI_OK;
@@ -371,6 +393,10 @@ static int simulate(run_state *r) {
   if (status != DECO_EINTERRUPT && !cli_signal_caught() && !(to_stdout && cli_stdout_broken()))
     diag_print_error(stderr, &r->m.src, r->ctx, 0);
   name_partials(r);
+  if (r->live && !cli_signal_caught()) {
+    deco_sink_live_summary(r->ctx, r->live, NULL);
+    deco_sink_live_hold(r->ctx, r->live, r->o->live_hold);
+  }
   return cli_exit_status(status, r->running);
 }
 
@@ -389,6 +415,19 @@ static int write_json(run_state *r) {
   return cli_outputs_write_json(r->ctx, r->json_out, json_doc, r);
 }
 
+/* The live view's /summary is the JSON summary; the page then stays up for
+ * --live-hold seconds (a signal ends the wait). */
+static void serve_summary(run_state *r) {
+  char *doc = NULL;
+  size_t len = 0;
+  FILE *f = open_memstream(&doc, &len);
+  int ok = f && json_doc(f, r) == 0;
+  if (f && fclose(f) != 0) ok = 0;
+  deco_sink_live_summary(r->ctx, r->live, ok ? doc : NULL);
+  free(doc);
+  deco_sink_live_hold(r->ctx, r->live, r->o->live_hold);
+}
+
 static int present(run_state *r) {
   print_warnings(r);
   /* Standard output carries the CSV or the JSON alone when one goes there. */
@@ -399,6 +438,7 @@ static int present(run_state *r) {
     if (r->has_target) print_target(out, r);
   }
   int rc = write_json(r);
+  if (r->live) serve_summary(r);
   if (rc != CLI_OK || !r->has_target || r->target_met) return rc;
   fprintf(stderr, "decosim: error: the run missed its target: max rel error %.3g > %g (%s, h = "
                   "%g)\n",
@@ -412,8 +452,7 @@ static int present(run_state *r) {
 static void cleanup(run_state *r) {
   cli_progress_stop();
   deco_result_free(r->result);
-  deco_sink_free(r->csv);
-  deco_sink_free(r->plot);
+  for (int i = 0; i < r->nsinks; i++) deco_sink_free(r->sinks[i]);
   cli_outputs_free(&r->outs);
   deco_system_free(r->sys);
   cli_model_clear(&r->m);

@@ -194,6 +194,83 @@ void deco_sink_free(deco_sink *s);
 unsigned deco_sink_caps(const deco_sink *s);
 const char *deco_sink_kind(const deco_sink *s);
 
+/* ---- The live view (live.c) ----
+ * A sink that serves the run to a browser from the central node, with
+ * libmicrohttpd: GET / is the page (uPlot, embedded in the binary at build
+ * time: no network needed), /events a Server-Sent-Events stream of the
+ * samples, /meta what the run is (names, units, samples expected),
+ * /summary the run's JSON summary (503 until deco_sink_live_summary).
+ * Samples: a subset is kept (every m-th, m = ceil(nsamples / 5000), and the
+ * last), the first 16 outputs of each (as in the figure), each event's id
+ * its sample index k; a history of the last 1e4 events serves a reconnect's
+ * Last-Event-ID, an older one gets a `reset` event.  The page also shows
+ * the phase and its progress, read from the context's watch.
+ * Safety: the Host header must name the bound address; at most 8
+ * connections; a request over 8 KiB is refused; unknown paths get 404.
+ * Caps DECO_SINK_THINNABLE (the sink thread may withhold late frames); it
+ * takes the exact outputs when they come (deco_sink_write_exact) and sends
+ * the error against them, null otherwise. */
+
+/* Listen on addr ("HOST:PORT", HOST a numeric IPv4 address or "localhost";
+ * NULL: "127.0.0.1:8088"; PORT 0 picks a free port) now, before the run:
+ * DECO_EVALUE for a malformed addr, DECO_EIO "cannot listen on ADDR:
+ * <reason>" for a busy port.  The server runs on its own threads from here
+ * until deco_sink_free. */
+deco_sink *deco_sink_live_alloc(deco_ctx *ctx, const char *addr);
+/* "http://127.0.0.1:PORT/" (the port bound); owned by the sink.  NULL for
+ * a sink that is not a live one. */
+const char *deco_sink_live_url(const deco_sink *s);
+/* The run's JSON summary (borrowed; copied) for /summary, after commit or
+ * after a failure (NULL: the run failed; /summary then says so). */
+int deco_sink_live_summary(deco_ctx *ctx, deco_sink *s, const char *json);
+/* Keep serving for seconds (--live-hold), returning early when the
+ * context's watch says stop.  0: return at once. */
+int deco_sink_live_hold(deco_ctx *ctx, deco_sink *s, double seconds);
+
+/* ---- The sink thread (feed.c) ----
+ * Between the producer (the simulating thread; rank 0's receive loop under
+ * MPI) and the sinks: a bounded single-producer single-consumer queue of
+ * samples (C11 atomics) and one thread that drives every sink, so that
+ * formatting and writing overlap the integration.  Files never lose a
+ * sample: a full queue makes the producer wait.  With a pacer the thread
+ * releases each frame at its deadline; a late frame under skip is not given
+ * to the thinnable sinks (the live view), always to the others.
+ *
+ * Life: alloc (after the sinks are opened; starts the thread), put per
+ * sample, then finish (drains the queue, joins, returns the first sink
+ * error), then free.  After a producer failure or a signal, finish still
+ * writes what is queued (without pacing) so that the partial file holds
+ * every sample computed before it. */
+typedef struct deco_feed deco_feed;
+typedef struct deco_pacer deco_pacer; /* below (pace.c) */
+/* sinks: borrowed, opened; p outputs per sample; exact: samples carry the
+ * exact outputs too; pace: borrowed, driven on the sink thread, or NULL.
+ * capacity: samples the queue holds (0: a default of about 8 MiB, at least
+ * 16 samples). */
+deco_feed *deco_feed_alloc(deco_ctx *ctx, deco_sink *const *sinks, int nsinks, int p, int exact,
+                           deco_pacer *pace, size_t capacity);
+/* Queue sample k (t, y: p values, yexact: p values or NULL), waiting while
+ * the queue is full.  Returns DECO_OK, or the sink thread's failure (its
+ * message raised in ctx: the run stops at this sample). */
+int deco_feed_put(deco_ctx *ctx, deco_feed *f, size_t k, double t, const double *y,
+                  const double *yexact);
+/* Drain and join.  stopping: the run failed or was stopped, write what is
+ * queued without pacing.  Returns the first sink failure (raised in ctx) or
+ * DECO_OK.  Idempotent. */
+int deco_feed_finish(deco_ctx *ctx, deco_feed *f, int stopping);
+/* What the producer measured: seconds it waited on a full queue, samples
+ * queued. */
+typedef struct deco_feed_stats {
+  double wait_s;
+  size_t samples;
+  size_t capacity;
+} deco_feed_stats;
+void deco_feed_stats_get(const deco_feed *f, deco_feed_stats *st);
+/* Finishes (stopping) when not finished; NULL: no-op. */
+void deco_feed_free(deco_feed *f);
+
+/* ---- The check figure (checkfig.c) ---- */
+
 /* ---- Real time (pace.c) ---- */
 
 /* A clock the pacer reads and sleeps on: now() in seconds, sleep_until(t)
