@@ -1,6 +1,7 @@
 # decosim: the top-level entry points.  CMake does the building; this file only
 # chains the steps.  Every target first installs the Debian packages that are
-# missing (scripts/install-deps.sh; it does nothing when all are present).
+# missing, then the live view's uPlot into web/node_modules before CMake
+# configures (scripts/install-deps.sh; it does nothing when all are present).
 #
 #   make build   Release build in build/ (warnings are errors)
 #   make demo    build, then simulate examples/aircraft.deco
@@ -56,8 +57,8 @@ test: build
 # seeds (tests/fuzz/corpus, and the examples) are read from the later ones and never
 # modified.  tests/fuzz/CMakeLists.txt instruments its own copy of the library.
 fuzz: deps
-	CC=clang $(CMAKE) -S . -B $(FUZZ) -DCMAKE_C_COMPILER=clang \
-	    -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDECO_FUZZ=ON
+	CC=clang CXX=clang++ $(CMAKE) -S . -B $(FUZZ) -DCMAKE_C_COMPILER=clang \
+	    -DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=RelWithDebInfo -DDECO_FUZZ=ON
 	$(CMAKE) --build $(FUZZ) -j $(JOBS)
 	@mkdir -p $(FUZZ)/corpus $(FUZZ)/artifacts
 	@bins=$$(find $(FUZZ) -path '*/CMakeFiles' -prune -o -type f -perm -u+x -name '*fuzz*' \

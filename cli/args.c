@@ -418,7 +418,8 @@ int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
 
 /* The options check accepts; every other option of the table belongs to run. */
 static int check_accepts(const opt_def *d) {
-  static const char *const names[] = {"--t-end", "--json", "--quiet", "--help", "--version"};
+  static const char *const names[] = {"--t-end", "--method", "--step",  "--plot",
+                                      "--json",  "--quiet",  "--help", "--version"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(d->name, names[i]) == 0) return 1;
   return 0;
@@ -446,6 +447,12 @@ static int check_option(int argc, char **argv, int *i, void *opts) {
     o->t_end = r.over.t_end;
     o->has_t_end = 1;
   }
+  if (r.over.given & (1u << DECO_KEY_METHOD)) memcpy(o->method, r.over.method, sizeof o->method);
+  if (r.over.given & (1u << DECO_KEY_H)) {
+    o->h = r.over.h;
+    o->has_h = 1;
+  }
+  if (r.plot) o->plot = r.plot;
   if (r.json) o->json = r.json;
   if (r.quiet) o->quiet = 1;
   return CLI_CONTINUE;
@@ -705,16 +712,29 @@ void cli_print_check_help(FILE *out) {
         "stability, the zeros and poles of each transfer function, the largest\n"
         "stable step of each method, the DC gain from each input to each output,\n"
         "and the step response metrics of each output driven by step inputs\n"
-        "(steady state, rise time, settling time, overshoot, peak) over [0, t_end].\n"
+        "(steady state, rise time, settling time, overshoot, peak) over [0, t_end];\n"
+        "and whether the method and step a run would take are stable: h times every\n"
+        "pole inside the method's stability region.\n"
         "\n"
         "  --t-end T            end time of the step metrics (default: the model's)\n"
+        "  --method M           the method to check (default: the simulate line's, or\n"
+        "                       rk4), one of\n",
+        out);
+  print_methods(out);
+  fputs("  --step H             the step to check in seconds (default: the simulate\n"
+        "                       line's h, or its dt_out)\n"
+        "  --plot FILE          draw the exact step responses with their step\n"
+        "                       information, and h times every pole over the\n"
+        "                       stability regions, into FILE: .png (1600x1200),\n"
+        "                       .svg or .pdf\n"
         "  --json FILE          write the analysis as JSON to FILE ('-': standard\n"
         "                       output; the tables then go to standard error)\n"
         "  --quiet              print no tables (warnings and errors still appear)\n"
         "  -h, --help           show this help\n"
         "  --version            show the version\n"
         "\n"
-        "The JSON file is written as the run's is (see 'decosim run --help').\n"
+        "The JSON file and the figure are written as the run's are (see 'decosim run\n"
+        "--help').\n"
         "Exit status: 0 success, 1 the analysis failed, 2 bad input or usage; a signal\n"
         "ends decosim by that signal (130, 143, 129 in a shell).\n",
         out);

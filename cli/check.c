@@ -11,11 +11,19 @@
  * neither may limit a method's step more (the chain benchmark: rk4's limit is
  * set by the fast pole nearest the axis, 1 % below the estimate).
  *
+ * The method and step checked are a run's: the flags (--method, --step,
+ * --t-end) over the model's simulate line, resolved as run resolves them
+ * (deco_settings_resolve: the default h is dt_out, the default method rk4),
+ * and h lambda of every pole is tested against the method's region: h at
+ * most the largest stable step, and the growth factor of one step at each
+ * h lambda (deco_stepper_type_growth).  A model without t_end has no
+ * default step; then only a given h is checked.  --plot draws the exact
+ * responses and h lambda over the regions (src/observe/checkfig.c).
+ *
  * Loading follows run.c (same errors, same exit status: 2 for bad input);
  * a failure of the analysis itself (memory, LAPACK) exits 1. */
-#include "cli.h"
+#include "check.h"
 #include "diag.h"
-#include "load.h"
 
 #include <errno.h>
 #include <jansson.h>
@@ -24,56 +32,9 @@
 #include <string.h>
 
 #include "decosim/analysis.h"
-#include "decosim/partition.h"
 #include "decosim/integrate.h"
-
-#define MAX_METHODS 16
-#define POLES_SHOWN 40
-/* Extreme poles asked of ARPACK per set (largest magnitude, rightmost). */
-#define EXTREME_NEV 8
-
-/* The zeros and poles of one tf or zpk block. */
-typedef struct block_roots {
-  int block, nz, np;
-  deco_root *z, *p;
-} block_roots;
-
-typedef struct check_state {
-  const cli_check_opts *o;
-  deco_ctx *ctx;
-  cli_model mf; /* the model file and what was built from it */
-  deco_system *sys;
-  size_t n;
-  int p, m;
-  int dense;        /* the poles are all of them, by LAPACK */
-  int extreme;      /* the poles are the extreme ones, by ARPACK */
-  int complete;     /* ARPACK converged fully (1 for dense) */
-  deco_root *poles; /* npoles: n (dense) or at most 2 EXTREME_NEV + 2 */
-  double *err;      /* npoles, in the poles' allocation: bounds (dense), residuals (ARPACK) */
-  size_t npoles;
-  int accurate;     /* every bound within 1e-6 of its pole (dense only) */
-  double anorm;     /* ||A||_F, the scale of that test */
-  int stability;
-  int nmethods;
-  const deco_stepper_type *const *methods;
-  double steps[MAX_METHODS];
-  block_roots *blocks;
-  int nblocks;
-  double *G;            /* p * m */
-  int *note;            /* p * m */
-  double t_end;         /* 0: none given */
-  deco_step_info *info; /* p, or NULL without t_end */
-  cli_outputs outs;
-  deco_outfile *json_out; /* --json, borrowed from outs */
-  int running;            /* the analysis has started (exit codes) */
-  /* The subsystems (deco_partition) and the eigenvalues of each one's own
-   * diagonal block of A, without the coupling: NULL poles above the dense
-   * limit. */
-  int nsub;
-  char **sub_name;
-  size_t *sub_states;
-  deco_root **sub_poles;
-} check_state;
+#include "decosim/observe.h"
+#include "decosim/partition.h"
 
 
 static void print_warnings(check_state *c) {
@@ -87,12 +48,15 @@ static int report(check_state *c, int about_model) {
 
 /* ---- Loading ---- */
 
-/* The JSON output is planned first (a directory is refused before anything
- * is read), checked against every input the model reads, and created before
+/* The outputs are planned first (a directory is refused before anything is
+ * read), checked against every input the model reads, and created before
  * the analysis. */
-static int plan_json(check_state *c) {
-  return cli_outputs_plan(&c->outs, c->ctx, c->o->json, "--json", DECO_OUTFILE_WHOLE,
-                          &c->json_out);
+static int plan_outputs(check_state *c) {
+  int rc =
+      cli_outputs_plan(&c->outs, c->ctx, c->o->json, "--json", DECO_OUTFILE_WHOLE, &c->json_out);
+  if (rc == CLI_OK)
+    rc = cli_outputs_plan(&c->outs, c->ctx, c->o->plot, "--plot", DECO_OUTFILE_WHOLE, &c->plot_out);
+  return rc;
 }
 
 static int read_model(check_state *c) {
@@ -103,14 +67,104 @@ static int read_model(check_state *c) {
 
 static int load(check_state *c) {
   int rc = cli_model_load(&c->mf);
-  if (rc == CLI_OK)
-    rc = cli_outputs_check_inputs(&c->outs, c->ctx);
+  return rc == CLI_OK ? cli_outputs_check_inputs(&c->outs, c->ctx) : rc;
+}
+
+/* ---- The method and step (as cli/run.c's settings) ---- */
+
+static int given(const deco_settings *s, int key) {
+  return (s->given >> key) & 1u;
+}
+
+static void set_given(deco_settings *s, int key) {
+  s->given |= 1u << key;
+  s->loc[key] = DECO_NOLOC;
+}
+
+/* A failed resolution: at the model's place, or a usage error for a flag. */
+static int settings_failed(check_state *c) {
+  if (deco_ctx_loc(c->ctx).file)
+    return report(c, 1);
+  print_warnings(c);
+  int rc = cli_exit_status(deco_ctx_status(c->ctx), 0);
+  if (rc != CLI_USAGE)
+    return report(c, 0);
+  return cli_usage_error("%s", deco_ctx_message(c->ctx));
+}
+
+/* Without t_end there is no default step (h defaults to dt_out = t_end /
+ * 1000) and deco_settings_resolve refuses the settings; the method and a
+ * given h are checked here with its messages. */
+static int resolve_without_t_end(check_state *c) {
+  deco_settings *s = &c->mf.settings;
+  if (!given(s, DECO_KEY_METHOD))
+    strcpy(s->method, given(s, DECO_KEY_TARGET) ? "auto" : "rk4");
+  int is_auto = strcmp(s->method, "auto") == 0;
+  if (is_auto && !given(s, DECO_KEY_TARGET)) {
+    DECO_RAISE_AT(c->ctx, DECO_EVALUE, s->loc[DECO_KEY_METHOD],
+                  "method = auto chooses the method for a target accuracy: give a target "
+                  "(target = X, or --target X)");
+    return settings_failed(c);
+  }
+  if (!is_auto && !deco_stepper_type_lookup(s->method)) {
+    char list[512] = "";
+    size_t used = 0;
+    for (int k = 0; k < c->nmethods && used < sizeof list; k++)
+      used += (size_t)snprintf(list + used, sizeof list - used, "%s%s", k ? ", " : "",
+                               deco_stepper_type_name(c->methods[k]));
+    DECO_RAISE_AT(c->ctx, DECO_EVALUE, s->loc[DECO_KEY_METHOD], "unknown method '%s' (known: %s)",
+                  s->method, list);
+    return settings_failed(c);
+  }
+  if (given(s, DECO_KEY_H) && !(isfinite(s->h) && s->h > 0.0)) {
+    DECO_RAISE_AT(c->ctx, DECO_EVALUE, s->loc[DECO_KEY_H],
+                  "h must be a positive number (got %.17g)", s->h);
+    return settings_failed(c);
+  }
+  return CLI_OK;
+}
+
+
+static int settings(check_state *c) {
+  c->methods = deco_stepper_types(&c->nmethods);
+  if (c->nmethods > MAX_METHODS)
+    c->nmethods = MAX_METHODS;
+  deco_settings *s = &c->mf.settings;
+  const cli_check_opts *o = c->o;
+  c->h_source = o->has_h ? "option" : given(s, DECO_KEY_H) ? "model" : "default";
+  if (o->method[0]) {
+    memcpy(s->method, o->method, sizeof s->method);
+    set_given(s, DECO_KEY_METHOD);
+  }
+  if (o->has_h) {
+    s->h = o->h;
+    set_given(s, DECO_KEY_H);
+  }
+  if (o->has_t_end) {
+    s->t_end = o->t_end;
+    set_given(s, DECO_KEY_T_END);
+  }
+  c->resolved = given(s, DECO_KEY_T_END);
+  int rc = c->resolved ? (deco_settings_resolve(c->ctx, s) == DECO_OK ? CLI_OK : settings_failed(c))
+                       : resolve_without_t_end(c);
   if (rc != CLI_OK)
     return rc;
-  const deco_settings *s = &c->mf.settings;
-  c->t_end = c->o->has_t_end                   ? c->o->t_end
-             : (s->given & (1u << DECO_KEY_T_END)) ? s->t_end
-                                                   : 0.0;
+  print_warnings(c);
+  c->t_end = c->resolved ? s->t_end : 0.0;
+  c->mtype = deco_stepper_type_lookup(s->method);
+  c->h = c->resolved || given(s, DECO_KEY_H) ? s->h : NAN;
+  /* The step run takes: h shortened so that an output interval (or the
+   * span, when shorter) is a whole number of steps. */
+  c->run_h = c->resolved ? deco_grid_step(fmin(s->dt_out, s->t_end), s->h) : NAN;
+  c->limit = c->growth = NAN;
+  if (o->plot && isnan(c->h))
+    return cli_usage_error("--plot draws h times each pole at the step to check: %s has no h "
+                           "and no t_end (give --step H)",
+                           o->model);
+  return CLI_OK;
+}
+
+static int assemble(check_state *c) {
   if (!(c->sys = deco_system_assemble(c->ctx, c->mf.model))) {
     cli_model_report(&c->mf, 1);
     return cli_exit_status(deco_ctx_status(c->ctx), c->running);
@@ -119,7 +173,7 @@ static int load(check_state *c) {
   return CLI_OK;
 }
 
-static int open_json(check_state *c) {
+static int open_outputs(check_state *c) {
   int rc = cli_outputs_create(&c->outs, c->ctx);
   if (rc == CLI_OK) {
     c->running = 1;
@@ -131,9 +185,6 @@ static int open_json(check_state *c) {
 /* ---- The analysis ---- */
 
 static int analyse_poles(check_state *c) {
-  c->methods = deco_stepper_types(&c->nmethods);
-  if (c->nmethods > MAX_METHODS)
-    c->nmethods = MAX_METHODS;
   int rc;
   /* The error estimates share the poles' allocation (one free). */
   size_t room = (c->n > DECO_DENSE_MAX ? 2 * EXTREME_NEV + 2 : c->n) + 1;
@@ -243,12 +294,56 @@ static int analyse_subsystems(check_state *c) {
   return rc;
 }
 
+/* The method's largest stable step (from analyse_poles), and the growth of
+ * one step at h lambda for each pole that limits a step: as
+ * deco_stepper_type_stable_step takes them, not those at 0 or with re > tol
+ * (their growth is the model's), those within tol of the axis on it. */
+static int analyse_step(check_state *c) {
+  if (!c->mtype || isnan(c->h))
+    return DECO_OK;
+  c->step_done = 1;
+  for (int k = 0; k < c->nmethods; k++)
+    if (c->methods[k] == c->mtype)
+      c->limit = c->steps[k];
+  if (c->npoles == 0)
+    return DECO_OK;
+  deco_root *z = deco_alloc(c->ctx, c->npoles, sizeof *z);
+  double *g = deco_alloc(c->ctx, c->npoles, sizeof *g);
+  int rc = z && g ? DECO_OK : DECO_ENOMEM;
+  double tol = deco_analysis_axis_tol(c->poles, c->npoles);
+  for (size_t i = 0; rc == DECO_OK && i < c->npoles; i++) {
+    z[i].re = fabs(c->poles[i].re) <= tol ? 0.0 : c->h * c->poles[i].re;
+    z[i].im = c->h * c->poles[i].im;
+  }
+  if (rc == DECO_OK)
+    rc = deco_stepper_type_growth(c->ctx, c->mtype, z, c->npoles, g);
+  for (size_t i = 0; rc == DECO_OK && i < c->npoles; i++) {
+    const deco_root *p = &c->poles[i];
+    if (!(hypot(p->re, p->im) > tol) || p->re > tol)
+      continue;
+    if (isnan(c->growth) || g[i] > c->growth) {
+      c->growth = g[i];
+      c->worst = i;
+    }
+    c->outside += g[i] > 1.0 + STEP_RTOL;
+  }
+  if (rc == DECO_EUNSUPPORTED) {
+    deco_ctx_forget_error(c->ctx); /* the verdict is "unknown" */
+    rc = DECO_OK;
+  }
+  deco_free(z);
+  deco_free(g);
+  return rc;
+}
+
 static int analyse(check_state *c) {
   c->n = deco_system_nstates(c->sys);
   c->p = deco_system_noutputs(c->sys);
   c->m = deco_system_ninputs(c->sys);
   size_t pm = (size_t)c->p * (size_t)c->m + 1;
   int rc = analyse_poles(c);
+  if (rc == DECO_OK)
+    rc = analyse_step(c);
   if (rc == DECO_OK)
     rc = analyse_blocks(c);
   if (rc == DECO_OK)
@@ -260,7 +355,8 @@ static int analyse(check_state *c) {
   }
   if (rc == DECO_OK && c->t_end > 0.0) {
     c->info = deco_alloc(c->ctx, (size_t)c->p + 1, sizeof *c->info);
-    rc = c->info ? deco_analysis_step_info(c->ctx, c->sys, c->mf.env, c->t_end, c->info) : DECO_ENOMEM;
+    rc = c->info ? deco_analysis_step_info(c->ctx, c->sys, c->mf.env, c->t_end, c->info)
+                 : DECO_ENOMEM;
   }
   if (rc != DECO_OK)
     return report(c, 0);
@@ -269,7 +365,7 @@ static int analyse(check_state *c) {
 }
 
 /* The note of output i: the strongest over its inputs. */
-static int output_note(const check_state *c, int i) {
+int check_output_note(const check_state *c, int i) {
   int best = DECO_DC_OK;
   for (int j = 0; j < c->m; j++)
     if (c->note[(size_t)i * c->m + j] > best)
@@ -403,6 +499,95 @@ static void print_steps(FILE *out, const check_state *c) {
   }
 }
 
+/* 1 when h is within the method's largest stable step, 0 when not, -1 when
+ * that is not known (no poles found, a region not known). */
+int check_step_verdict(const check_state *c, double h) {
+  if (!c->step_done || isnan(c->limit) || isnan(h) || (c->extreme && !c->npoles))
+    return -1;
+  return h <= c->limit * (1.0 + STEP_RTOL);
+}
+
+/* What qualifies the verdict, in words ("" when nothing does). */
+void check_step_note(const check_state *c, char *buf, size_t size) {
+  size_t n = 0;
+  buf[0] = '\0';
+  if (c->extreme && n < size)
+    n += (size_t)snprintf(buf + n, size - n, "estimated from the extreme poles");
+  if (c->stability == DECO_UNSTABLE && n < size)
+    n += (size_t)snprintf(buf + n, size - n,
+                          "%sthe poles in the right half plane grow at any step: the model "
+                          "is unstable",
+                          n ? "; " : "");
+  if ((deco_stepper_type_flags(c->mtype) & DECO_STEPPER_ADAPTIVE) && n < size)
+    snprintf(buf + n, size - n,
+             "%s%s adapts its step from h: this is its tableau at the fixed step h "
+             "(run --fixed-step)",
+             n ? "; " : "", deco_stepper_type_name(c->mtype));
+}
+
+/* The limit after a verdict: "largest stable step 0.367149 s". */
+static void fmt_limit(char *buf, size_t size, double limit) {
+  if (isinf(limit))
+    snprintf(buf, size, "no step limit");
+  else if (limit == 0.0)
+    snprintf(buf, size, "no positive step is stable");
+  else
+    snprintf(buf, size, "largest stable step %.6g s", limit);
+}
+
+static void print_step_check(FILE *out, const check_state *c) {
+  const char *name = c->mf.settings.method;
+  fputs("\nstep       ", out);
+  if (!c->mtype) {
+    fputs("method auto: run chooses the method and its step for the target accuracy; no step "
+          "to check\n",
+          out);
+    return;
+  }
+  if (isnan(c->h)) {
+    fprintf(out, "%s: no step to check (no h and no t_end: give --step H or --t-end T)\n", name);
+    return;
+  }
+  static const char *const src[][2] = {
+      {"option", "--step"}, {"model", "simulate line"}, {"default", "the default: dt_out"}};
+  const char *from = "";
+  for (size_t k = 0; k < sizeof src / sizeof *src; k++)
+    if (strcmp(c->h_source, src[k][0]) == 0)
+      from = src[k][1];
+  fprintf(out, "%s at h = %.6g s (%s): ", name, c->h, from);
+  int v = check_step_verdict(c, c->h);
+  char lim[96], note[512];
+  fmt_limit(lim, sizeof lim, c->limit);
+  if (v < 0) {
+    fprintf(out, "unknown (%s)\n",
+            c->extreme && !c->npoles ? "no extreme pole converged"
+                                     : "the method's stability region is not known");
+    return;
+  }
+  if (v) {
+    fprintf(out, "stable (%s)\n", lim);
+  } else {
+    char root[96];
+    fmt_root(root, sizeof root, c->poles[c->worst], 0);
+    fprintf(out, "unstable: h*lambda of pole %s lies outside %s's region\n", root, name);
+    fprintf(out, "           (growth %.4g a step; %zu of the %zu poles outside); ", c->growth,
+            c->outside, c->npoles);
+    if (c->limit == 0.0)
+      fputs("no positive step is stable\n", out);
+    else
+      fprintf(out, "the largest stable step is %.6g s\n", c->limit);
+  }
+  check_step_note(c, note, sizeof note);
+  if (note[0])
+    fprintf(out, "           (%s)\n", note);
+  if (isfinite(c->run_h) && fabs(c->run_h - c->h) > 1e-12 * c->h)
+    fprintf(out,
+            "           run takes h = %.6g s (a whole number of steps in dt_out = %.6g s): "
+            "%s\n",
+            c->run_h, fmin(c->mf.settings.dt_out, c->mf.settings.t_end),
+            check_step_verdict(c, c->run_h) ? "stable" : "unstable");
+}
+
 static size_t name_width(const check_state *c, const char *head) {
   size_t w = strlen(head);
   for (int i = 0; i < c->p; i++)
@@ -426,7 +611,7 @@ static void print_gains(FILE *out, const check_state *c) {
       fmt(buf, sizeof buf, c->G[(size_t)i * c->m + j]);
       fprintf(out, "  %12s", buf);
     }
-    const char *t = deco_analysis_dc_note_text(output_note(c, i));
+    const char *t = deco_analysis_dc_note_text(check_output_note(c, i));
     fprintf(out, t ? "  (%s)\n" : "\n", t);
   }
 }
@@ -463,175 +648,99 @@ static void print_step_info(FILE *out, const check_state *c) {
   }
 }
 
-/* ---- JSON (DESIGN section 4) ---- */
+/* ---- The figure (--plot) ---- */
 
-static json_t *real_or_null(double v) {
-  return isfinite(v) ? json_real(v) : json_null();
-}
-
-static void put(json_t *obj, const char *key, json_t *value, int *ok) {
-  if (!value || json_object_set_new(obj, key, value) != 0)
-    *ok = 0;
-}
-
-static void append(json_t *arr, json_t *value, int *ok) {
-  if (!value || json_array_append_new(arr, value) != 0)
-    *ok = 0;
-}
-
-/* Roots as {"re", "im"}, and err[a] under key beside each when err is not
- * NULL (a bound or a residual; null when not finite). */
-static json_t *roots_array(const deco_root *r, size_t n, const double *err, const char *key,
-                           int *ok) {
-  json_t *arr = json_array();
-  if (!arr)
-    *ok = 0;
-  for (size_t a = 0; arr && a < n; a++) {
-    json_t *o = json_object();
-    if (o) {
-      put(o, "re", json_real(r[a].re), ok);
-      put(o, "im", json_real(r[a].im), ok);
-      if (err)
-        put(o, key, real_or_null(err[a]), ok);
-    }
-    append(arr, o, ok);
+/* The exact responses of the outputs to the model's inputs over [0, t_end]
+ * (those of the step information when the inputs are steps), on a grid of
+ * *nt times into *ts, output i's values at (*ys)[i * nt ...]; *nt 0 and
+ * *why when there are none. */
+static int sample_responses(check_state *c, double **ts, double **ys, size_t *nt,
+                            const char **why) {
+  *ts = *ys = NULL;
+  *nt = 0;
+  *why = NULL;
+  if (!(c->t_end > 0.0)) {
+    *why = "no t_end: no step responses (give --t-end T, or t_end in the simulate line)";
+    return DECO_OK;
   }
-  return arr;
-}
-
-static json_t *blocks_array(const check_state *c, int *ok) {
-  json_t *arr = json_array();
-  if (!arr)
-    *ok = 0;
-  for (int k = 0; arr && k < c->nblocks; k++) {
-    const block_roots *b = &c->blocks[k];
-    json_t *o = json_object();
-    if (o) {
-      put(o, "name", json_string(deco_model_block_name(c->mf.model, b->block)), ok);
-      put(o, "zeros", roots_array(b->z, (size_t)b->nz, NULL, NULL, ok), ok);
-      put(o, "poles", roots_array(b->p, (size_t)b->np, NULL, NULL, ok), ok);
-    }
-    append(arr, o, ok);
+  size_t dim = c->n + (size_t)deco_env_exo_dim(c->mf.env), p = (size_t)c->p;
+  if (dim > DECO_DENSE_MAX) {
+    *why = "above 2000 states (model and inputs): no exact responses";
+    return DECO_OK;
   }
-  return arr;
-}
-
-static json_t *steps_object(const check_state *c, int *ok) {
-  if (c->extreme && !c->npoles)
-    return json_null();
-  json_t *o = json_object();
-  if (!o)
-    *ok = 0;
-  for (int k = 0; o && k < c->nmethods; k++)
-    put(o, deco_stepper_type_name(c->methods[k]), real_or_null(c->steps[k]), ok);
-  return o;
-}
-
-static json_t *step_info_object(const deco_step_info *s, int *ok) {
-  if (!s || !s->available)
-    return json_null();
-  json_t *o = json_object();
-  if (!o) {
-    *ok = 0;
-    return NULL;
+  if (p == 0)
+    return DECO_OK;
+  double max_im = 0.0;
+  for (size_t i = 0; i < c->npoles; i++)
+    max_im = fmax(max_im, fabs(c->poles[i].im));
+  double nint = ceil(64.0 * c->t_end * max_im / 6.28318530717958647692);
+  double cap =
+      fmin(FIG_SAMPLES_MAX, fmax(FIG_SAMPLES_MIN, FIG_WORK / ((double)dim * (double)dim + 1.0)));
+  nint = fmin(cap, fmax(FIG_SAMPLES_MIN, nint));
+  double dt = c->t_end / nint;
+  size_t count = deco_grid_count(c->t_end, dt);
+  double *Y = deco_alloc(c->ctx, count * p, sizeof *Y);
+  *ts = deco_alloc(c->ctx, count, sizeof **ts);
+  *ys = deco_alloc(c->ctx, count * p, sizeof **ys);
+  int rc = Y && *ts && *ys ? DECO_OK : DECO_ENOMEM;
+  if (rc == DECO_OK)
+    rc = deco_exact_reference(c->ctx, c->sys, c->mf.env, c->t_end, dt, Y, NULL);
+  for (size_t k = 0; rc == DECO_OK && k < count; k++) {
+    (*ts)[k] = deco_grid_time(k, count, c->t_end, dt);
+    for (size_t i = 0; i < p; i++)
+      (*ys)[i * count + k] = Y[k * p + i];
   }
-  put(o, "steady_state", real_or_null(s->steady_state), ok);
-  put(o, "rise_time", real_or_null(s->rise_time), ok);
-  put(o, "settling_time", real_or_null(s->settling_time), ok);
-  put(o, "overshoot_pct", real_or_null(s->overshoot_pct), ok);
-  put(o, "peak", real_or_null(s->peak), ok);
-  put(o, "peak_time", real_or_null(s->peak_time), ok);
-  return o;
+  deco_free(Y);
+  if (rc == DECO_OK)
+    *nt = count;
+  return rc;
 }
 
-static json_t *outputs_array(const check_state *c, int *ok) {
-  json_t *arr = json_array();
-  if (!arr)
-    *ok = 0;
-  for (int i = 0; arr && i < c->p; i++) {
-    json_t *o = json_object(), *g = json_object();
-    if (!o || !g) {
-      json_decref(o);
-      json_decref(g);
-      *ok = 0;
-      break;
-    }
-    put(o, "name", json_string(deco_system_output_name(c->sys, i)), ok);
-    for (int j = 0; j < c->m; j++)
-      put(g, deco_system_input_name(c->sys, j), real_or_null(c->G[(size_t)i * c->m + j]), ok);
-    put(o, "dc_gain", g, ok);
-    const char *t = deco_analysis_dc_note_text(output_note(c, i));
-    put(o, "dc_gain_note", t ? json_string(t) : json_null(), ok);
-    put(o, "step_info", step_info_object(c->info ? &c->info[i] : NULL, ok), ok);
-    append(arr, o, ok);
-  }
-  return arr;
-}
-
-static json_t *subsystems_array(const check_state *c, int *ok) {
-  json_t *arr = json_array();
-  if (!arr)
-    *ok = 0;
-  for (int i = 0; arr && i < c->nsub; i++) {
-    json_t *o = json_object();
-    if (o) {
-      put(o, "index", json_integer(i + 1), ok);
-      put(o, "name", json_string(c->sub_name[i]), ok);
-      put(o, "states", json_integer((json_int_t)c->sub_states[i]), ok);
-      put(o, "poles",
-          c->sub_poles[i] ? roots_array(c->sub_poles[i], c->sub_states[i], NULL, NULL, ok)
-                          : json_null(),
-          ok);
-    }
-    append(arr, o, ok);
-  }
-  return arr;
-}
-
-static json_t *check_object(const check_state *c) {
-  json_t *o = json_object();
-  int ok = o != NULL;
-  if (!ok)
-    return NULL;
-  int known = c->dense || c->npoles > 0;
-  put(o, "poles", roots_array(c->poles, c->npoles, c->err, c->dense ? "bound" : "residual", &ok),
-      &ok);
-  put(o, "poles_complete", json_boolean(c->complete), &ok);
-  put(o, "poles_method", json_string(c->dense ? "dense" : "arpack"), &ok);
-  put(o, "poles_accurate", c->dense ? json_boolean(c->accurate) : json_null(), &ok);
-  const char *why = !c->dense ? "Ritz values from ARPACK: each residual is a backward error (the "
-                                "value is an eigenvalue of a matrix that close to A), not a bound "
-                                "on its error"
-                    : !c->accurate ? "some poles have error bounds above 1e-6 of their size"
-                                   : NULL;
-  put(o, "poles_accurate_note", why ? json_string(why) : json_null(), &ok);
-  put(o, "stability", known ? json_string(deco_analysis_stability_name(c->stability)) : json_null(),
-      &ok);
-  put(o, "stable", known ? json_boolean(c->stability == DECO_STABLE) : json_null(), &ok);
-  put(o, "blocks", blocks_array(c, &ok), &ok);
-  put(o, "subsystems", subsystems_array(c, &ok), &ok);
-  put(o, "stable_step", steps_object(c, &ok), &ok);
-  put(o, "outputs", outputs_array(c, &ok), &ok);
-  if (!ok) {
-    json_decref(o);
-    return NULL;
-  }
-  return o;
-}
-
-static int write_json_to(FILE *f, const void *arg) {
-  const check_state *c = arg;
-  json_t *o = check_object(c);
-  if (!o)
-    return -1;
-  int rc = json_dumpf(o, f, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17));
-  json_decref(o);
-  return rc != 0 || fputc('\n', f) == EOF ? -1 : 0;
-}
-
-static int write_json(check_state *c) {
+static int draw_figure(check_state *c) {
+  if (!c->plot_out)
+    return CLI_OK;
   deco_ctx_set_phase(c->ctx, DECO_PHASE_WRITING);
-  return cli_outputs_write_json(c->ctx, c->json_out, write_json_to, c);
+  double *t = NULL, *y = NULL;
+  size_t nt = 0;
+  const char *why = NULL;
+  int rc = sample_responses(c, &t, &y, &nt, &why);
+  deco_checkfig_output *outs = NULL;
+  if (rc == DECO_OK && !(outs = deco_alloc(c->ctx, (size_t)c->p + 1, sizeof *outs)))
+    rc = DECO_ENOMEM;
+  if (rc == DECO_OK) {
+    for (int i = 0; i < c->p; i++) {
+      outs[i].name = deco_system_output_name(c->sys, i);
+      outs[i].unit = deco_system_output_unit(c->sys, i);
+      outs[i].y = nt ? y + (size_t)i * nt : NULL;
+      outs[i].info = c->info ? &c->info[i] : NULL;
+    }
+    char title[512];
+    snprintf(title, sizeof title,
+             "%s: the exact step responses, and the poles over the stability "
+             "regions",
+             c->o->model);
+    deco_checkfig f = {
+        title,
+        c->t_end,
+        nt,
+        t,
+        c->p,
+        outs,
+        why,
+        c->mtype,
+        c->h,
+        c->poles,
+        c->npoles,
+        c->extreme ? "the extreme poles only (largest magnitude and rightmost, by ARPACK)" : NULL};
+    rc = deco_checkfig_write(c->ctx, &f, c->plot_out);
+  }
+  deco_free(t);
+  deco_free(y);
+  deco_free(outs);
+  if (rc != DECO_OK)
+    return report(c, 0);
+  print_warnings(c);
+  return CLI_OK;
 }
 
 static int present(check_state *c) {
@@ -640,10 +749,12 @@ static int present(check_state *c) {
     print_poles(out, c);
     print_blocks(out, c);
     print_steps(out, c);
+    print_step_check(out, c);
     print_gains(out, c);
     print_step_info(out, c);
   }
-  return write_json(c);
+  int rc = draw_figure(c);
+  return rc == CLI_OK ? check_write_json(c) : rc;
 }
 
 static void cleanup(check_state *c) {
@@ -682,8 +793,8 @@ int cli_check(int argc, char **argv) {
     return CLI_FAILED;
   }
   deco_ctx_watch(c.ctx, cli_watch());
-  int (*const stages[])(check_state *) = {plan_json, read_model, load, open_json, analyse,
-                                          present};
+  int (*const stages[])(check_state *) = {plan_outputs, read_model,   load,    settings,
+                                          assemble,     open_outputs, analyse, present};
   rc = CLI_OK;
   for (size_t i = 0; rc == CLI_OK && i < sizeof stages / sizeof *stages; i++) {
     rc = stages[i](&c);

@@ -37,11 +37,16 @@ typedef struct cli_run_opts {
   int quiet;
 } cli_run_opts;
 
-/* The options of `check`. */
+/* The options of `check`.  method and h override the model's simulate
+ * line as run's flags do. */
 typedef struct cli_check_opts {
   const char *model; /* MODEL, borrowed from argv */
   double t_end;      /* --t-end, when has_t_end */
   int has_t_end;
+  char method[DECO_WORD_MAX]; /* --method M, or "": the model's */
+  double h;                   /* --step H, when has_h */
+  int has_h;
+  const char *plot;  /* --plot FILE (.png, .svg, .pdf), or NULL */
   const char *json;  /* --json FILE or "-", or NULL */
   int quiet;
 } cli_check_opts;
@@ -129,8 +134,9 @@ int cli_usage_error(const char *fmt, ...)
  * printing a usage error. */
 int cli_parse_run(int argc, char **argv, cli_run_opts *o);
 
-/* Parse argv[1..argc-1] (argv[0] is "check"): MODEL, --t-end, --json,
- * --quiet, --help, --version; the options of run are refused by name.
+/* Parse argv[1..argc-1] (argv[0] is "check"): MODEL, --t-end, --method,
+ * --step, --plot, --json, --quiet, --help, --version; the other options of
+ * run are refused by name.
  * Returns as cli_parse_run. */
 int cli_parse_check(int argc, char **argv, cli_check_opts *o);
 

@@ -99,6 +99,13 @@ static json_t *run_object(const char *model, const deco_settings *s, const deco_
     put(rto, "lateness_max_us", real_or_null(rt.lateness_max_us), &ok);
   }
   put(o, "realtime", rto, &ok);
+  double wait_s = NAN, drain_s = NAN;
+  json_t *sk = deco_result_sink(r, &wait_s, &drain_s) ? json_object() : json_null();
+  if (sk && json_is_object(sk)) {
+    put(sk, "wait_s", real_or_null(wait_s), &ok);
+    put(sk, "drain_s", real_or_null(drain_s), &ok);
+  }
+  put(o, "sink", sk, &ok);
   if (t) {
     put(o, "target", real_or_null(t->target), &ok);
     put(o, "target_met", json_boolean(t->met), &ok);

@@ -211,6 +211,16 @@ enum deco_number {
 int deco_number_read(const char *s, size_t n, double *v);
 const char *deco_number_problem(int kind);
 
+/* Writes v as printf's "%.17g" does, byte for byte (17 significant digits,
+ * correctly rounded: every double reads back as itself), into buf (at least
+ * DECO_G17_MAX bytes, NUL-terminated); returns the length.  The digits come
+ * from Google's double-conversion (libdouble-conversion), about 3 times
+ * faster than glibc's printf (60 against 195 ns a value): printf was most of
+ * a wide CSV's cost.  tests/unit/test_g17.c checks the bytes against
+ * printf.  Thread-safe; does not allocate. */
+#define DECO_G17_MAX 32
+int deco_format_g17(double v, char *buf);
+
 /* Model inputs: every file the model reads (the model itself, its tables and
  * Matrix Market files) is recorded in the context by deco_file_read or by
  * the program that read it, so that an output that would overwrite one can
@@ -230,13 +240,18 @@ const char *deco_ctx_input(const deco_ctx *ctx, int i, unsigned long long *dev,
  * 1e-9 (relative) of an integer is taken as that integer, so 25 / 0.01 gives
  * 2501 samples and not 2502. */
 size_t deco_grid_count(double t_end, double dt_out);
+double deco_grid_time(size_t k, size_t count, double t_end, double dt_out);
+/* The regular step a fixed-step run takes for the asked h: dt_out / m with
+ * m = ceil(dt_out / h), so that every output interval is a whole number of
+ * steps (a ratio within 1e-9 of an integer is taken as it is).  dt_out is
+ * the interval the run samples (min(dt_out, t_end)). */
+double deco_grid_step(double dt_out, double h);
 
 /* In v[0 .. n-1], increasing: the position of the last entry <= key (0
  * when n <= 1 or when none is; a binary search, O(log n)).  For finding a
  * state among sorted lists of states (ghosts, held states, ranks' first
  * states). */
 size_t deco_sorted_find(const size_t *v, size_t n, size_t key);
-double deco_grid_time(size_t k, size_t count, double t_end, double dt_out);
 
 /* Version string, e.g. "0.1.0". */
 const char *deco_version(void);

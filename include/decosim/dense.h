@@ -90,6 +90,16 @@ int deco_coo_from_dense(deco_ctx *ctx, deco_coo *m, int rows, int cols, const do
 int deco_mtx_read(deco_ctx *ctx, const char *path, deco_loc from, int max_dim,
                   deco_coo *m);
 
+/* One BLAS thread for the process (OpenBLAS's openblas_set_num_threads,
+ * looked up at run time: the reference -lblas has no such call).  OpenBLAS
+ * (pthreads build) runs its own threads for every BLAS call, also from
+ * inside an OpenMP region, and they spin: an OpenMP prototype ran 5x slower
+ * than serial with them alive, and ARPACK's level-1 calls on the 40 000
+ * states of the chain (bench/gen_chain.py 10000) took 13.1 s of a run on a
+ * busy 2-core machine, against 3.8 s on one thread.  decosim's products are
+ * its own; what BLAS does is short vectors and the dense analysis. */
+void deco_blas_one_thread(void);
+
 #ifdef __cplusplus
 }
 #endif

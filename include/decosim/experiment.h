@@ -179,6 +179,11 @@ double deco_result_coupling_error(const deco_result *r, int i);
 const char *deco_result_coupling_note(const deco_result *r);
 /* A paced run (settings realtime > 0): 1 with its figures in *out, else 0. */
 int deco_result_realtime(const deco_result *r, deco_realtime *out);
+/* A run with sinks or pacing has a sink thread (observe.h, deco_feed): 1,
+ * with the seconds the run waited on its full queue (part of wall_s) and
+ * the seconds after the integration until the queue was written out (not
+ * part of wall_s); else 0 and NaN. */
+int deco_result_sink(const deco_result *r, double *wait_s, double *drain_s);
 
 /* ---- Error against step (study.c) ----
  *

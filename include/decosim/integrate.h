@@ -342,6 +342,23 @@ void deco_gather_free(deco_gather *g);
  * (a type whose stability region is not known here). */
 int deco_stepper_type_stable_step(deco_ctx *ctx, const deco_stepper_type *t,
                                   const deco_root *poles, size_t n, double *h);
+/* The growth factor of one step of method t on y' = lambda y at each of the
+ * n points z[i] = h lambda into g[i] (caller's storage): the stability
+ * region of t is where g <= 1, its boundary the contour g = 1.
+ *   Explicit Runge-Kutta types: |R(z)|, R from the tableau as above (euler
+ *   |1 + z|, rk4 |1 + z + z^2/2 + z^3/6 + z^4/24|; dopri5's tableau at a
+ *   fixed step).
+ *   ab2, ab3: the largest modulus of the roots of rho(zeta) - z sigma(zeta)
+ *   (Durand-Kerner, to about 1e-15).
+ *   backward-euler, trapezoid (theta 1, 1/2): |(1 + (1 - theta) z) /
+ *   (1 - theta z)|, INFINITY at z = 1 / theta.
+ *   exact, taylor, chebyshev: |e^z| = e^{Re z} (the series sum e^z to their
+ *   tolerance); INFINITY when it overflows.
+ * A point that is not finite gets NaN.  Does not allocate.  Errors:
+ * DECO_EINVAL (NULL arguments), DECO_EUNSUPPORTED (a type whose stability
+ * region is not known here, as deco_stepper_type_stable_step). */
+int deco_stepper_type_growth(deco_ctx *ctx, const deco_stepper_type *t, const deco_root *z,
+                             size_t n, double *g);
 
 #ifdef __cplusplus
 }

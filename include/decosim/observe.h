@@ -175,6 +175,13 @@ int deco_sink_write(deco_ctx *ctx, deco_sink *s, double t, const double *y);
  * figure) keeps them, the others ignore them. */
 int deco_sink_write_exact(deco_ctx *ctx, deco_sink *s, double t, const double *y,
                           const double *yexact);
+/* The same for sample k of the output grid (deco_sink_write and _exact
+ * number the samples 0, 1, ... themselves): k must increase, and may skip
+ * (the sink thread withholds late frames from a thinnable sink), so that a
+ * sink that shows a subset (the live view) knows which samples it has.  A
+ * k below the last one's is DECO_EINVAL. */
+int deco_sink_write_at(deco_ctx *ctx, deco_sink *s, size_t k, double t, const double *y,
+                       const double *yexact);
 /* Complete the output (flush, fsync, close, rename).  DECO_EIO on failure,
  * after which the temporary stays when it holds a sample (deco_sink_abort
  * names it). */
@@ -194,37 +201,53 @@ void deco_sink_free(deco_sink *s);
 unsigned deco_sink_caps(const deco_sink *s);
 const char *deco_sink_kind(const deco_sink *s);
 
-/* ---- The live view (live.c) ----
+/* ---- The live view (live.c, live_serve.c) ----
  * A sink that serves the run to a browser from the central node, with
  * libmicrohttpd: GET / is the page (uPlot, embedded in the binary at build
  * time: no network needed), /events a Server-Sent-Events stream of the
- * samples, /meta what the run is (names, units, samples expected),
- * /summary the run's JSON summary (503 until deco_sink_live_summary).
- * Samples: a subset is kept (every m-th, m = ceil(nsamples / 5000), and the
- * last), the first 16 outputs of each (as in the figure), each event's id
- * its sample index k; a history of the last 1e4 events serves a reconnect's
- * Last-Event-ID, an older one gets a `reset` event.  The page also shows
- * the phase and its progress, read from the context's watch.
+ * samples, /meta what the run is (names, units, samples expected; 503
+ * before open), /summary the run's JSON summary (503 until
+ * deco_sink_live_summary).
+ * Samples: a subset is kept (every m-th, m = ceil(nsamples / 5000), any
+ * sample 20 ms of wall clock after the last kept one, and the last), the
+ * first 16 outputs of each (as in the figure), each event's id its sample
+ * index k; k is found from the sample's time on the output grid (t_k = k
+ * dt_out, the last t_end), so that it stays right when the sink thread
+ * withholds samples.  A history of the last 1e4 events serves a
+ * reconnect's Last-Event-ID; an id outside it gets a `reset` event and the
+ * whole history.  The page also shows the phase and its progress, read
+ * from the context's watch (never from the context itself).
  * Safety: the Host header must name the bound address; at most 8
  * connections; a request over 8 KiB is refused; unknown paths get 404.
  * Caps DECO_SINK_THINNABLE (the sink thread may withhold late frames); it
  * takes the exact outputs when they come (deco_sink_write_exact) and sends
- * the error against them, null otherwise. */
+ * the error against them, null otherwise.  Threads: the sink ops may run on
+ * another thread than the one that made the sink (one at a time); alloc,
+ * _url, _summary, _hold and deco_sink_free on the one that made it.  open
+ * allocates (the history, about 2.8 MB); write never allocates and takes
+ * a mutex for about 50 ns. */
 
 /* Listen on addr ("HOST:PORT", HOST a numeric IPv4 address or "localhost";
  * NULL: "127.0.0.1:8088"; PORT 0 picks a free port) now, before the run:
  * DECO_EVALUE for a malformed addr, DECO_EIO "cannot listen on ADDR:
- * <reason>" for a busy port.  The server runs on its own threads from here
- * until deco_sink_free. */
+ * <reason>" for a busy port.  addr is borrowed for the call; ctx's watch
+ * (if any) is borrowed and must outlive the sink.  The server runs on its
+ * own threads, with every signal blocked, from here until deco_sink_free,
+ * which stops it. */
 deco_sink *deco_sink_live_alloc(deco_ctx *ctx, const char *addr);
-/* "http://127.0.0.1:PORT/" (the port bound); owned by the sink.  NULL for
- * a sink that is not a live one. */
+/* "http://127.0.0.1:PORT/" (the port bound; the loopback address when
+ * bound to 0.0.0.0); owned by the sink.  NULL for a sink that is not a
+ * live one. */
 const char *deco_sink_live_url(const deco_sink *s);
 /* The run's JSON summary (borrowed; copied) for /summary, after commit or
- * after a failure (NULL: the run failed; /summary then says so). */
+ * after a failure (NULL: the run failed; /summary then says
+ * {"failed":true,"error":MESSAGE} with ctx's error message).  DECO_EINVAL
+ * for a sink that is not a live view, DECO_ENOMEM. */
 int deco_sink_live_summary(deco_ctx *ctx, deco_sink *s, const char *json);
-/* Keep serving for seconds (--live-hold), returning early when the
- * context's watch says stop.  0: return at once. */
+/* Keep serving for seconds (--live-hold), polling the context's watch
+ * every 50 ms and returning early when it says stop.  0: return at once.
+ * DECO_OK (also when stopped: the caller reports the signal), DECO_EINVAL
+ * for a sink that is not a live view. */
 int deco_sink_live_hold(deco_ctx *ctx, deco_sink *s, double seconds);
 
 /* ---- The sink thread (feed.c) ----
@@ -270,6 +293,45 @@ void deco_feed_stats_get(const deco_feed *f, deco_feed_stats *st);
 void deco_feed_free(deco_feed *f);
 
 /* ---- The check figure (checkfig.c) ---- */
+/* The figure of `decosim check --plot`: the exact response of each output
+ * (the first 16, with a warning) with its step information marked, and
+ * h lambda of every pole over the stability regions (PLplot, cairo; the
+ * page, fonts and formats of the run figure).  Plain data, all borrowed for
+ * the call. */
+typedef struct deco_checkfig_output {
+  const char *name;
+  const char *unit;                  /* "" for none */
+  const double *y;                   /* nt values at the figure's times, or NULL: none */
+  const struct deco_step_info *info; /* its step information, or NULL: not computed */
+} deco_checkfig_output;
+
+typedef struct deco_checkfig {
+  const char *title;         /* the figure's head, or NULL */
+  double t_end;              /* the responses' span [0, t_end] (> 0 when nt > 0) */
+  size_t nt;                 /* samples of each response; 0: none drawn */
+  const double *t;           /* nt times, increasing, from 0 to t_end */
+  int noutputs;
+  const deco_checkfig_output *outputs;
+  const char *no_response;   /* when nt is 0: why (written in their place), or NULL */
+  /* The chosen method, its region filled (NULL: none chosen, method auto);
+   * the other fixed-step methods of the registry whose region is known are
+   * drawn as faint boundaries. */
+  const struct deco_stepper_type *method;
+  double h;                  /* the step: the maps show h lambda (> 0) */
+  const struct deco_root *poles;
+  size_t npoles;
+  const char *map_note;      /* a line under the maps ("the extreme poles only"), or NULL */
+} deco_checkfig;
+
+/* Draw f into out, a created output file (DECO_OUTFILE_WHOLE) whose name
+ * ends in .png (1600x1200 px), .svg or .pdf (the same aspect), through a
+ * private temporary as the run figure does, and commit out.  Allocates its
+ * grids (about 1 MB) and polylines before PLplot starts.  Errors: DECO_EINVAL
+ * (missing data, h not positive, times outside [0, t_end] or decreasing, a
+ * name without one of those endings), DECO_ENOMEM, DECO_EIO (the temporary,
+ * the write, the commit); after a failure deco_outfile_abort removes the
+ * temporary. */
+int deco_checkfig_write(deco_ctx *ctx, const deco_checkfig *f, deco_outfile *out);
 
 /* ---- Real time (pace.c) ---- */
 
@@ -294,6 +356,8 @@ void deco_pacer_free(deco_pacer *p);
 /* Wait for the frame at t (times increasing); returns 1 when it was
  * already late (released at once), 0 otherwise.  Does not allocate. */
 int deco_pacer_frame(deco_pacer *p, double t);
+/* Whether late frames may be dropped (--overrun skip). */
+int deco_pacer_skips(const deco_pacer *p);
 /* The deadline of a frame at t (after the first frame has come). */
 double deco_pacer_deadline(const deco_pacer *p, double t);
 

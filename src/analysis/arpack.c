@@ -203,6 +203,9 @@ static void arnoldi_clear(arnoldi *w) {
 /* Over sys's A, or (sys NULL) an operator on R^n set by the caller after. */
 static int arnoldi_init(deco_ctx *ctx, arnoldi *w, const deco_system *sys, int n_op, int nev,
                         int ncv) {
+  /* ARPACK's BLAS work is level 1 on vectors of n: OpenBLAS's threads only
+   * spin there (dense.h, deco_blas_one_thread: 13.1 s against 3.8 s). */
+  deco_blas_one_thread();
   memset(w, 0, sizeof *w);
   if (sys) w->A = deco_system_A(sys);
   w->n = sys ? w->A.rows : n_op;

@@ -269,12 +269,16 @@ int deco_ctx_poll(deco_ctx *ctx) {
                     deco_phase_name((int)ctx->watch->phase));
 }
 
+/* Atomic: the sink thread's context shares the program's watch (feed.c),
+ * so two threads may bracket calls at once; a lost update would leave the
+ * handler believing a blocked write will come back. */
 void deco_ctx_block_begin(deco_ctx *ctx) {
-  if (ctx && ctx->watch) ctx->watch->blocking++;
+  if (ctx && ctx->watch) __atomic_add_fetch(&ctx->watch->blocking, 1, __ATOMIC_SEQ_CST);
 }
 
 void deco_ctx_block_end(deco_ctx *ctx) {
-  if (ctx && ctx->watch && ctx->watch->blocking > 0) ctx->watch->blocking--;
+  if (ctx && ctx->watch && ctx->watch->blocking > 0)
+    __atomic_sub_fetch(&ctx->watch->blocking, 1, __ATOMIC_SEQ_CST);
 }
 
 /* ---- Model inputs ----

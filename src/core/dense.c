@@ -7,6 +7,9 @@
  * The j-p-i order walks every column-major array with unit stride. */
 #include "decosim/dense.h"
 
+#include <dlfcn.h>
+#include <string.h>
+
 #include <lapack.h>
 
 int deco_lu_factor(deco_ctx *ctx, int n, double *a, int *ipiv) {
@@ -56,4 +59,11 @@ void deco_gemv(int m, int n, const double *a, const double *x, double *y) {
     for (int i = 0; i < m; i++)
       y[i] += aj[i] * xj;
   }
+}
+
+void deco_blas_one_thread(void) {
+  void (*set)(int) = NULL;
+  void *sym = dlsym(RTLD_DEFAULT, "openblas_set_num_threads");
+  memcpy(&set, &sym, sizeof set);
+  if (set) set(1);
 }

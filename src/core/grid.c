@@ -16,3 +16,9 @@ double deco_grid_time(size_t k, size_t count, double t_end, double dt_out) {
   if (k + 1 >= count) return t_end;
   return (double)k * dt_out;
 }
+
+double deco_grid_step(double dt_out, double h) {
+  double q = dt_out / h, m = nearbyint(q);
+  if (!(m >= 1.0 && fabs(q - m) <= 1e-9 * m)) m = ceil(q) < 1.0 ? 1.0 : ceil(q);
+  return dt_out / m;
+}

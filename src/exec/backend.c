@@ -2,7 +2,6 @@
  * libsoundio does); serial is always built and is the reference. */
 #include "exec_impl.h"
 
-#include <dlfcn.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -14,19 +13,6 @@ static const deco_backend_type *const registry[] = {
     &deco_backend_hybrid,
 #endif
 };
-
-/* OpenBLAS (pthreads build) runs its own threads for every BLAS call from
- * inside a region as well: measured here, an OpenMP prototype ran 5x slower
- * than serial with them alive.  The analysis calls BLAS on the calling
- * thread only, so one BLAS thread everywhere costs nothing the products
- * need.  Looked up at run time because the build may link the reference
- * -lblas, which has no such call. */
-void deco_blas_one_thread(void) {
-  void (*set)(int) = NULL;
-  void *sym = dlsym(RTLD_DEFAULT, "openblas_set_num_threads");
-  memcpy(&set, &sym, sizeof set);
-  if (set) set(1);
-}
 
 const deco_backend_type *const *deco_backend_types(int *n) {
   if (n) *n = (int)(sizeof registry / sizeof registry[0]);

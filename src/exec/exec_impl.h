@@ -33,7 +33,6 @@ extern const deco_backend_type deco_backend_hybrid;
 
 /* One BLAS thread (OpenBLAS's pthreads build), for every backend that runs
  * threads of its own (backend.c). */
-void deco_blas_one_thread(void);
 /* The fewest states worth a thread of their own (backend.c). */
 size_t deco_omp_min_states(void);
 

@@ -56,6 +56,10 @@ struct deco_result {
   char coupling_note[160]; /* why coupling_error is null, or "" */
   int paced;
   deco_realtime rt;
+  /* The sink thread: the producer's time waiting on a full queue, and the
+   * time after the integration until the queue was written out. */
+  int has_feed;
+  double sink_wait_s, sink_drain_s;
 };
 
 /* The largest model whose jacobi runs get the stage run beside them (the
@@ -72,6 +76,12 @@ typedef struct stab_info {
   int unresolved; /* sines faster than the step can follow (warned about) */
   double h;       /* the step they were checked against */
 } stab_info;
+
+/* A paced run's queue, in frames: the simulation itself stays within this
+ * many frames of the wall clock (a stop stops it there, and a consumer of
+ * the frames sees the run as it goes), while a frame that takes longer
+ * than its period is absorbed when the ones around it are quick. */
+#define PACED_QUEUE 4
 
 /* A state beyond this many times its block's exact peak is divergence. */
 #define DIVERGE_FACTOR 1e6
@@ -93,13 +103,11 @@ typedef struct run {
   double *max_cmp;      /* p: largest |y - y_double| */
   deco_companion *cpl;  /* jacobi: the stage run at the same step, or NULL */
   int self_exact;       /* the run is its own exact reference (exact in double) */
-  deco_pacer *pace;     /* --realtime: the frames' pacing, or NULL */
+  deco_feed *feed;      /* the sink thread (the sinks, the pacing), or NULL */
   double *max_cpl;      /* p: largest |y - y_stage| */
   const deco_system *xsys; /* the system whose states the samples carry (jacobi: with
                             * held states; its group g is sys's group g, its own
                             * states first) */
-  deco_sink *const *sinks;
-  int nsinks;
   deco_ctx *ctx;
   const deco_system *sys;
   const double *gpeak;  /* per state group: the exact peak of its |x|, or NULL */
@@ -184,7 +192,6 @@ static int take(run *r, size_t k, double t) {
     if (r->xref) yexact = yr;
   }
   if (r->self_exact) yexact = r->y;
-  if (r->pace) deco_pacer_frame(r->pace, t);
   if (!r->put && (k & 255) == 0) deco_ctx_set_progress(r->ctx, (double)(k + 1) / (double)r->nt);
   if (r->cmp) {
     const double *yc = NULL;
@@ -199,8 +206,7 @@ static int take(run *r, size_t k, double t) {
     if ((rc = deco_companion_get(r->cpl, k, &yc))) return rc;
     for (int i = 0; i < r->p; i++) r->max_cpl[i] = deco_absmax(r->max_cpl[i], r->y[i] - yc[i]);
   }
-  for (int s = 0; s < r->nsinks; s++)
-    if ((rc = deco_sink_write_exact(r->ctx, r->sinks[s], t, r->y, yexact))) return rc;
+  if (r->feed && (rc = deco_feed_put(r->ctx, r->feed, k, t, r->y, yexact))) return rc;
   if (r->put && (rc = deco_companion_put(r->put, k, r->y))) return rc;
   memcpy(r->last, r->y, (size_t)r->p * sizeof(double));
   return DECO_OK;
@@ -329,10 +335,8 @@ static deco_companion *kept_start(deco_ctx *ctx, kept_job *j, const run *r, doub
   j->q.eref = NULL;
   j->q.cmp = NULL;
   j->q.cpl = NULL;
-  j->q.pace = NULL;
+  j->q.feed = NULL;
   j->q.xsys = j->sys;
-  j->q.sinks = NULL;
-  j->q.nsinks = 0;
   j->h = h;
   j->rtol = rtol;
   j->atol = atol;
@@ -420,13 +424,6 @@ static deco_companion *estimate_reference(deco_ctx *ctx, const deco_settings *s,
                     r->nt);
 }
 
-/* The regular step the driver will take: dt_out / ceil(dt_out / h), an
- * integer ratio within 1e-9 taken as it is (as driver.c). */
-static double effective_step(double dt_out, double h) {
-  double q = dt_out / h, m = nearbyint(q);
-  if (!(m >= 1.0 && fabs(q - m) <= 1e-9 * m)) m = ceil(q) < 1.0 ? 1.0 : ceil(q);
-  return dt_out / m;
-}
 
 /* The poles (the extreme ones above the dense limit) and from them the
  * method's stable step and the model's stability into si; si->known stays 0
@@ -484,7 +481,7 @@ static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_s
     if (!si->known) return DECO_OK;
   }
   /* A span shorter than dt_out is one output interval of length t_end. */
-  double h = s->free_steps ? fmin(s->h, s->t_end) : effective_step(fmin(s->dt_out, s->t_end), s->h);
+  double h = s->free_steps ? fmin(s->h, s->t_end) : deco_grid_step(fmin(s->dt_out, s->t_end), s->h);
   if (h > si->limit * (1.0 + 1e-12)) {
     char lim[96];
     if (si->limit == 0.0) snprintf(lim, sizeof lim, "no positive step is stable");
@@ -595,6 +592,8 @@ static int failed(deco_ctx *ctx) {
 /* One experiment's state from set-up to the result (run_system's stages). */
 typedef struct exper {
   deco_ctx *ctx;
+  deco_sink *const *sinks; /* borrowed, opened */
+  int nsinks;
   const deco_system *sys; /* the system in subsystem order */
   const deco_env *env;
   deco_settings local;    /* the settings, with the spectrum's segment filled in */
@@ -716,8 +715,8 @@ static int exp_references(exper *e) {
                 (!(deco_stepper_type_flags(e->type) & DECO_STEPPER_EXACT) || is_single(s) ||
                  e->jacobi);
   r->self_exact = e->refmode == DECO_REF_EXACT && !e->with_ref;
-  for (int i = 0; i < r->nsinks; i++)
-    if ((deco_sink_caps(r->sinks[i]) & DECO_SINK_EXACT) && e->refmode != DECO_REF_EXACT)
+  for (int i = 0; i < e->nsinks; i++)
+    if ((deco_sink_caps(e->sinks[i]) & DECO_SINK_EXACT) && e->refmode != DECO_REF_EXACT)
       return DECO_RAISE(ctx, DECO_EUNSUPPORTED,
                         "the exact columns (--csv-exact) need the exact reference; this run's "
                         "is %s",
@@ -826,6 +825,8 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   exper e;
   memset(&e, 0, sizeof e);
   e.ctx = ctx;
+  e.sinks = sinks;
+  e.nsinks = nsinks;
   e.sys = sys;
   e.env = env;
   e.local = *s_in;
@@ -845,16 +846,20 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
   if (rc == DECO_OK) {
     exp_jobs(&e);
     if (e.jacobi) {
-      double h_eff = effective_step(fmin(e.s->dt_out, e.s->t_end), e.s->h);
+      double h_eff = deco_grid_step(fmin(e.s->dt_out, e.s->t_end), e.s->h);
       rc = coupling_stability(ctx, e.jsys, &e.jmap, type, e.s, h_eff, &e.si, e.res);
     }
   }
-  e.r.sinks = sinks;
-  e.r.nsinks = nsinks;
   if (rc == DECO_OK) rc = exp_references(&e);
+  deco_pacer *pace = NULL;
   if (rc == DECO_OK && e.s->realtime > 0.0 &&
-      !(e.r.pace = deco_pacer_alloc(ctx, deco_clock_monotonic(), e.s->realtime,
-                                    e.s->realtime_skip)))
+      !(pace = deco_pacer_alloc(ctx, deco_clock_monotonic(), e.s->realtime, e.s->realtime_skip)))
+    rc = failed(ctx);
+  /* The sink thread drives the sinks and the pacing (a paced run without
+   * sinks still releases its frames on time). */
+  if (rc == DECO_OK && (nsinks > 0 || pace) &&
+      !(e.r.feed = deco_feed_alloc(ctx, sinks, nsinks, e.p, e.r.xref || e.r.self_exact, pace,
+                                   pace ? PACED_QUEUE : 0)))
     rc = failed(ctx);
   deco_drive_stats st;
   memset(&st, 0, sizeof st);
@@ -866,16 +871,30 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
     e.res->wall_s = now_s() - t0;
     if (rc == DECO_EDIVERGE) name_limit(ctx, &e.si);
   }
+  /* The queued samples are written also after a failure or a signal, so
+   * that the partial file holds every sample computed. */
+  double td = now_s();
+  int frc = deco_feed_finish(ctx, e.r.feed, rc != DECO_OK);
+  e.res->sink_drain_s = now_s() - td;
+  if (rc == DECO_OK) rc = frc;
+  if (e.r.feed) {
+    deco_feed_stats fs;
+    deco_feed_stats_get(e.r.feed, &fs);
+    e.res->sink_wait_s = fs.wait_s;
+    e.res->has_feed = 1;
+    deco_feed_free(e.r.feed);
+    e.r.feed = NULL;
+  }
   if (rc == DECO_OK && e.eref) rc = deco_companion_finish(e.eref);
   if (rc == DECO_OK && e.cmp) rc = deco_companion_finish(e.cmp);
   if (rc == DECO_OK && e.cpl) rc = deco_companion_finish(e.cpl);
   if (rc == DECO_OK) deco_ctx_set_phase(ctx, DECO_PHASE_WRITING);
   for (int i = 0; rc == DECO_OK && i < nsinks; i++) rc = deco_sink_commit(ctx, sinks[i]);
   deco_result *res = e.res;
-  if (e.r.pace) {
+  if (pace) {
     e.res->paced = 1;
-    deco_pacer_stats(e.r.pace, &e.res->rt);
-    deco_pacer_free(e.r.pace);
+    deco_pacer_stats(pace, &e.res->rt);
+    deco_pacer_free(pace);
   }
   if (rc == DECO_OK) {
     exp_fill(&e, &st);
@@ -972,6 +991,12 @@ double deco_result_coupling_error(const deco_result *r, int i) { return r->coupl
 int deco_result_realtime(const deco_result *r, deco_realtime *out) {
   if (r->paced && out) *out = r->rt;
   return r->paced;
+}
+
+int deco_result_sink(const deco_result *r, double *wait_s, double *drain_s) {
+  if (wait_s) *wait_s = r->has_feed ? r->sink_wait_s : NAN;
+  if (drain_s) *drain_s = r->has_feed ? r->sink_drain_s : NAN;
+  return r->has_feed;
 }
 
 const char *deco_result_coupling_note(const deco_result *r) {

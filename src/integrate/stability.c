@@ -37,7 +37,15 @@
  * midpoint decides.
  *
  * Implicit theta methods with theta >= 1/2 (backward Euler, trapezoid) are
- * A-stable and the exact stepper has no step limit. */
+ * A-stable and the exact stepper has no step limit.
+ *
+ * The growth factor of one step at z (deco_stepper_type_growth) is what the
+ * region is the set {|growth| <= 1} of: |R(z)| for explicit Runge-Kutta, the
+ * largest root modulus of rho(zeta) - z sigma(zeta) for Adams-Bashforth (the
+ * same Durand-Kerner iteration as the root test above), |(1 + (1 - theta) z)
+ * / (1 - theta z)| for the theta methods (Hairer & Wanner II, IV.3), and
+ * |e^z| = e^{Re z} for the exact stepper and the series methods, which sum
+ * e^z to their tolerance. */
 #include <complex.h>
 #include <float.h>
 #include <math.h>
@@ -308,29 +316,38 @@ static double ab_limit(const ab_method *m, double cth) {
 
 /* ---- Per method ---- */
 
+/* The kinds of region: the exact propagator e^z (no limit), explicit RK,
+ * Adams-Bashforth, an A-stable theta method (no limit). */
+enum { REGION_EXACT = 0, REGION_RK = 1, REGION_AB = 2, REGION_THETA = 3 };
+
 typedef struct method_region {
-  int kind; /* 0 no limit, 1 explicit RK, 2 Adams-Bashforth */
+  int kind;
   double r[MAX_DEG + 1];
   int s;
   ab_method ab;
+  double theta;
 } method_region;
 
 static int region_of(deco_ctx *ctx, const deco_stepper_type *t, method_region *mr) {
   unsigned fl = deco_stepper_type_flags(t);
   if (deco_stepper_type_tableau(t, NULL, NULL, NULL, NULL)) {
-    mr->kind = 1;
+    mr->kind = REGION_RK;
     mr->s = rk_poly(t, mr->r);
     return DECO_OK;
   }
   /* exact and taylor: no stability limit (taylor's step is limited by the
    * convergence of its series, DECO_TAYLOR_RHO_H). */
-  if ((fl & (DECO_STEPPER_EXACT | DECO_STEPPER_FREE)) ||
-      ((fl & DECO_STEPPER_IMPLICIT) && t->param >= 0.5)) {
-    mr->kind = 0;
+  if (fl & (DECO_STEPPER_EXACT | DECO_STEPPER_FREE)) {
+    mr->kind = REGION_EXACT;
+    return DECO_OK;
+  }
+  if ((fl & DECO_STEPPER_IMPLICIT) && t->param >= 0.5) {
+    mr->kind = REGION_THETA;
+    mr->theta = t->param;
     return DECO_OK;
   }
   if ((fl & DECO_STEPPER_MULTISTEP) && (t->param == 2.0 || t->param == 3.0)) {
-    mr->kind = 2;
+    mr->kind = REGION_AB;
     mr->ab.k = (int)t->param;
     mr->ab.beta = ab_beta[mr->ab.k - 2];
     mr->ab.phi_min = pow(1e-12, 1.0 / (double)t->order);
@@ -349,7 +366,7 @@ int deco_stepper_type_stable_step(deco_ctx *ctx, const deco_stepper_type *t, con
   if (rc != DECO_OK)
     return rc;
   *h = INFINITY;
-  if (mr.kind == 0)
+  if (mr.kind == REGION_EXACT || mr.kind == REGION_THETA)
     return DECO_OK;
   double tol = deco_analysis_axis_tol(poles, n), last_re = NAN, last_im = NAN, last_x = 0.0;
   for (size_t i = 0; i < n; i++) {
@@ -363,13 +380,48 @@ int deco_stepper_type_stable_step(deco_ctx *ctx, const deco_stepper_type *t, con
       x = last_x; /* the conjugate or a repeated pole */
     } else {
       double cth = fmax(-1.0, fmin(0.0, re / r));
-      x = mr.kind == 1 ? rk_limit(mr.r, mr.s, cth) : ab_limit(&mr.ab, cth);
+      x = mr.kind == REGION_RK ? rk_limit(mr.r, mr.s, cth) : ab_limit(&mr.ab, cth);
       last_re = re;
       last_im = im;
       last_x = x;
     }
     if (x / r < *h)
       *h = x / r;
+  }
+  return DECO_OK;
+}
+
+/* |R(z)| by Horner's rule on the coefficients r[0..s]. */
+static double rk_growth(const method_region *mr, double complex z) {
+  double complex acc = mr->r[mr->s];
+  for (int k = mr->s - 1; k >= 0; k--)
+    acc = acc * z + mr->r[k];
+  return cabs(acc);
+}
+
+static double growth_at(const method_region *mr, double complex z) {
+  if (mr->kind == REGION_RK)
+    return rk_growth(mr, z);
+  if (mr->kind == REGION_AB)
+    return ab_max_root(&mr->ab, z);
+  if (mr->kind == REGION_THETA) {
+    double complex den = 1.0 - mr->theta * z;
+    return den == 0.0 ? INFINITY : cabs((1.0 + (1.0 - mr->theta) * z) / den);
+  }
+  return exp(creal(z));
+}
+
+int deco_stepper_type_growth(deco_ctx *ctx, const deco_stepper_type *t, const deco_root *z,
+                             size_t n, double *g) {
+  if (!t || (n > 0 && (!z || !g)))
+    return DECO_RAISE(ctx, DECO_EINVAL, "growth: missing method, points or result");
+  method_region mr = {0};
+  int rc = region_of(ctx, t, &mr);
+  if (rc != DECO_OK)
+    return rc;
+  for (size_t i = 0; i < n; i++) {
+    double complex zi = z[i].re + z[i].im * I;
+    g[i] = isfinite(z[i].re) && isfinite(z[i].im) ? growth_at(&mr, zi) : NAN;
   }
   return DECO_OK;
 }

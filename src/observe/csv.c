@@ -122,14 +122,12 @@ static int csv_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
 /* Appends one cell to the line at *pos; an empty cell for a non-finite value. */
 static void put_cell(csv_sink *c, size_t *pos, double v, int first) {
   if (!first) c->line[(*pos)++] = ',';
-  if (isfinite(v)) {
-    int n = snprintf(c->line + *pos, CELL_MAX, "%.17g", v);
-    *pos += (size_t)(n > 0 ? n : 0);
-  }
+  if (isfinite(v)) *pos += (size_t)deco_format_g17(v, c->line + *pos);
 }
 
-static int csv_write_exact(deco_ctx *ctx, void *self, double t, const double *y,
+static int csv_write_exact(deco_ctx *ctx, void *self, size_t k, double t, const double *y,
                            const double *yexact) {
+  (void)k;
   csv_sink *c = self;
   size_t pos = 0;
   put_cell(c, &pos, t, 1);
@@ -149,7 +147,7 @@ static int csv_write_exact(deco_ctx *ctx, void *self, double t, const double *y,
 }
 
 static int csv_write(deco_ctx *ctx, void *self, double t, const double *y) {
-  return csv_write_exact(ctx, self, t, y, NULL);
+  return csv_write_exact(ctx, self, 0, t, y, NULL);
 }
 
 static int csv_commit(deco_ctx *ctx, void *self) {

@@ -24,9 +24,11 @@ typedef struct deco_sink_ops {
   const char *(*abort)(void *self, int opened);
   /* Required.  Release memory only: the wrapper has committed or aborted. */
   void (*free)(void *self);
-  /* Optional: one sample with the exact outputs beside it (yexact NULL: no
-   * reference); NULL: write, the exact values unused. */
-  int (*write_exact)(deco_ctx *ctx, void *self, double t, const double *y,
+  /* Optional: sample k of the output grid, with the exact outputs beside
+   * it (yexact NULL: none for this sample); when present it is called for
+   * every sample instead of write.  k increases, with gaps where the sink
+   * thread withheld a late frame from a thinnable sink. */
+  int (*write_exact)(deco_ctx *ctx, void *self, size_t k, double t, const double *y,
                      const double *yexact);
 } deco_sink_ops;
 
@@ -34,5 +36,34 @@ typedef struct deco_sink_ops {
  * missing: DECO_EINVAL; out of memory) ops->abort(self, 0) and ops->free(self) are called and NULL
  * returned. */
 deco_sink *deco_sink_wrap(deco_ctx *ctx, const deco_sink_ops *ops, void *self);
+/* The state a sink of that kind was wrapped with (borrowed), or NULL when s
+ * is of another kind: for the calls particular to one kind (the live view's
+ * URL, summary and hold). */
+void *deco_sink_self(const deco_sink *s, const deco_sink_ops *ops);
+
+/* ---- Figures (plot.c): what the run figure and the check figure share ----
+ * Pixel size of a PNG (SVG and PDF take the same aspect), the most panels a
+ * figure shows, and the character scale of PLplot's labels (about 17 px at
+ * 1600x1200). */
+#define DECO_FIG_W 1600
+#define DECO_FIG_H 1200
+#define DECO_FIG_PANELS 16
+#define DECO_FIG_CHR 0.62
+
+/* The PLplot device of a figure's name: "pngcairo" (.png), "svgcairo"
+ * (.svg), "pdfcairo" (.pdf), or NULL. */
+const char *deco_fig_device(const char *path);
+/* Start a page of device dev into the file path: DECO_FIG_W x DECO_FIG_H,
+ * white background, colour 1 black, labels at DECO_FIG_CHR; after plinit and
+ * pladv(0).  The caller sets its other colours and ends with plend. */
+void deco_fig_begin(const char *dev, const char *path);
+/* Draw a figure with draw_fn(ctx, arg, path) into a private temporary (PLplot
+ * opens and closes its file itself), copy its bytes into out's stream, remove
+ * the temporary, and commit out.  draw_fn returns DECO_OK or an error (then
+ * nothing is copied).  DECO_EIO when the temporary cannot be made or read
+ * back, or PLplot wrote nothing; the errors of deco_outfile_commit. */
+int deco_fig_render(deco_ctx *ctx, deco_outfile *out,
+                    int (*draw_fn)(deco_ctx *ctx, const void *arg, const char *path),
+                    const void *arg);
 
 #endif

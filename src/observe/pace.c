@@ -133,3 +133,5 @@ void deco_pacer_stats(const deco_pacer *p, deco_realtime *s) {
   s->lateness_max_us = p->frames ? p->max_us : NAN;
   s->skip = p->skip;
 }
+
+int deco_pacer_skips(const deco_pacer *p) { return p->skip; }

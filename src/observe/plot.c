@@ -15,7 +15,9 @@
  * they open and close themselves, so they draw into a private temporary
  * (mkstemp in TMPDIR), whose bytes then go through the output module like
  * every other file decosim writes (the temporary, the rename onto the
- * target, the refusal of directories), and the private file is removed. */
+ * target, the refusal of directories), and the private file is removed.
+ * The page, the device and that copy are shared with the check figure
+ * (checkfig.c) through observe_impl.h. */
 #include "observe_impl.h"
 
 #include <errno.h>
@@ -26,11 +28,7 @@
 #include <string.h>
 #include <unistd.h>
 
-/* Pixel size of a PNG (SVG and PDF take the same aspect), and the most
- * panels a figure shows. */
-#define FIG_W 1600
-#define FIG_H 1200
-#define MAX_PANELS 16
+#define MAX_PANELS DECO_FIG_PANELS
 /* Pixel columns of one panel's envelope: the panel's width at two panels
  * across, so that a column is a pixel or less. */
 #define COLS 800
@@ -52,13 +50,25 @@ typedef struct plot_sink {
   size_t count;
 } plot_sink;
 
-static const char *device_for(const char *path) {
+const char *deco_fig_device(const char *path) {
   const char *dot = strrchr(path, '.');
   if (!dot) return NULL;
   if (strcmp(dot, ".png") == 0) return "pngcairo";
   if (strcmp(dot, ".svg") == 0) return "svgcairo";
   if (strcmp(dot, ".pdf") == 0) return "pdfcairo";
   return NULL;
+}
+
+void deco_fig_begin(const char *dev, const char *path) {
+  plsdev(dev);
+  plsfnam(path);
+  plspage(0.0, 0.0, DECO_FIG_W, DECO_FIG_H, 0, 0);
+  plscolbg(255, 255, 255);
+  plscol0(1, 0, 0, 0); /* axes, text */
+  plinit();
+  /* About 17 px for the labels at 1600x1200 (measured on the PNG). */
+  plschr(0.0, DECO_FIG_CHR);
+  pladv(0);
 }
 
 static void lanes_free(lane *l, int n) {
@@ -135,9 +145,10 @@ static void widen(lane *l, int c, double v) {
   if (!(l->hi[c] >= v)) l->hi[c] = v;
 }
 
-static int plot_write_exact(deco_ctx *ctx, void *self, double t, const double *y,
+static int plot_write_exact(deco_ctx *ctx, void *self, size_t k, double t, const double *y,
                             const double *yex) {
   (void)ctx;
+  (void)k;
   plot_sink *s = self;
   double f = t / s->t_end; /* t_end > 0 (plot_open) */
   if (!(f > 0.0)) f = 0.0;
@@ -159,7 +170,7 @@ static int plot_write_exact(deco_ctx *ctx, void *self, double t, const double *y
 }
 
 static int plot_write(deco_ctx *ctx, void *self, double t, const double *y) {
-  return plot_write_exact(ctx, self, t, y, NULL);
+  return plot_write_exact(ctx, self, 0, t, y, NULL);
 }
 
 /* The range of lanes a and b (b may be NULL) over their columns, widened a
@@ -249,25 +260,18 @@ static void draw_panel(const plot_sink *s, int i, double x0, double x1, double y
 }
 
 /* The figure into the file at path. */
-static void draw(const plot_sink *s, const char *path) {
+static int draw(deco_ctx *ctx, const void *arg, const char *path) {
+  const plot_sink *s = arg;
   PLFLT *xs = malloc(2 * COLS * sizeof *xs), *ys = malloc(2 * COLS * sizeof *ys);
   if (!xs || !ys) {
     free(xs);
     free(ys);
-    return;
+    return DECO_RAISE(ctx, DECO_ENOMEM, "figure: out of memory");
   }
-  plsdev(s->dev);
-  plsfnam(path);
-  plspage(0.0, 0.0, FIG_W, FIG_H, 0, 0);
-  plscolbg(255, 255, 255);
-  plscol0(1, 0, 0, 0);       /* axes, text */
+  deco_fig_begin(s->dev, path);
   plscol0(2, 110, 110, 110); /* exact, dashed */
   plscol0(3, 31, 90, 180);   /* simulated */
   plscol0(4, 200, 40, 40);   /* error */
-  plinit();
-  /* About 17 px for the labels at 1600x1200 (measured on the PNG). */
-  plschr(0.0, 0.62);
-  pladv(0);
   int ncol = s->np <= 1 ? 1 : s->np <= 4 ? 2 : s->np <= 9 ? 3 : 4;
   int nrow = (s->np + ncol - 1) / ncol;
   if (nrow < 1) nrow = 1;
@@ -287,6 +291,7 @@ static void draw(const plot_sink *s, const char *path) {
   plend();
   free(xs);
   free(ys);
+  return DECO_OK;
 }
 
 /* Copies the drawn file into the output file's stream. */
@@ -309,8 +314,9 @@ static int copy_into(deco_ctx *ctx, const char *from, FILE *to, const char *name
   return rc;
 }
 
-static int plot_commit(deco_ctx *ctx, void *self) {
-  plot_sink *s = self;
+int deco_fig_render(deco_ctx *ctx, deco_outfile *out,
+                    int (*draw_fn)(deco_ctx *ctx, const void *arg, const char *path),
+                    const void *arg) {
   const char *dir = getenv("TMPDIR");
   char tmp[4096];
   snprintf(tmp, sizeof tmp, "%s/decosim-figure-XXXXXX", dir && dir[0] ? dir : "/tmp");
@@ -319,11 +325,17 @@ static int plot_commit(deco_ctx *ctx, void *self) {
     return DECO_RAISE(ctx, DECO_EIO, "figure: cannot make a temporary file in %s: %s",
                       dir && dir[0] ? dir : "/tmp", strerror(errno));
   close(fd);
-  draw(s, tmp);
-  int rc = copy_into(ctx, tmp, deco_outfile_stream(s->out), deco_outfile_path(s->out));
+  int rc = draw_fn(ctx, arg, tmp);
+  if (rc == DECO_OK)
+    rc = copy_into(ctx, tmp, deco_outfile_stream(out), deco_outfile_path(out));
   unlink(tmp);
-  if (rc == DECO_OK) rc = deco_outfile_commit(ctx, s->out);
+  if (rc == DECO_OK) rc = deco_outfile_commit(ctx, out);
   return rc;
+}
+
+static int plot_commit(deco_ctx *ctx, void *self) {
+  plot_sink *s = self;
+  return deco_fig_render(ctx, s->out, draw, s);
 }
 
 static const char *plot_abort(void *self, int opened) {
@@ -337,10 +349,10 @@ static const deco_sink_ops plot_ops = {
     plot_abort, plot_free, plot_write_exact,
 };
 
-int deco_sink_plot_format(const char *path) { return path && device_for(path) != NULL; }
+int deco_sink_plot_format(const char *path) { return path && deco_fig_device(path) != NULL; }
 
 deco_sink *deco_sink_plot_alloc_file(deco_ctx *ctx, deco_outfile *out) {
-  const char *dev = out ? device_for(deco_outfile_path(out)) : NULL;
+  const char *dev = out ? deco_fig_device(deco_outfile_path(out)) : NULL;
   if (!dev) {
     DECO_RAISE(ctx, DECO_EINVAL, "figure: a .png, .svg or .pdf file");
     return NULL;

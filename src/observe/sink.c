@@ -1,7 +1,7 @@
-/* The generic sink: call order and failure state around a kind's ops table,
- * so that each kind (csv, later json, plot, live) implements only its work.
- * The later ring buffer and sink thread will drive sinks through these same
- * calls; the capability flags tell it which sinks must see every sample. */
+/* The generic sink: call order, sample indices and failure state around a
+ * kind's ops table, so that each kind (csv, plot, live) implements only its
+ * work.  The sink thread (feed.c) drives sinks through these same calls;
+ * the capability flags tell it which sinks must see every sample. */
 #include "observe_impl.h"
 
 enum sink_state { SINK_NEW, SINK_OPEN, SINK_COMMITTED, SINK_FAILED, SINK_ABORTED };
@@ -12,6 +12,7 @@ struct deco_sink {
   int state;            /* enum sink_state */
   int opened;           /* open was called (successfully or not) */
   const char *partial;  /* what abort returned, owned by the kind */
+  size_t next_k;        /* the index the next sample must reach */
 };
 
 deco_sink *deco_sink_wrap(deco_ctx *ctx, const deco_sink_ops *ops, void *self) {
@@ -56,10 +57,19 @@ int deco_sink_write(deco_ctx *ctx, deco_sink *s, double t, const double *y) {
 
 int deco_sink_write_exact(deco_ctx *ctx, deco_sink *s, double t, const double *y,
                           const double *yexact) {
+  return deco_sink_write_at(ctx, s, s->next_k, t, y, yexact);
+}
+
+int deco_sink_write_at(deco_ctx *ctx, deco_sink *s, size_t k, double t, const double *y,
+                       const double *yexact) {
   if (s->state != SINK_OPEN) return out_of_order(ctx, s, "write");
-  int rc = s->ops->write_exact && yexact ? s->ops->write_exact(ctx, s->self, t, y, yexact)
-                                         : s->ops->write(ctx, s->self, t, y);
+  if (k < s->next_k)
+    return DECO_RAISE(ctx, DECO_EINVAL, "%s sink: sample %zu written after sample %zu",
+                      s->ops->kind, k, s->next_k - 1);
+  int rc = s->ops->write_exact ? s->ops->write_exact(ctx, s->self, k, t, y, yexact)
+                               : s->ops->write(ctx, s->self, t, y);
   if (rc != DECO_OK) s->state = SINK_FAILED;
+  s->next_k = k + 1;
   return rc;
 }
 
@@ -84,6 +94,10 @@ void deco_sink_free(deco_sink *s) {
   if (s->state != SINK_COMMITTED) deco_sink_abort(s);
   s->ops->free(s->self);
   deco_free(s);
+}
+
+void *deco_sink_self(const deco_sink *s, const deco_sink_ops *ops) {
+  return s && s->ops == ops ? s->self : NULL;
 }
 
 unsigned deco_sink_caps(const deco_sink *s) { return s->ops->caps; }

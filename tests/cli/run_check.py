@@ -67,7 +67,7 @@ simulate t_end = 5000, h = 1, dt_out = 1, method = euler, reference = none
 
 CHECK_FIELDS = ["poles", "poles_complete", "poles_method", "poles_accurate",
                 "poles_accurate_note", "stability", "stable", "blocks", "subsystems", "stable_step",
-                "outputs"]
+                "outputs", "method", "h", "h_source", "step_check"]
 OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info"]
 STEP_FIELDS = ["steady_state", "rise_time", "settling_time", "overshoot_pct", "peak",
                "peak_time"]
@@ -236,15 +236,15 @@ def check_small(r):
 def check_usage(r, aircraft):
     cases = [("check without MODEL", ["check"]),
              ("check two models", ["check", aircraft, aircraft]),
-             ("check --step (an option of run)", ["check", aircraft, "--step", "0.1"]),
+             ("check --dt-out (an option of run)", ["check", aircraft, "--dt-out", "0.1"]),
              ("check --t-end 0", ["check", aircraft, "--t-end", "0"]),
              ("check --frobnicate", ["check", aircraft, "--frobnicate"])]
     for name, args in cases:
         rc, out, err = r.run(*args)
         check("usage error: " + name, rc == 2 and out == "" and err.startswith("decosim: ") and
               "Try 'decosim --help'." in err, "rc=%d %r" % (rc, err))
-    rc, out, err = r.run("check", aircraft, "--step", "0.1")
-    check("--step named as an option of run", "--step is an option of run" in err, err)
+    rc, out, err = r.run("check", aircraft, "--dt-out", "0.1")
+    check("--dt-out named as an option of run", "--dt-out is an option of run" in err, err)
     rc, out, err = r.run("check", "nosuch.deco")
     check("missing model: exit 2", rc == 2 and "cannot open 'nosuch.deco'" in err, err)
     bad = r.write("bad.deco", "input u = step(1)\nblock g = tf(1 / (s + 1), in = nosuch)\n")

@@ -58,7 +58,8 @@ simulate t_end = 1
 RUN_FIELDS = ["model", "method", "h", "t_end", "dt_out", "precision", "backend", "workers",
               "coupling", "coupling_step", "coupling_radius", "coupling_radius_method",
               "coupling_error_note",
-              "reference", "outputs", "steps", "rejected", "wall_s", "comm_share", "realtime"]
+              "reference", "outputs", "steps", "rejected", "wall_s", "comm_share", "realtime",
+              "sink"]
 OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error",
                  "roundoff_error", "roundoff_share", "coupling_error"]
 
@@ -124,7 +125,7 @@ def test_later_features(r, lag):
     # compare is there now (tests/cli/run_compare.py runs it).
     rc, out, err = r.run("compare", "--help")
     check("compare is available", rc == 0 and "Usage: decosim compare MODEL" in out, err)
-    later = [["--live"], ["--live=127.0.0.1:8080"], ["--live-hold", "5"], ["--workers", "4"]]
+    later = [["--workers", "4"]]
     for args in later:
         rc, out, err = r.run("run", lag, *args)
         check("later option refused: " + " ".join(args),

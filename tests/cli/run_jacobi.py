@@ -142,7 +142,7 @@ def under_mpi(exe, src, work, ring):
         if rc != 0 or p.returncode != 0:
             continue
         a, b = json.load(open(sj)), json.load(open(mj))
-        for k in ("backend", "workers", "wall_s", "comm_share"):
+        for k in ("backend", "workers", "wall_s", "comm_share", "sink"):
             a.pop(k)
             b.pop(k)
         check("%s: mpi jacobi JSON == serial's" % m, a == b, "%s\n%s" % (a, b))

@@ -2,7 +2,8 @@
 """run --realtime: output frames paced to the wall clock.
 
 - t_end = 5 at dt_out = 0.01 (501 frames) takes at least 5.0 s, as a whole
-  process and as the run's own wall_s, and the JSON's realtime object says
+  process and as the run's own wall_s plus the sink thread's drain (the
+  simulation stays within 4 frames of the clock), and the JSON's realtime object says
   501 frames, the factor and non-negative lateness figures (p50 <= p99 <= max).
 - --realtime=4 takes at least a quarter of t_end; the CSV is the unpaced
   run's, byte for byte (pacing changes when, not what).
@@ -46,7 +47,12 @@ def main():
             check("JSON realtime: 0 <= p50 <= p99 <= max",
                   0 <= r["lateness_p50_us"] <= r["lateness_p99_us"] <= r["lateness_max_us"],
                   str(r))
-            check("the run's wall_s is at least 5.0 s (%.3f)" % d["wall_s"], d["wall_s"] >= 5.0)
+            # The producer stays within 4 frames (0.04 s) of the clock; the
+            # rest is the sink thread's drain.
+            sk = d.get("sink") or {}
+            check("the run's wall_s is at least 4.96 s (%.3f)" % d["wall_s"], d["wall_s"] >= 4.96)
+            check("wall_s + the sink's drain_s is at least 5.0 s (%s)" % sk,
+                  d["wall_s"] + sk.get("drain_s", 0) >= 5.0)
             check("the summary says real time", "real time  x1 (catchup): 501 frames" in out, out)
         a, b = os.path.join(work, "paced.csv"), os.path.join(work, "plain.csv")
         rc, _, err, took = run(exe, ["run", aircraft, "--t-end", "2", "--realtime=4",

@@ -12,7 +12,8 @@ set(DECO_FUZZ_FLAGS -fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-re
     -fno-omit-frame-pointer -g -O1)
 set(DECO_FUZZ_SOURCES)
 foreach(mod ${DECO_MODULES})
-  file(GLOB mod_src CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${mod}/*.c)
+  file(GLOB mod_src CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/${mod}/*.c
+       ${CMAKE_SOURCE_DIR}/src/${mod}/*.cc)
   list(APPEND DECO_FUZZ_SOURCES ${mod_src})
 endforeach()
 # The single-precision kernels, as the top-level CMakeLists.txt builds them.
@@ -22,13 +23,16 @@ target_include_directories(decosim_fuzz_single PRIVATE ${CMAKE_SOURCE_DIR}/inclu
                            ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR})
 target_link_libraries(decosim_fuzz_single PRIVATE OpenMP::OpenMP_C)
 target_compile_options(decosim_fuzz_single PRIVATE ${DECO_FUZZ_FLAGS})
-add_library(decosim_fuzzlib STATIC ${DECO_FUZZ_SOURCES} $<TARGET_OBJECTS:decosim_fuzz_single>)
+# The live view's page: the top level's table (data, nothing to instrument).
+add_library(decosim_fuzzlib STATIC ${DECO_FUZZ_SOURCES} $<TARGET_OBJECTS:decosim_fuzz_single>
+            $<TARGET_OBJECTS:decosim_web>)
 target_include_directories(decosim_fuzzlib PUBLIC ${CMAKE_SOURCE_DIR}/include
                            PRIVATE ${CMAKE_SOURCE_DIR}/src ${LAPACKE_INCLUDE_DIR} ${KLU_INCLUDE_DIR}
-                           ${METIS_INCLUDE_DIR})
+                           ${METIS_INCLUDE_DIR} ${DCONV_INCLUDE_DIR})
 target_compile_options(decosim_fuzzlib PRIVATE ${DECO_FUZZ_FLAGS})
-target_link_libraries(decosim_fuzzlib PUBLIC PkgConfig::JANSSON PkgConfig::PLPLOT ${ARPACK_LIB} ${LAPACK_LIB}
-                      ${BLAS_LIB} ${M_LIB} ${KLU_LIBS} ${METIS_LIB} Threads::Threads
+target_link_libraries(decosim_fuzzlib PUBLIC PkgConfig::JANSSON PkgConfig::PLPLOT PkgConfig::MHD
+                      ${ARPACK_LIB} ${LAPACK_LIB}
+                      ${BLAS_LIB} ${M_LIB} ${KLU_LIBS} ${METIS_LIB} ${DCONV_LIB} Threads::Threads
                       OpenMP::OpenMP_C)
 if(MPI_C_FOUND)
   target_link_libraries(decosim_fuzzlib PUBLIC MPI::MPI_C)
