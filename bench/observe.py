@@ -70,6 +70,11 @@ def med(rows, key):
     return statistics.median(vals) if vals else float("nan")
 
 
+def low(rows, key):
+    vals = [r[key] for r in rows if r.get(key) is not None]
+    return min(vals) if vals else float("nan")
+
+
 def pipeline(exe, old, model, work, reps):
     plain, csv, olds = [], [], []
     for _ in range(reps):
@@ -106,16 +111,21 @@ def main():
     lines = ["# Observation pipeline, %s" % time.strftime("%Y-%m-%d %H:%M"),
              "", "decosim: %s; %d repetitions, interleaved, medians." % (exe, a.reps), ""]
 
-    plain, csv, _ = pipeline(exe, None, os.path.join(work, "chain_10000.deco"), work, a.reps)
+    # The narrow run's wall_s jumps between two levels 10 % apart from run to
+    # run (seen with and without a sink), so it gets more repetitions and
+    # its minima too.
+    plain, csv, _ = pipeline(exe, None, os.path.join(work, "chain_10000.deco"), work,
+                             2 * a.reps - 1)
     w0, w1 = med(plain, "wall"), med(csv, "wall")
+    m0, m1 = low(plain, "wall"), low(csv, "wall")
     lines += ["## Narrow: chain N = 1e4, 3 outputs, dt_out 0.01, t_end 10", "",
-              "| run | wall_s | sink wait_s | drain_s | process s |",
-              "|---|---|---|---|---|",
-              "| no sink | %.3f | - | - | %.2f |" % (w0, med(plain, "process")),
-              "| -o CSV | %.3f | %.4f | %.4f | %.2f |" % (w1, med(csv, "wait"), med(csv, "drain"),
-                                                     med(csv, "process")),
-              "", "pipeline cost: %+.1f %% of wall_s (target <= 5 %%)" % (100 * (w1 / w0 - 1)),
-              ""]
+              "| run | wall_s median | wall_s min | sink wait_s | drain_s | process s |",
+              "|---|---|---|---|---|---|",
+              "| no sink | %.3f | %.3f | - | - | %.2f |" % (w0, m0, med(plain, "process")),
+              "| -o CSV | %.3f | %.3f | %.4f | %.4f | %.2f |"
+              % (w1, m1, med(csv, "wait"), med(csv, "drain"), med(csv, "process")),
+              "", "pipeline cost: %+.1f %% of wall_s by the medians, %+.1f %% by the minima "
+              "(target <= 5 %%)" % (100 * (w1 / w0 - 1), 100 * (m1 / m0 - 1)), ""]
 
     plain, csv, olds = pipeline(exe, old, os.path.join(work, "chain_10000_all.deco"), work,
                                 a.reps)

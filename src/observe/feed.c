@@ -44,7 +44,7 @@
 #define DEFAULT_BYTES (8u << 20)
 #define MIN_SLOTS 16
 #define MAX_SLOTS 65536
-#define WAIT_NS 50000000L
+#define WAIT_NS 20000000L
 
 struct deco_feed {
   deco_sink *const *sinks;
@@ -54,6 +54,7 @@ struct deco_feed {
   deco_pacer *pace;   /* borrowed, or NULL */
   int skip;           /* --overrun skip: late frames withheld from thinnable sinks */
   size_t cap;
+  size_t wake_at;     /* queued samples that wake an idle sink thread */
   size_t width;       /* doubles per slot: t, y (p), yexact (p when exact) */
   double *slot;       /* cap * width */
   unsigned char *has_exact; /* cap: the sample came with its exact outputs */
@@ -80,7 +81,8 @@ static double mono(void) {
   return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
 }
 
-/* Wait on cv for at most WAIT_NS (the caller holds mu). */
+/* Wait on cv for at most WAIT_NS (the caller holds mu): also how late a
+ * sample may reach an idle sink thread that was not woken for it. */
 static void timed_wait(pthread_cond_t *cv, pthread_mutex_t *mu) {
   struct timespec ts;
   clock_gettime(CLOCK_REALTIME, &ts);
@@ -168,6 +170,7 @@ deco_feed *deco_feed_alloc(deco_ctx *ctx, deco_sink *const *sinks, int nsinks, i
     if (f->cap < MIN_SLOTS) f->cap = MIN_SLOTS;
     if (f->cap > MAX_SLOTS) f->cap = MAX_SLOTS;
   }
+  f->wake_at = f->cap / 8 > 0 ? f->cap / 8 : 1;
   atomic_init(&f->head, 0);
   atomic_init(&f->tail, 0);
   atomic_init(&f->closed, 0);
@@ -255,7 +258,15 @@ int deco_feed_put(deco_ctx *ctx, deco_feed *f, size_t k, double t, const double 
   f->has_exact[i] = f->exact && yexact;
   if (f->has_exact[i]) memcpy(s + 1 + f->p, yexact, (size_t)f->p * sizeof *yexact);
   atomic_store_explicit(&f->head, head + 1, memory_order_seq_cst);
-  wake(f, &f->c_sleep, &f->data);
+  /* An idle sink thread is woken for a paced frame at once, otherwise only
+   * once an eighth of the queue waits; the timed wait picks up the rest
+   * within WAIT_NS.  Woken for every sample, the 40 000-state chain at 3
+   * outputs (bench/observe.py) ran 7 % slower than without a sink by the
+   * median of 9 (0.3 % by the minimum: some runs were disturbed, likely by
+   * the scheduler moving the producer to the core of the thread it woke);
+   * woken so, the two medians are within the noise (3.84 s against 3.96). */
+  if (f->pace || head + 1 - atomic_load_explicit(&f->tail, memory_order_relaxed) >= f->wake_at)
+    wake(f, &f->c_sleep, &f->data);
   return DECO_OK;
 }
 

@@ -24,7 +24,8 @@
   blank, with four panels (their border colour found in the image), each
   holding the run's blue and the error's red in quantity.
 - SIGINT ends --live-hold at once.
-- Under mpirun (when built), rank 0 serves the same events, equal to the CSV.
+- Under mpirun (when built), rank 0 serves the same events, equal to the CSV,
+  and headless Chromium draws its page as above.
 
 Usage: run_live.py --decosim PATH --source SRCDIR
 """
@@ -393,16 +394,16 @@ def boxes(rows, colour, min_run):
     return [g[0] for g in groups]
 
 
-def check_browser(url, work):
+def check_browser(url, work, name="page"):
     chromium = shutil.which("chromium") or shutil.which("chromium-browser")
     if not chromium:
         check("chromium is installed (sh scripts/install-deps.sh installs it)", False)
         return
-    png = os.path.join(work, "page.png")
+    png = os.path.join(work, name + ".png")
     p = subprocess.run([chromium, "--headless", "--no-sandbox", "--disable-gpu",
                         "--hide-scrollbars", "--window-size=1280,900",
                         "--virtual-time-budget=8000", "--user-data-dir=" +
-                        os.path.join(work, "chromium"), "--screenshot=" + png, url],
+                        os.path.join(work, "chromium-" + name), "--screenshot=" + png, url],
                        capture_output=True, text=True, timeout=120)
     check("headless chromium takes the page's screenshot", p.returncode == 0 and
           os.path.exists(png), p.stderr[-300:])
@@ -494,12 +495,14 @@ def test_mpi(exe, src, work):
     csv = os.path.join(work, "mpi.csv")
     r = Run(["mpirun", "--oversubscribe", "-np", "3"] + MPIRUN_X +
             [exe, "run", aircraft, "--backend", "mpi", "--live=127.0.0.1:0", "--realtime=10",
-             "-o", csv, "--csv-exact", "--live-hold", "1", "--quiet"], work, env=mpi_env(src))
+             "-o", csv, "--csv-exact", "--live-hold", "10", "--quiet"], work, env=mpi_env(src))
     if not r.url:
         check("under mpirun: rank 0 prints the URL", False, r.stderr()[-500:])
         r.wait(60)
         return
     _, _, ev = stream(r.port, deadline=60)
+    # The page as rank 0 serves it, during the hold.
+    check_browser(r.url, work, "page-mpi")
     rc = r.wait(120)
     check("under mpirun: the run ends 0", rc == 0, r.stderr()[-500:])
     samples = [e for e in ev if e["event"] == "message"]
