@@ -677,6 +677,22 @@ void cli_print_run_help(FILE *out) {
         out);
 }
 
+/* The methods study leaves out by default, and why: those the study's
+ * default set excludes by their flags (src/experiment/study.c), named from
+ * the registry so that a new one is not forgotten here. */
+static void print_skipped(FILE *out) {
+  int n = 0;
+  const deco_stepper_type *const *all = deco_stepper_types(&n);
+  for (int i = 0; i < n; i++) {
+    unsigned f = deco_stepper_type_flags(all[i]);
+    if (!(f & (DECO_STEPPER_EXACT | DECO_STEPPER_FREE))) continue;
+    fprintf(out, "                         %-10s %s\n", deco_stepper_type_name(all[i]),
+            (f & DECO_STEPPER_EXACT)     ? "the exact solution, the reference itself"
+            : (f & DECO_STEPPER_SEGMENT) ? "free steps from the spectrum's segment"
+                                         : "free steps from its series tolerance");
+  }
+}
+
 void cli_print_study_help(FILE *out) {
   fputs("Usage: decosim study MODEL [options]\n"
         "\n"
@@ -688,9 +704,11 @@ void cli_print_study_help(FILE *out) {
         "--precision names one.\n"
         "\n"
         "  --target X           target max rel error (default 0.002)\n"
-        "  --methods a,b,...    methods to study (default every method but exact and\n"
-        "                       taylor; dopri5 runs its tableau at fixed steps)\n"
-        "  --precision P        double or single (default: both, double first)\n"
+        "  --methods a,b,...    methods to study (default every method with a step to\n"
+        "                       vary; dopri5 runs its tableau at fixed steps); skipped:\n",
+        out);
+  print_skipped(out);
+  fputs("  --precision P        double or single (default: both, double first)\n"
         "  --t-end T            end time in seconds (needed unless the model gives it)\n"
         "  --dt-out T           output interval: the largest step tested\n"
         "  --json FILE          write the study as JSON to FILE ('-': standard output;\n"

@@ -121,6 +121,13 @@ int cli_outputs_write_json(deco_ctx *ctx, struct deco_outfile *f,
                            int (*write)(FILE *, const void *), const void *arg);
 void cli_outputs_free(cli_outputs *o);
 
+/* ---- Tables (cli/text.c) ----
+ * The display width of UTF-8 text (code points; East Asian wide 2,
+ * combining marks 0; from a built-in table, whatever the locale), and s
+ * padded with spaces to width columns (right: aligned right). */
+size_t cli_text_width(const char *s);
+void cli_text_pad(FILE *out, const char *s, size_t width, int right);
+
 /* Print "decosim: MESSAGE" and "Try 'decosim --help'." to stderr; returns
  * CLI_USAGE. */
 int cli_usage_error(const char *fmt, ...)

@@ -295,7 +295,7 @@ static int draw(const plot_opts *o, FILE *f, const csv_cols *c, const char *titl
   if (rc == CLI_OK) rc = cli_outputs_create(&outs, ctx);
   if (rc == CLI_OK && !(s = deco_sink_plot_alloc_file(ctx, out))) rc = CLI_FAILED;
   deco_sink_header hdr = {c->p, (const char *const *)c->names, (const char *const *)c->units,
-                          c->rows, c->t_end, title[0] ? title : NULL};
+                          c->rows, c->t_end, title[0] ? title : NULL, 0.0};
   if (rc == CLI_OK && deco_sink_open(ctx, s, &hdr) != DECO_OK) rc = CLI_FAILED;
   if (rc == CLI_OK) rc = feed(ctx, o->csv, f, c, s);
   if (rc == CLI_OK && deco_sink_commit(ctx, s) != DECO_OK) rc = CLI_FAILED;

@@ -415,6 +415,26 @@ static int write_json(run_state *r) {
   return cli_outputs_write_json(r->ctx, r->json_out, json_doc, r);
 }
 
+/* One file of the "written" line: its path, or "standard output". */
+static void written_one(FILE *out, const deco_outfile *f, const char *what, int *n) {
+  if (!f) return;
+  fputs(*n ? ", " : "\nwritten    ", out);
+  if (deco_outfile_is_stdout(f)) fprintf(out, "standard output (%s)", what);
+  else fprintf(out, "%s (%s)", deco_outfile_path(f), what);
+  (*n)++;
+}
+
+/* The files the run wrote, complete under their names, after the summary. */
+static void print_written(FILE *out, const run_state *r) {
+  int n = 0;
+  char what[96];
+  snprintf(what, sizeof what, "CSV, %zu samples", deco_result_nsamples(r->result));
+  written_one(out, r->csv_out, what, &n);
+  written_one(out, r->plot_out, "figure", &n);
+  written_one(out, r->json_out, "JSON", &n);
+  if (n) fputc('\n', out);
+}
+
 /* The live view's /summary is the JSON summary; the page then stays up for
  * --live-hold seconds (a signal ends the wait). */
 static void serve_summary(run_state *r) {
@@ -438,6 +458,7 @@ static int present(run_state *r) {
     if (r->has_target) print_target(out, r);
   }
   int rc = write_json(r);
+  if (rc == CLI_OK && !r->o->quiet) print_written(out, r);
   if (r->live) serve_summary(r);
   if (rc != CLI_OK || !r->has_target || r->target_met) return rc;
   fprintf(stderr, "decosim: error: the run missed its target: max rel error %.3g > %g (%s, h = "

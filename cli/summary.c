@@ -98,7 +98,7 @@ static void row_numbers(const deco_result *r, int i, char cells[NCOLS - 2][NUM_M
 }
 
 static void widen(size_t *w, const char *s) {
-  size_t n = strlen(s);
+  size_t n = cli_text_width(s);
   if (n > *w) *w = n;
 }
 
@@ -118,7 +118,7 @@ void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
   for (int c = 0; c < NCOLS; c++) show[c] = c < 6 || (c < 8 ? deco_result_single(r) : deco_result_jacobi(r));
   size_t w[NCOLS];
   char cells[NCOLS - 2][NUM_MAX];
-  for (int c = 0; c < NCOLS; c++) w[c] = strlen(head[c]);
+  for (int c = 0; c < NCOLS; c++) w[c] = cli_text_width(head[c]);
   for (int i = 0; i < p; i++) {
     widen(&w[0], deco_system_output_name(sys, i));
     widen(&w[1], deco_system_output_unit(sys, i));
@@ -132,8 +132,10 @@ void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
   fputc('\n', out);
   for (int i = 0; i < p; i++) {
     row_numbers(r, i, cells);
-    fprintf(out, "%-*s  %-*s", (int)w[0], deco_system_output_name(sys, i), (int)w[1],
-            deco_system_output_unit(sys, i));
+    /* Padded by display width: a unit "°C/s" is 5 bytes, 4 columns. */
+    cli_text_pad(out, deco_system_output_name(sys, i), w[0], 0);
+    fputs("  ", out);
+    cli_text_pad(out, deco_system_output_unit(sys, i), w[1], 0);
     for (int c = 2; c < NCOLS; c++)
       if (show[c]) fprintf(out, "  %*s", (int)w[c], cells[c - 2]);
     fputc('\n', out);

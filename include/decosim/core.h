@@ -220,6 +220,23 @@ const char *deco_number_problem(int kind);
  * printf.  Thread-safe; does not allocate. */
 #define DECO_G17_MAX 32
 int deco_format_g17(double v, char *buf);
+/* Writes v in the fewest significant digits that read back as v (the
+ * shortest round trip: Loitsch's Grisu3 with double-conversion's bignum
+ * fallback when Grisu cannot decide, F. Loitsch, "Printing Floating-Point
+ * Numbers Quickly and Accurately with Integers", PLDI 2010), laid out as %g
+ * lays out 17 digits: 0.1, 31.011071419991595, 1e-05, 1.5e+300.  Same
+ * buffer and return as deco_format_g17. */
+int deco_format_shortest(double v, char *buf);
+/* v >= 0 (finite) as digits x 10^exp10 with the fewest digits that read
+ * back as v (0.01: 1 and -2); 0, or -1 for a negative or non-finite v. */
+int deco_decimal_of(double v, unsigned long long *digits, int *exp10);
+/* The exact decimal k x digits x 10^exp10 (the output grid's time k dt_out
+ * from dt_out's decimal: 0.03, never 0.030000000000000002), laid out as
+ * deco_format_shortest does; trailing zeros dropped.  buf: at least
+ * DECO_DECIMAL_MAX bytes (a product has up to 39 digits). */
+#define DECO_DECIMAL_MAX 64
+int deco_format_decimal_product(unsigned long long k, unsigned long long digits, int exp10,
+                                char *buf);
 
 /* Model inputs: every file the model reads (the model itself, its tables and
  * Matrix Market files) is recorded in the context by deco_file_read or by

@@ -17,8 +17,11 @@
  * removes it.
  * Header `t [s],<name> [<unit>],...` (a unit-less output has no bracket),
  * RFC 4180 quoting of a cell that contains a comma, a quote, CR or LF (the
- * cell in double quotes, each quote doubled), lines end with LF, values
- * %.17g.  A non-finite value is written as an empty cell (a run stops before
+ * cell in double quotes, each quote doubled), lines end with LF, values in
+ * the shortest decimal that reads back as the same double
+ * (deco_format_shortest), the time column from the decimal grid (sample k
+ * is k x dt_out in decimal from the header's dt_out, the last t_end:
+ * deco_format_decimal_product).  A non-finite value is written as an empty cell (a run stops before
  * it would produce one, so this is a safeguard, not a format). */
 #ifndef DECOSIM_OBSERVE_H
 #define DECOSIM_OBSERVE_H
@@ -126,6 +129,8 @@ typedef struct deco_sink_header {
   size_t nsamples;          /* expected number of samples */
   double t_end;             /* the samples' span [0, t_end] (0: not known) */
   const char *title;        /* what the run is, for a figure's head; may be NULL */
+  double dt_out;            /* the grid's interval: sample k < nsamples - 1 is at
+                             * k dt_out, the last at t_end (0: not a grid) */
 } deco_sink_header;
 
 /* Capabilities, for the producer that feeds sinks (the later ring buffer and

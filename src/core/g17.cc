@@ -20,6 +20,7 @@
 // Those few go to snprintf: the bits of every other value are unaffected.
 #include <double-conversion/double-conversion.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -66,25 +67,12 @@ bool maybe_tie(double v) {
   return m >= (lo + p5 - 1) / p5 && m <= (hi - 1) / p5;
 }
 
-}  // namespace
 
-extern "C" int deco_format_g17(double v, char *buf) {
-  using double_conversion::DoubleToStringConverter;
-  if (!(v - v == 0.0) || (v != 0.0 && maybe_tie(v))) return std::snprintf(buf, 32, "%.17g", v);
-  char dig[P + 2];
-  bool neg = false;
-  int len = 0, point = 0;
-  DoubleToStringConverter::DoubleToAscii(v, DoubleToStringConverter::PRECISION, P, dig,
-                                         (int)sizeof dig, &neg, &len, &point);
-  // Trailing zeros carry nothing in %g.
-  while (len > 1 && dig[len - 1] == '0') len--;
+// printf's %g layout for P = 17 of the significant digits dig[0..len) (no
+// trailing zeros) with the decimal point after `point` of them.
+int layout(bool neg, const char *dig, int len, int point, char *buf) {
   int n = 0;
   if (neg) buf[n++] = '-';
-  if (v == 0.0) {
-    buf[n++] = '0';
-    buf[n] = '\0';
-    return n;
-  }
   int x = point - 1;
   if (x < P && x >= -4) {
     if (x >= 0) {
@@ -109,4 +97,80 @@ extern "C" int deco_format_g17(double v, char *buf) {
   }
   buf[n] = '\0';
   return n;
+}
+
+int zero(double v, char *buf) {
+  int n = 0;
+  if (std::signbit(v)) buf[n++] = '-';
+  buf[n++] = '0';
+  buf[n] = '\0';
+  return n;
+}
+
+}  // namespace
+
+extern "C" int deco_format_g17(double v, char *buf) {
+  using double_conversion::DoubleToStringConverter;
+  if (!(v - v == 0.0) || (v != 0.0 && maybe_tie(v))) return std::snprintf(buf, 32, "%.17g", v);
+  if (v == 0.0) return zero(v, buf);
+  char dig[P + 2];
+  bool neg = false;
+  int len = 0, point = 0;
+  DoubleToStringConverter::DoubleToAscii(v, DoubleToStringConverter::PRECISION, P, dig,
+                                         (int)sizeof dig, &neg, &len, &point);
+  // Trailing zeros carry nothing in %g.
+  while (len > 1 && dig[len - 1] == '0') len--;
+  return layout(neg, dig, len, point, buf);
+}
+
+extern "C" int deco_format_shortest(double v, char *buf) {
+  using double_conversion::DoubleToStringConverter;
+  if (!(v - v == 0.0)) return std::snprintf(buf, 32, "%.17g", v);
+  if (v == 0.0) return zero(v, buf);
+  char dig[P + 2];
+  bool neg = false;
+  int len = 0, point = 0;
+  DoubleToStringConverter::DoubleToAscii(v, DoubleToStringConverter::SHORTEST, 0, dig,
+                                         (int)sizeof dig, &neg, &len, &point);
+  return layout(neg, dig, len, point, buf);
+}
+
+extern "C" int deco_decimal_of(double v, unsigned long long *digits, int *exp10) {
+  using double_conversion::DoubleToStringConverter;
+  if (!(v - v == 0.0) || v < 0.0) return -1;
+  if (v == 0.0) {
+    *digits = 0;
+    *exp10 = 0;
+    return 0;
+  }
+  char dig[P + 2];
+  bool neg = false;
+  int len = 0, point = 0;
+  DoubleToStringConverter::DoubleToAscii(v, DoubleToStringConverter::SHORTEST, 0, dig,
+                                         (int)sizeof dig, &neg, &len, &point);
+  unsigned long long d = 0;
+  for (int i = 0; i < len; i++) d = 10u * d + (unsigned)(dig[i] - '0');
+  *digits = d;
+  *exp10 = point - len;
+  return 0;
+}
+
+extern "C" int deco_format_decimal_product(unsigned long long k, unsigned long long digits,
+                                           int exp10, char *buf) {
+  __extension__ typedef unsigned __int128 u128;
+  u128 m = (u128)k * digits;
+  if (m == 0) return zero(0.0, buf);
+  char rev[48];
+  int len = 0;
+  while (m) {
+    rev[len++] = (char)('0' + (unsigned)(m % 10u));
+    m /= 10u;
+  }
+  // Trailing zeros of the product move into the exponent.
+  int skip = 0;
+  while (skip < len - 1 && rev[skip] == '0') skip++;
+  char dig[48];
+  int nd = 0;
+  for (int i = len - 1; i >= skip; i--) dig[nd++] = rev[i];
+  return layout(false, dig, nd, len + exp10, buf);
 }

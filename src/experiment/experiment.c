@@ -538,7 +538,7 @@ static int open_sinks(deco_ctx *ctx, const deco_system *sys, const deco_settings
     char title[512];
     snprintf(title, sizeof title, "%s, h = %g s, %s precision, %s coupling", s->method, s->h,
              s->precision, s->coupling);
-    deco_sink_header hdr = {p, pn, pu, nt, s->t_end, title};
+    deco_sink_header hdr = {p, pn, pu, nt, s->t_end, title, s->dt_out};
     for (; *opened < nsinks; (*opened)++)
       if ((rc = deco_sink_open(ctx, sinks[*opened], &hdr))) break;
   }

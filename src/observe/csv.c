@@ -11,7 +11,16 @@
  * run of 1000 outputs x 1e8 samples used to end in "out of memory
  * (800000008000 bytes)" or in a full disk: more than 1e9 cells (samples x
  * columns) is refused, and so is an estimated size above the free space of
- * the target's file system when the target is a regular file. */
+ * the target's file system when the target is a regular file.
+ *
+ * Numbers are written for a person as well as for a program: each value in
+ * the fewest digits that read back as the same double (core.h,
+ * deco_format_shortest: 0.1, not 0.10000000000000001), and the time column
+ * from the decimal grid: sample k is k x dt_out computed in decimal from
+ * dt_out's own digits (0.03, where the double k * 0.01 prints as
+ * 0.030000000000000002), the last sample t_end.  A time stamp is then the
+ * decimal the user would write; read back it is the double nearest that
+ * decimal, which may differ from the run's k * dt_out in the last bit. */
 #include "observe_impl.h"
 
 #include <errno.h>
@@ -41,6 +50,13 @@ typedef struct csv_sink {
   size_t line_cap;
   int noutputs;
   int exact; /* the exact columns follow the outputs (deco_sink_csv_alloc_exact) */
+  /* The grid's time stamps: dt_out = dt_digits x 10^dt_exp10 (grid: 0 when
+   * the header gave no dt_out; the times are then written as they come). */
+  int grid;
+  unsigned long long dt_digits;
+  int dt_exp10;
+  size_t nsamples;
+  double t_end;
 } csv_sink;
 
 static int raise_io(deco_ctx *ctx, const char *verb, const char *path, int err) {
@@ -98,7 +114,12 @@ static int csv_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
   int rc = check_size(ctx, c, h);
   if (rc != DECO_OK) return rc;
   c->noutputs = h->noutputs;
-  c->line_cap = ((size_t)h->noutputs * (c->exact ? 2 : 1) + 1) * (CELL_MAX + 1) + 2;
+  c->nsamples = h->nsamples;
+  c->t_end = h->t_end;
+  c->grid = h->dt_out > 0.0 && h->nsamples > 0 &&
+            deco_decimal_of(h->dt_out, &c->dt_digits, &c->dt_exp10) == 0;
+  c->line_cap =
+      ((size_t)h->noutputs * (c->exact ? 2 : 1) + 1) * (CELL_MAX + 1) + 2 + DECO_DECIMAL_MAX;
   c->line = deco_alloc(ctx, c->line_cap, 1);
   if (!c->line) return DECO_ENOMEM;
   fputs("t [s]", c->f);
@@ -122,15 +143,19 @@ static int csv_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
 /* Appends one cell to the line at *pos; an empty cell for a non-finite value. */
 static void put_cell(csv_sink *c, size_t *pos, double v, int first) {
   if (!first) c->line[(*pos)++] = ',';
-  if (isfinite(v)) *pos += (size_t)deco_format_g17(v, c->line + *pos);
+  if (isfinite(v)) *pos += (size_t)deco_format_shortest(v, c->line + *pos);
 }
 
 static int csv_write_exact(deco_ctx *ctx, void *self, size_t k, double t, const double *y,
                            const double *yexact) {
-  (void)k;
   csv_sink *c = self;
   size_t pos = 0;
-  put_cell(c, &pos, t, 1);
+  if (c->grid && k + 1 < c->nsamples)
+    pos = (size_t)deco_format_decimal_product(k, c->dt_digits, c->dt_exp10, c->line);
+  else if (c->grid)
+    put_cell(c, &pos, c->t_end, 1);
+  else
+    put_cell(c, &pos, t, 1);
   for (int i = 0; i < c->noutputs; i++) put_cell(c, &pos, y[i], 0);
   for (int i = 0; c->exact && i < c->noutputs; i++) put_cell(c, &pos, yexact ? yexact[i] : NAN, 0);
   c->line[pos++] = '\n';
@@ -178,7 +203,7 @@ static void csv_free(void *self) {
 
 static const deco_sink_ops csv_ops = {
     "csv", DECO_SINK_FILE | DECO_SINK_LOSSLESS, csv_open, csv_write, csv_commit, csv_abort,
-    csv_free, NULL,
+    csv_free, csv_write_exact,
 };
 static const deco_sink_ops csv_exact_ops = {
     "csv", DECO_SINK_FILE | DECO_SINK_LOSSLESS | DECO_SINK_EXACT, csv_open, csv_write,

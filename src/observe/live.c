@@ -20,6 +20,7 @@
 #include <errno.h>
 #include <math.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 #include <time.h>
 
@@ -36,9 +37,20 @@ void live_deadline(struct timespec *ts, double s) {
   ts->tv_nsec = ns % 1000000000L;
 }
 
+/* The shortest decimal that reads back as v (as the CSV writes it). */
 void live_put_number(char *buf, size_t *pos, double v) {
-  int n = isfinite(v) ? snprintf(buf + *pos, 26, "%.17g", v) : snprintf(buf + *pos, 26, "null");
+  int n = isfinite(v) ? deco_format_shortest(v, buf + *pos) : snprintf(buf + *pos, 26, "null");
   *pos += (size_t)(n > 0 ? n : 0);
+}
+
+/* The time an event carries: the CSV's decimal time stamp of sample k, read
+ * back (the double nearest k x dt_out in decimal; the last one t_end). */
+static double grid_time(const live *L, size_t k, double t) {
+  if (!L->grid) return t;
+  if (k + 1 >= L->nsamples) return L->t_end;
+  char buf[DECO_DECIMAL_MAX];
+  deco_format_decimal_product(k, L->dt_digits, L->dt_exp10, buf);
+  return strtod(buf, NULL);
 }
 
 /* JSON string of s (quotes included) at out + *pos; out NULL only counts.
@@ -139,6 +151,8 @@ static int live_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
   L->ring = ring;
   L->nsamples = h->nsamples;
   L->t_end = h->t_end;
+  L->grid = h->dt_out > 0.0 && h->nsamples > 0 &&
+            deco_decimal_of(h->dt_out, &L->dt_digits, &L->dt_exp10) == 0;
   L->noutputs = h->noutputs;
   L->shown = shown;
   L->every = every;
@@ -151,6 +165,7 @@ static int live_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
 
 /* Appends the last sample to the ring (the caller holds mu). */
 static void keep_last(live *L) {
+  L->last.t = grid_time(L, L->last.k, L->last.t);
   L->ring[L->nkept % LIVE_HISTORY] = L->last;
   L->nkept++;
   L->last_kept = 1;

@@ -120,7 +120,7 @@ static void header_and_exact_values(void **state) {
   assert_non_null(s);
   assert_true(find_partial(fx));
   assert_false(exists(fx->path));
-  deco_sink_header h = {2, two_names, two_units, 3, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 3, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   for (int k = 0; k < 3; k++)
     assert_int_equal(deco_sink_write(fx->ctx, s, values[k][0], values[k] + 1), DECO_OK);
@@ -156,7 +156,7 @@ static void header_quoting(void **state) {
   static const char *const units[] = {"", "", "in \"", "m\ns", "m, s"};
   deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
   assert_non_null(s);
-  deco_sink_header h = {5, names, units, 0, 0.0, NULL};
+  deco_sink_header h = {5, names, units, 0, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_OK);
   deco_sink_free(s);
@@ -173,7 +173,7 @@ static void no_outputs_and_nonfinite(void **state) {
   assert_non_null(s);
   static const char *const names[] = {"y"};
   static const char *const units[] = {""};
-  deco_sink_header h = {1, names, units, 2, 0.0, NULL};
+  deco_sink_header h = {1, names, units, 2, 0.0, NULL, 0.0};
   double y = NAN;
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_int_equal(deco_sink_write(fx->ctx, s, 0.25, &y), DECO_OK);
@@ -201,7 +201,7 @@ static void abort_leaves_partial(void **state) {
   fixture *fx = *state;
   deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
   assert_non_null(s);
-  deco_sink_header h = {2, two_names, two_units, 10, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 10, 0.0, NULL, 0.0};
   double y[2] = {1.0, 2.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_int_equal(deco_sink_write(fx->ctx, s, 0.0, y), DECO_OK);
@@ -236,7 +236,7 @@ static void never_opened_leaves_nothing(void **state) {
   /* Opened, header written, no sample: nothing to keep either. */
   s = deco_sink_csv_alloc(fx->ctx, fx->path);
   assert_non_null(s);
-  deco_sink_header h = {2, two_names, two_units, 10, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 10, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_null(deco_sink_abort(s));
   assert_false(find_partial(fx));
@@ -255,7 +255,7 @@ static void call_order(void **state) {
   double y[2] = {0.0, 0.0};
   assert_int_equal(deco_sink_write(fx->ctx, s, 0.0, y), DECO_EINVAL);
   assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_EINVAL);
-  deco_sink_header h = {2, two_names, two_units, 1, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 1, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_EINVAL);
   assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_OK);
@@ -269,7 +269,7 @@ static void write_does_not_allocate(void **state) {
   fixture *fx = *state;
   deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
   assert_non_null(s);
-  deco_sink_header h = {2, two_names, two_units, 20000, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 20000, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   long before = deco_ctx_alloc_count(fx->ctx);
   for (int k = 0; k < 20000; k++) {
@@ -293,7 +293,7 @@ static void write_failure_mid_run(void **state) {
   lim = old;
   lim.rlim_cur = 100000;
   assert_int_equal(setrlimit(RLIMIT_FSIZE, &lim), 0);
-  deco_sink_header h = {2, two_names, two_units, 100000, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 100000, 0.0, NULL, 0.0};
   int rc = deco_sink_open(fx->ctx, s, &h);
   for (int k = 0; k < 100000 && rc == DECO_OK; k++) {
     double y[2] = {1.0 / 3.0, 2.0 / 3.0};
@@ -335,7 +335,7 @@ static void rename_failure(void **state) {
   FILE *f = fopen(keep, "w");
   assert_non_null(f);
   fclose(f);
-  deco_sink_header h = {2, two_names, two_units, 0, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 0, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_EIO);
   assert_non_null(strstr(deco_ctx_message(fx->ctx), "is no longer a regular file"));
@@ -376,7 +376,7 @@ static void device_written_through(void **state) {
       mknod(full, S_IFCHR | 0666, makedev(1, 7)) != 0) {
     skip(); /* not root: no device nodes */
   }
-  deco_sink_header h = {2, two_names, two_units, 1, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 1, 0.0, NULL, 0.0};
   double y[2] = {1.0, 2.0};
   deco_sink *s = deco_sink_csv_alloc(fx->ctx, null);
   assert_non_null(s);
@@ -410,7 +410,7 @@ static void cell_limit(void **state) {
   fixture *fx = *state;
   deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
   assert_non_null(s);
-  deco_sink_header h = {2, two_names, two_units, 400000000, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 400000000, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_ELIMIT);
   assert_non_null(strstr(deco_ctx_message(fx->ctx), "1.2e+09 cells (400000000 samples x 3"));
   assert_null(deco_sink_abort(s));
@@ -429,7 +429,7 @@ static void symlink_written_through(void **state) {
   assert_int_equal(symlink("target.csv", fx->path), 0);
   deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
   assert_non_null(s);
-  deco_sink_header h = {2, two_names, two_units, 0, 0.0, NULL};
+  deco_sink_header h = {2, two_names, two_units, 0, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(fx->ctx, s, &h), DECO_OK);
   assert_int_equal(deco_sink_commit(fx->ctx, s), DECO_OK);
   deco_sink_free(s);
@@ -453,7 +453,7 @@ static void allocation_failures(void **state) {
     deco_ctx_fail_after(fx->ctx, n);
     deco_sink *s = deco_sink_csv_alloc(fx->ctx, fx->path);
     int rc = DECO_ENOMEM;
-    deco_sink_header h = {2, two_names, two_units, 1, 0.0, NULL};
+    deco_sink_header h = {2, two_names, two_units, 1, 0.0, NULL, 0.0};
     if (s) rc = deco_sink_open(fx->ctx, s, &h);
     if (rc == DECO_OK) {
       done = 1;

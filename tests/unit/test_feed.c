@@ -101,7 +101,7 @@ static deco_sink *open_sink(deco_ctx *ctx, const deco_sink_ops *ops, rec *r) {
   assert_non_null(s);
   static const char *const names[] = {"a", "b"};
   static const char *const units[] = {"", ""};
-  deco_sink_header h = {2, names, units, 0, 0.0, NULL};
+  deco_sink_header h = {2, names, units, 0, 0.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(ctx, s, &h), DECO_OK);
   return s;
 }

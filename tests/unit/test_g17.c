@@ -1,4 +1,5 @@
-/* deco_format_g17 (src/core/g17.cc) against glibc's snprintf("%.17g"), byte
+/* deco_format_shortest and the decimal grid (the tests at the end), and
+ * deco_format_g17 (src/core/g17.cc) against glibc's snprintf("%.17g"), byte
  * for byte: 2 million random bit patterns (every exponent, subnormals
  * included), values of the shape a run writes (sines and exponentials over
  * many decades), and the edges of %g's layout: zero and minus zero, the
@@ -15,6 +16,7 @@
 #include <math.h>
 #include <stdint.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "decosim/core.h"
@@ -94,11 +96,124 @@ static void test_run_values(void **state) {
   assert_int_equal(mismatches, 0);
 }
 
+/* deco_format_shortest: reads back as v, with no fewer digits possible (v
+ * printed to one digit less by glibc does not read back), and the same text
+ * as glibc's %.{digits}g where both use fixed notation. */
+static int shortest_ok(double v) {
+  char a[DECO_G17_MAX], b[64];
+  deco_format_shortest(v, a);
+  if (strtod(a, NULL) != v) {
+    fprintf(stderr, "shortest %s does not read back as %.17g\n", a, v);
+    return 0;
+  }
+  /* Its significant digits. */
+  int nd = 0, lead = 1;
+  for (const char *p = a; *p && *p != 'e'; p++) {
+    if (*p < '0' || *p > '9') continue;
+    if (lead && *p == '0') continue;
+    lead = 0;
+    nd++;
+  }
+  /* Trailing zeros of an integer are not significant. */
+  if (!strchr(a, '.') && !strchr(a, 'e'))
+    for (const char *p = a + strlen(a) - 1; p > a && *p == '0' && nd > 1; p--) nd--;
+  if (nd > 1) {
+    snprintf(b, sizeof b, "%.*e", nd - 2, v);
+    if (strtod(b, NULL) == v) {
+      fprintf(stderr, "shortest %s: %s has fewer digits and reads back\n", a, b);
+      return 0;
+    }
+  }
+  double m = fabs(v);
+  if (m >= 1e-4 && m < 1e15) {
+    snprintf(b, sizeof b, "%.*g", nd, v);
+    if (strcmp(a, b) != 0 && !strchr(b, 'e')) {
+      fprintf(stderr, "shortest %s, %%.%dg %s\n", a, nd, b);
+      return 0;
+    }
+  }
+  return 1;
+}
+
+static void test_shortest(void **state) {
+  (void)state;
+  int bad = 0;
+  uint64_t s = 0x2545f4914f6cdd1dull;
+  for (int i = 0; i < 500000; i++) {
+    uint64_t u = next(&s);
+    double v;
+    memcpy(&v, &u, sizeof v);
+    if (!isfinite(v)) continue;
+    if (!shortest_ok(v) && ++bad > 10) break;
+  }
+  const double vals[] = {0.1, 0.3, 1.0 / 3.0, 31.011071419991595, -15.681761371885813, 1e-5,
+                         1e16, 1e17, 123.456, 5e-324, DBL_MAX, 0.030000000000000002};
+  for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++) bad += !shortest_ok(vals[i]);
+  for (long k = 0; k < 100000; k++) bad += !shortest_ok(sin(0.001 * (double)k) * 31.0);
+  assert_int_equal(bad, 0);
+  char a[DECO_G17_MAX];
+  deco_format_shortest(0.1, a);
+  assert_string_equal(a, "0.1");
+  deco_format_shortest(1e-5, a);
+  assert_string_equal(a, "1e-05");
+  deco_format_shortest(-0.0, a);
+  assert_string_equal(a, "-0");
+  deco_format_shortest(1.5e300, a);
+  assert_string_equal(a, "1.5e+300");
+}
+
+/* The grid's decimal time stamps: k x dt_out in decimal from dt_out's
+ * digits, written as the shortest decimal of that product would be. */
+static void test_decimal_grid(void **state) {
+  (void)state;
+  unsigned long long d = 0;
+  int e = 0;
+  char a[DECO_DECIMAL_MAX];
+  assert_int_equal(deco_decimal_of(0.01, &d, &e), 0);
+  assert_true(d == 1 && e == -2);
+  deco_format_decimal_product(3, d, e, a);
+  assert_string_equal(a, "0.03"); /* 3 * 0.01 is 0.030000000000000002 */
+  deco_format_decimal_product(35, d, e, a);
+  assert_string_equal(a, "0.35");
+  deco_format_decimal_product(2500, d, e, a);
+  assert_string_equal(a, "25");
+  deco_format_decimal_product(0, d, e, a);
+  assert_string_equal(a, "0");
+  assert_int_equal(deco_decimal_of(1e-5, &d, &e), 0);
+  deco_format_decimal_product(7, d, e, a);
+  assert_string_equal(a, "7e-05");
+  deco_format_decimal_product(123456789, d, e, a);
+  assert_string_equal(a, "1234.56789");
+  assert_int_equal(deco_decimal_of(0.001, &d, &e), 0);
+  deco_format_decimal_product(123456789, d, e, a);
+  assert_string_equal(a, "123456.789");
+  assert_int_equal(deco_decimal_of(2.5, &d, &e), 0);
+  assert_true(d == 25 && e == -1);
+  deco_format_decimal_product(4, d, e, a);
+  assert_string_equal(a, "10");
+  assert_int_equal(deco_decimal_of(1.0 / 3.0, &d, &e), 0);
+  deco_format_decimal_product(3, d, e, a);
+  assert_string_equal(a, "0.9999999999999999");
+  assert_int_equal(deco_decimal_of(-1.0, &d, &e), -1);
+  /* Every time stamp of the aircraft's grid (dt_out 0.01) has at most 2
+   * decimals and reads back within an ulp of k * 0.01. */
+  assert_int_equal(deco_decimal_of(0.01, &d, &e), 0);
+  for (unsigned long long k = 0; k < 2500; k++) {
+    deco_format_decimal_product(k, d, e, a);
+    const char *dot = strchr(a, '.');
+    assert_true(!dot || strlen(dot + 1) <= 2);
+    double t = strtod(a, NULL), p = (double)k * 0.01;
+    assert_true(t == p || nextafter(t, p) == p);
+  }
+}
+
 int main(void) {
   const struct CMUnitTest tests[] = {
       cmocka_unit_test(test_edges),
       cmocka_unit_test(test_random_bits),
       cmocka_unit_test(test_run_values),
+      cmocka_unit_test(test_shortest),
+      cmocka_unit_test(test_decimal_grid),
   };
   return cmocka_run_group_tests(tests, NULL, NULL);
 }

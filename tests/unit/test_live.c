@@ -74,8 +74,32 @@ static int get(unsigned port, const char *path, char *buf, size_t cap) {
   return get_host(port, NULL, path, buf, cap);
 }
 
+/* A chunked body (Transfer-Encoding: chunked) joined in place, so that a
+ * line a chunk boundary cut ("id: 1" | "644") is whole again.  The head is
+ * kept; a body that is not chunked is left as it is. */
+static void dechunk(char *text) {
+  char *body = strstr(text, "\r\n\r\n");
+  if (!body || !strstr(text, "Transfer-Encoding: chunked")) return;
+  body += 4;
+  char *in = body, *out = body;
+  for (;;) {
+    char *end = NULL;
+    unsigned long len = strtoul(in, &end, 16);
+    if (end == in || strncmp(end, "\r\n", 2) != 0 || len == 0) break;
+    in = end + 2;
+    if (strlen(in) < len) len = (unsigned long)strlen(in);
+    memmove(out, in, len);
+    out += len;
+    in += len;
+    if (strncmp(in, "\r\n", 2) != 0) break;
+    in += 2;
+  }
+  *out = '\0';
+}
+
 /* The ids of the sample events in a /events response, in order. */
-static int ids(const char *text, size_t *out, int cap) {
+static int ids(char *text, size_t *out, int cap) {
+  dechunk(text);
   int n = 0;
   for (const char *p = strstr(text, "\nid: "); p && n < cap; p = strstr(p + 1, "\nid: "))
     out[n++] = (size_t)strtoull(p + 5, NULL, 10);
@@ -158,7 +182,7 @@ static void grid_ids(double t_end, double dt_out, const unsigned char *skip) {
   deco_sink *s = deco_sink_live_alloc(ctx, "127.0.0.1:0");
   assert_non_null(s);
   size_t count = deco_grid_count(t_end, dt_out);
-  deco_sink_header h = {2, names, units, count, t_end, "grid"};
+  deco_sink_header h = {2, names, units, count, t_end, "grid", 0.0};
   assert_int_equal(deco_sink_open(ctx, s, &h), DECO_OK);
   size_t want[4096];
   int nwant = 0;
@@ -210,7 +234,7 @@ static void write_does_not_allocate(void **state) {
   deco_sink *s = deco_sink_live_alloc(ctx, "127.0.0.1:0");
   assert_non_null(s);
   size_t n = 1000000;
-  deco_sink_header h = {2, names, units, n, 1.0, NULL};
+  deco_sink_header h = {2, names, units, n, 1.0, NULL, 0.0};
   assert_int_equal(deco_sink_open(ctx, s, &h), DECO_OK);
   long before = deco_ctx_alloc_count(ctx);
   double t0 = now_s();
@@ -269,7 +293,7 @@ static void allocation_failures(void **state) {
     deco_ctx_fail_after(ctx, n);
     deco_sink *s = deco_sink_live_alloc(ctx, "127.0.0.1:0");
     int rc = DECO_ENOMEM;
-    deco_sink_header h = {2, names, units, 10, 1.0, "t"};
+    deco_sink_header h = {2, names, units, 10, 1.0, "t", 0.0};
     if (s)
       rc = deco_sink_open(ctx, s, &h);
     if (rc == DECO_OK)
