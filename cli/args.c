@@ -7,6 +7,7 @@
  * otherwise silently replace the first. */
 #include "cli.h"
 
+#include <ctype.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -209,6 +210,53 @@ static int opt_realtime(cli_run_opts *o, const opt_def *d, const char *val) {
   return CLI_CONTINUE;
 }
 
+/* Adds NAME=VALUE to sets: NAME a name of the language's shape, VALUE a
+ * strict number; a name given twice is refused. */
+static int sets_add(cli_sets *sets, const opt_def *d, const char *val) {
+  const char *eq = strchr(val, '=');
+  size_t n = eq ? (size_t)(eq - val) : 0;
+  int ok = n > 0 && (isalpha((unsigned char)val[0]) || val[0] == '_');
+  for (size_t i = 1; ok && i < n; i++) ok = isalnum((unsigned char)val[i]) || val[i] == '_';
+  if (!ok) return cli_usage_error("%s needs NAME=VALUE (a let of the model), not '%s'", d->name,
+                                  val);
+  double v;
+  int rc = parse_number(d, eq + 1, &v);
+  if (rc != CLI_CONTINUE) return rc;
+  if (n > DECO_LANG_MAX_NAME)
+    return cli_usage_error("%s: a name of at most %d bytes", d->name, DECO_LANG_MAX_NAME);
+  for (int i = 0; i < sets->n; i++)
+    if (strlen(sets->name[i]) == n && strncmp(sets->name[i], val, n) == 0)
+      return cli_usage_error("%s %.*s is given twice", d->name, (int)n, val);
+  if (sets->n == CLI_MAX_SETS)
+    return cli_usage_error("%s: at most %d of them", d->name, CLI_MAX_SETS);
+  memcpy(sets->name[sets->n], val, n);
+  sets->name[sets->n][n] = '\0';
+  sets->value[sets->n] = v;
+  sets->n++;
+  return CLI_CONTINUE;
+}
+
+int cli_sets_merge(cli_sets *a, const cli_sets *b) {
+  for (int j = 0; j < b->n; j++) {
+    for (int i = 0; i < a->n; i++)
+      if (strcmp(a->name[i], b->name[j]) == 0)
+        return cli_usage_error("--set %s is given twice", b->name[j]);
+    if (a->n == CLI_MAX_SETS) return cli_usage_error("--set: at most %d of them", CLI_MAX_SETS);
+    memcpy(a->name[a->n], b->name[j], sizeof a->name[0]);
+    a->value[a->n++] = b->value[j];
+  }
+  return CLI_CONTINUE;
+}
+
+static int opt_set(cli_run_opts *o, const opt_def *d, const char *val) {
+  return sets_add(&o->sets, d, val);
+}
+
+int cli_sets_add(cli_sets *sets, const char *val) {
+  static const opt_def set_def = {"--set", NULL, ARG_REPEATED, -1, opt_set, NULL};
+  return sets_add(sets, &set_def, val);
+}
+
 /* --live[=ADDR:PORT]: the address is checked when the server binds it. */
 static int opt_live(cli_run_opts *o, const opt_def *d, const char *val) {
   if (val && !val[0]) return cli_usage_error("%s= needs ADDR:PORT (127.0.0.1:8088)", d->name);
@@ -290,6 +338,7 @@ static const opt_def options[] = {
     {"--threads", NULL, ARG_NEEDED, -1, opt_threads, NULL},
     {"--coupling-step", NULL, ARG_NEEDED, DECO_KEY_COUPLING_STEP, opt_number, NULL},
     {"--plot", NULL, ARG_NEEDED, -1, opt_plot, NULL},
+    {"--set", NULL, ARG_REPEATED, -1, opt_set, NULL},
     {"--live", NULL, ARG_OPTIONAL, -1, opt_live, NULL},
     {"--live-hold", NULL, ARG_NEEDED, -1, opt_live_hold, NULL},
     {"--realtime", NULL, ARG_OPTIONAL, -1, opt_realtime, NULL},
@@ -418,8 +467,8 @@ int cli_parse_run(int argc, char **argv, cli_run_opts *o) {
 
 /* The options check accepts; every other option of the table belongs to run. */
 static int check_accepts(const opt_def *d) {
-  static const char *const names[] = {"--t-end", "--method", "--step",  "--plot",
-                                      "--json",  "--quiet",  "--help", "--version"};
+  static const char *const names[] = {"--t-end", "--method", "--step",    "--plot", "--json",
+                                      "--quiet", "--help",   "--version", "--set"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(d->name, names[i]) == 0) return 1;
   return 0;
@@ -455,7 +504,7 @@ static int check_option(int argc, char **argv, int *i, void *opts) {
   if (r.plot) o->plot = r.plot;
   if (r.json) o->json = r.json;
   if (r.quiet) o->quiet = 1;
-  return CLI_CONTINUE;
+  return cli_sets_merge(&o->sets, &r.sets);
 }
 
 int cli_parse_check(int argc, char **argv, cli_check_opts *o) {
@@ -465,8 +514,8 @@ int cli_parse_check(int argc, char **argv, cli_check_opts *o) {
 
 /* The options study accepts besides --methods (parsed by study_option). */
 static int study_accepts(const opt_def *d) {
-  static const char *const names[] = {"--target", "--t-end", "--dt-out", "--precision",
-                                      "--json",   "--quiet", "--version"};
+  static const char *const names[] = {"--target", "--t-end", "--dt-out",  "--precision",
+                                      "--json",   "--quiet", "--version", "--set"};
   for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
     if (strcmp(d->name, names[i]) == 0) return 1;
   return 0;
@@ -522,6 +571,7 @@ static int study_option(int argc, char **argv, int *i, void *opts) {
   o->over = r.over;
   if (r.json) o->json = r.json;
   if (r.quiet) o->quiet = 1;
+  if ((rc = cli_sets_merge(&o->sets, &r.sets)) != CLI_CONTINUE) return rc;
   return CLI_CONTINUE;
 }
 
@@ -646,6 +696,8 @@ void cli_print_run_help(FILE *out) {
         "  --overrun M          catchup (default) or skip: a late frame of --realtime\n"
         "                       is released at once either way; skip lets a live view\n"
         "                       drop it (files never lose one)\n"
+        "  --set NAME=VALUE     replace the model's let NAME (a constant) by VALUE, for\n"
+        "                       parameter sweeps; repeat it for other names\n"
         "  --live[=ADDR:PORT]   serve the run to a browser while it goes on (default\n"
         "                       127.0.0.1:8088; port 0 picks a free one): every output\n"
         "                       and its error charted live; the address goes to\n"
@@ -711,6 +763,7 @@ void cli_print_study_help(FILE *out) {
   fputs("  --precision P        double or single (default: both, double first)\n"
         "  --t-end T            end time in seconds (needed unless the model gives it)\n"
         "  --dt-out T           output interval: the largest step tested\n"
+        "  --set NAME=VALUE     replace the model's let NAME by VALUE (repeatable)\n"
         "  --json FILE          write the study as JSON to FILE ('-': standard output;\n"
         "                       the tables then go to standard error)\n"
         "  --quiet              print no tables (warnings and errors still appear)\n"
@@ -745,6 +798,7 @@ void cli_print_check_help(FILE *out) {
         "                       information, and h times every pole over the\n"
         "                       stability regions, into FILE: .png (1600x1200),\n"
         "                       .svg or .pdf\n"
+        "  --set NAME=VALUE     replace the model's let NAME by VALUE (repeatable)\n"
         "  --json FILE          write the analysis as JSON to FILE ('-': standard\n"
         "                       output; the tables then go to standard error)\n"
         "  --quiet              print no tables (warnings and errors still appear)\n"

@@ -66,6 +66,7 @@ static int read_model(check_state *c) {
 }
 
 static int load(check_state *c) {
+  c->mf.sets = &c->o->sets;
   int rc = cli_model_load(&c->mf);
   return rc == CLI_OK ? cli_outputs_check_inputs(&c->outs, c->ctx) : rc;
 }
@@ -443,6 +444,11 @@ static void print_accuracy(FILE *out, const check_state *c) {
 
 static void print_poles(FILE *out, const check_state *c) {
   fprintf(out, "model      %s\n", c->o->model);
+  if (c->o->sets.n) {
+    char text[1024];
+    cli_sets_text(&c->o->sets, text, sizeof text);
+    fprintf(out, "set        %s\n", text);
+  }
   fprintf(out, "states     %zu\n", c->n);
   if (c->extreme) {
     if (c->npoles)

@@ -168,6 +168,7 @@ static json_t *check_object(const check_state *c) {
     return NULL;
   int known = c->dense || c->npoles > 0;
   put(o, "model", json_string(c->o->model), &ok);
+  put(o, "set", cli_sets_json(&c->o->sets), &ok);
   put(o, "states", json_integer((json_int_t)c->n), &ok);
   put(o, "poles", roots_array(c->poles, c->npoles, c->err, c->dense ? "bound" : "residual", &ok),
       &ok);

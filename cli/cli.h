@@ -9,6 +9,7 @@
 
 #include "decosim/core.h"
 #include "decosim/experiment.h"
+#include "decosim/lang.h"
 #include "decosim/model.h"
 
 /* Exit status (DESIGN section 4). */
@@ -19,6 +20,20 @@ enum cli_exit {
   CLI_INTERRUPT = 130, /* SIGINT (128 + 2, the shell's convention) */
   CLI_CONTINUE = -1    /* parsing succeeded: go on */
 };
+
+/* --set NAME=VALUE, repeated for different names: `let` constants replaced
+ * (deco_lang_load_set).  The names are copies (the struct may be copied). */
+#define CLI_MAX_SETS 32
+typedef struct cli_sets {
+  char name[CLI_MAX_SETS][DECO_LANG_MAX_NAME + 1];
+  double value[CLI_MAX_SETS];
+  int n;
+} cli_sets;
+/* Adds b's overrides to a (a name in both is a usage error). */
+int cli_sets_merge(cli_sets *a, const cli_sets *b);
+/* Adds one "NAME=VALUE" (VALUE a strict number): CLI_CONTINUE, or the usage
+ * error printed (CLI_USAGE). */
+int cli_sets_add(cli_sets *sets, const char *val);
 
 /* The options of `run`.  over holds the settings given by flags: the fields
  * and the `given` bits of enum deco_key (locs are not used). */
@@ -34,6 +49,7 @@ typedef struct cli_run_opts {
   int live;            /* --live given */
   const char *live_addr; /* --live=ADDR:PORT, or NULL: the default */
   double live_hold;    /* --live-hold S: seconds the page stays up after the run */
+  cli_sets sets;       /* --set NAME=VALUE */
   int quiet;
 } cli_run_opts;
 
@@ -49,6 +65,7 @@ typedef struct cli_check_opts {
   const char *plot;  /* --plot FILE (.png, .svg, .pdf), or NULL */
   const char *json;  /* --json FILE or "-", or NULL */
   int quiet;
+  cli_sets sets; /* --set NAME=VALUE */
 } cli_check_opts;
 
 /* The options of `study`.  over holds the settings given by flags (t_end,
@@ -61,6 +78,7 @@ typedef struct cli_study_opts {
   int nmethods;                               /* 0: every fixed-step method */
   const char *json;                           /* --json FILE or "-", or NULL */
   int quiet;
+  cli_sets sets;                              /* --set NAME=VALUE */
 } cli_study_opts;
 
 /* ---- Signals (cli/signals.c) ----
@@ -231,8 +249,8 @@ const char *cli_reference_name(int ref);
 /* The round-off share of output i of a single run: roundoff_error over
  * max_abs_error, at most 1; NaN when either is unknown. */
 double cli_roundoff_share(const deco_result *r, int i);
-void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
-                       const deco_result *r, const deco_system *sys);
+void cli_print_summary(FILE *out, const char *model, const cli_sets *sets,
+                       const deco_settings *s, const deco_result *r, const deco_system *sys);
 
 /* What a run with a target accuracy adds to its JSON (`run --target`). */
 typedef struct cli_target_json {
@@ -246,7 +264,13 @@ typedef struct cli_target_json {
 /* The run object of DESIGN section 4 as JSON, written to f, with the target
  * fields when target is not NULL.  Returns 0, or -1 when out of memory or the
  * write fails (errno set by the write). */
-int cli_write_json(FILE *f, const char *model, const deco_settings *s, const deco_result *r,
-                   const deco_system *sys, const cli_target_json *target);
+int cli_write_json(FILE *f, const char *model, const cli_sets *sets, const deco_settings *s,
+                   const deco_result *r, const deco_system *sys, const cli_target_json *target);
+/* The --set overrides as a JSON object {NAME: VALUE}, or null when there
+ * are none (NULL when out of memory). */
+struct json_t;
+struct json_t *cli_sets_json(const cli_sets *sets);
+/* "Kp = 3, Ki = 0.5" into buf (empty when there are none). */
+void cli_sets_text(const cli_sets *sets, char *buf, size_t size);
 
 #endif

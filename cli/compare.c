@@ -58,7 +58,7 @@ const char *const compare_opt_names[NOPTS] = {
 static const char *const run_only[] = {
     "--rtol",     "--atol",     "--target",        "--reference", "--fixed-step", "--output",
     "-o",         "--plot",     "--live",    "--live-hold", "--realtime", "--overrun",
-    "--workers",  "--csv-exact", "--set",    "--progress"};
+    "--workers",  "--csv-exact", "--progress"};
 
 void cli_print_compare_help(FILE *out) {
   fputs("Usage: decosim compare MODEL [options]\n"
@@ -87,6 +87,8 @@ void cli_print_compare_help(FILE *out) {
         "                       at least 2)\n"
         "  --hybrid-ranks P     hybrid ranks, as --ranks (default 3)\n"
         "  --hybrid-threads T   threads of each computing hybrid rank (default 2)\n"
+        "  --set NAME=VALUE     replace the model's let NAME by VALUE in every run\n"
+        "                       (repeat it for other names)\n"
         "  --json FILE          write the comparison as JSON to FILE ('-': standard\n"
         "                       output; the tables then go to standard error)\n"
         "  --quiet              print no tables (warnings and errors still appear)\n"
@@ -191,6 +193,19 @@ static int one_option(int argc, char **argv, int *i, compare_opts *o, unsigned c
   const char *arg = argv[*i];
   const char *eq = arg[1] == '-' ? strchr(arg, '=') : NULL;
   size_t n = eq ? (size_t)(eq - arg) : strlen(arg);
+  if (n == 5 && strncmp(arg, "--set", 5) == 0) {
+    /* Repeatable, for different names: checked here, passed to each run. */
+    const char *val = eq ? eq + 1 : NULL;
+    if (!val) {
+      if (*i + 1 >= argc)
+        return cli_usage_error("--set needs a value");
+      val = argv[++*i];
+    }
+    int rc = cli_sets_add(&o->sets, val);
+    if (rc == CLI_CONTINUE)
+      o->set_text[o->sets.n - 1] = val;
+    return rc;
+  }
   int k = -1;
   for (int j = 0; j < NOPTS; j++)
     if (strlen(compare_opt_names[j]) == n && strncmp(compare_opt_names[j], arg, n) == 0)
@@ -359,6 +374,7 @@ static int read_model(compare_state *c) {
 }
 
 static int load(compare_state *c) {
+  c->mf.sets = &c->o->sets;
   int rc = cli_model_load(&c->mf);
   return rc == CLI_OK ? cli_outputs_check_inputs(&c->outs, c->ctx) : rc;
 }

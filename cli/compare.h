@@ -46,6 +46,8 @@ typedef struct compare_opts {
   const char *text[NVALUED]; /* each valued option's argument as given, or NULL */
   double number[NVALUED];    /* --step, --t-end, --dt-out, --coupling-step */
   int count[NVALUED];        /* --threads ... --hybrid-threads; 0: not given */
+  cli_sets sets;             /* --set NAME=VALUE, passed to every run */
+  const char *set_text[CLI_MAX_SETS]; /* each as given, borrowed from argv */
   int quiet;
 } compare_opts;
 

@@ -326,6 +326,7 @@ static json_t *compare_object(const compare_state *c) {
   if (!ok)
     return NULL;
   put(o, "model", json_string(c->o->model), &ok);
+  put(o, "set", cli_sets_json(&c->o->sets), &ok);
   put_copy(o, "method", json_object_get(s->doc, "method"), &ok);
   put_copy(o, "h", json_object_get(s->doc, "h"), &ok);
   put_copy(o, "t_end", json_object_get(s->doc, "t_end"), &ok);

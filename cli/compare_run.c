@@ -11,7 +11,7 @@
 #include <string.h>
 #include <unistd.h>
 
-#define MAX_ARGS 40
+#define MAX_ARGS (40 + 2 * CLI_MAX_SETS) /* the fixed ones, and each --set */
 #define TAIL_LINES 20
 #define TAIL_BYTES 4096
 #define SCAN_BYTES 65536 /* of a child's output, searched for mpirun's refusals */
@@ -66,6 +66,10 @@ static int build_cmd(const compare_state *c, const compare_run *r, child_cmd *k)
       add(k, compare_opt_names[passed[i]]);
       add(k, c->o->text[passed[i]]);
     }
+  for (int i = 0; i < c->o->sets.n; i++) {
+    add(k, "--set");
+    add(k, c->o->set_text[i]);
+  }
   if (l->threads > 0) {
     snprintf(k->threads, sizeof k->threads, "%d", l->threads);
     add(k, "--threads");

@@ -51,12 +51,14 @@ static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *
   return arr;
 }
 
-static json_t *run_object(const char *model, const deco_settings *s, const deco_result *r,
-                          const deco_system *sys, const cli_target_json *t) {
+static json_t *run_object(const char *model, const cli_sets *sets, const deco_settings *s,
+                          const deco_result *r, const deco_system *sys,
+                          const cli_target_json *t) {
   json_t *o = json_object();
   int ok = o != NULL;
   if (!ok) return NULL;
   put(o, "model", json_string(model), &ok);
+  put(o, "set", cli_sets_json(sets), &ok);
   put(o, "method", json_string(deco_result_method(r)), &ok);
   put(o, "h", real_or_null(deco_result_h(r)), &ok);
   put(o, "t_end", real_or_null(s->t_end), &ok);
@@ -120,9 +122,30 @@ static json_t *run_object(const char *model, const deco_settings *s, const deco_
   return o;
 }
 
-int cli_write_json(FILE *f, const char *model, const deco_settings *s, const deco_result *r,
-                   const deco_system *sys, const cli_target_json *target) {
-  json_t *o = run_object(model, s, r, sys, target);
+json_t *cli_sets_json(const cli_sets *sets) {
+  if (!sets || sets->n == 0) return json_null();
+  json_t *o = json_object();
+  for (int i = 0; o && i < sets->n; i++)
+    if (json_object_set_new(o, sets->name[i], json_real(sets->value[i])) != 0) {
+      json_decref(o);
+      return NULL;
+    }
+  return o;
+}
+
+void cli_sets_text(const cli_sets *sets, char *buf, size_t size) {
+  size_t n = 0;
+  buf[0] = '\0';
+  for (int i = 0; sets && i < sets->n && n < size; i++) {
+    char v[DECO_G17_MAX];
+    deco_format_shortest(sets->value[i], v);
+    n += (size_t)snprintf(buf + n, size - n, "%s%s = %s", i ? ", " : "", sets->name[i], v);
+  }
+}
+
+int cli_write_json(FILE *f, const char *model, const cli_sets *sets, const deco_settings *s,
+                   const deco_result *r, const deco_system *sys, const cli_target_json *target) {
+  json_t *o = run_object(model, sets, s, r, sys, target);
   if (!o) return -1;
   size_t flags = JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17);
   int rc = json_dumpf(o, f, flags);

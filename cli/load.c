@@ -104,8 +104,14 @@ static int set_base_dir(cli_model *m) {
 int cli_model_load(cli_model *m) {
   int rc = set_base_dir(m);
   if (rc != CLI_OK) return rc;
-  if (deco_lang_load(m->ctx, m->path, m->buf, m->len, m->base_dir, &m->model, &m->env,
-                     &m->settings) != DECO_OK) {
+  deco_lang_set set[CLI_MAX_SETS];
+  int nset = m->sets ? m->sets->n : 0;
+  for (int i = 0; i < nset; i++) {
+    set[i].name = m->sets->name[i];
+    set[i].value = m->sets->value[i];
+  }
+  if (deco_lang_load_set(m->ctx, m->path, m->buf, m->len, m->base_dir, set, nset, &m->model,
+                         &m->env, &m->settings) != DECO_OK) {
     cli_model_report(m, 1);
     return cli_exit_status(deco_ctx_status(m->ctx), 0);
   }

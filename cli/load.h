@@ -26,6 +26,7 @@ typedef struct cli_model {
   deco_model *model;
   deco_env *env;
   deco_settings settings;
+  const struct cli_sets *sets; /* --set overrides (borrowed), or NULL */
 } cli_model;
 
 /* Read path whole into m (refusing a directory or a file over 256 MiB).

@@ -91,6 +91,7 @@ static int read_model(run_state *r) {
 
 /* Loading reads the tables and Matrix Market files, which are inputs too. */
 static int load(run_state *r) {
+  r->m.sets = &r->o->sets;
   int rc = cli_model_load(&r->m);
   return rc == CLI_OK ? cli_outputs_check_inputs(&r->outs, r->ctx) : rc;
 }
@@ -404,7 +405,7 @@ static int json_doc(FILE *f, const void *arg) {
   const run_state *r = arg;
   cli_target_json t = {r->m.settings.target, r->target_met, r->auto_method,
                        r->choice.found && r->choice.limited_by_dt_out, r->choice.nruns};
-  return cli_write_json(f, r->o->model, &r->m.settings, r->result, r->sys,
+  return cli_write_json(f, r->o->model, &r->o->sets, &r->m.settings, r->result, r->sys,
                         r->has_target ? &t : NULL);
 }
 
@@ -454,7 +455,7 @@ static int present(run_state *r) {
   int taken = deco_outfile_is_stdout(r->csv_out) || deco_outfile_is_stdout(r->json_out);
   FILE *out = taken ? stderr : stdout;
   if (!r->o->quiet) {
-    cli_print_summary(out, r->o->model, &r->m.settings, r->result, r->sys);
+    cli_print_summary(out, r->o->model, &r->o->sets, &r->m.settings, r->result, r->sys);
     if (r->has_target) print_target(out, r);
   }
   int rc = write_json(r);
@@ -510,6 +511,7 @@ static int compute_rank(run_state *r) {
   r->m.src.path = r->m.path;
   r->m.src.buf = r->m.buf;
   r->m.src.len = r->m.len;
+  r->m.sets = &r->o->sets; /* every rank builds the model rank 0 builds */
   int rc = cli_model_load(&r->m);
   if (rc == CLI_OK) rc = settings(r);
   if (rc == CLI_OK) rc = assemble(r);

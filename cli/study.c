@@ -150,6 +150,11 @@ static void print_tables(FILE *out, const study_state *c) {
   const deco_settings *s = &c->mf.settings;
   char a[40];
   fprintf(out, "model      %s\n", c->o->model);
+  if (c->o->sets.n) {
+    char text[1024];
+    cli_sets_text(&c->o->sets, text, sizeof text);
+    fprintf(out, "set        %s\n", text);
+  }
   fprintf(out, "t_end      %.10g\ndt_out     %.10g (the largest step tested)\n", s->t_end,
           s->dt_out);
   fprintf(out, "target     %g (max rel error, worst output)\n", c->target);
@@ -217,6 +222,7 @@ static int json_doc(FILE *f, const void *arg) {
   int ok = root && arr;
   if (ok) {
     put(root, "model", json_string(c->o->model), &ok);
+    put(root, "set", cli_sets_json(&c->o->sets), &ok);
     put(root, "t_end", json_real(c->mf.settings.t_end), &ok);
     put(root, "dt_out", json_real(c->mf.settings.dt_out), &ok);
     put(root, "target", json_real(c->target), &ok);
@@ -267,6 +273,7 @@ int cli_study(int argc, char **argv) {
     rc = cli_model_read(&c.mf, c.ctx, o.model);
   }
   if (rc == CLI_OK) rc = cli_outputs_check_inputs(&c.outs, c.ctx);
+  c.mf.sets = &o.sets;
   if (rc == CLI_OK) rc = cli_model_load(&c.mf);
   if (rc == CLI_OK) rc = cli_outputs_check_inputs(&c.outs, c.ctx);
   if (rc == CLI_OK) rc = settings(&c);

@@ -35,10 +35,15 @@ static int is_adaptive(const deco_settings *s) {
   return t && (deco_stepper_type_flags(t) & DECO_STEPPER_ADAPTIVE) && !s->fixed_step;
 }
 
-static void print_header(FILE *out, const char *model, const deco_settings *s,
-                         const deco_result *r) {
+static void print_header(FILE *out, const char *model, const cli_sets *sets,
+                         const deco_settings *s, const deco_result *r) {
   char a[NUM_MAX], b[NUM_MAX];
   fprintf(out, "model      %s\n", model);
+  if (sets && sets->n) {
+    char text[1024];
+    cli_sets_text(sets, text, sizeof text);
+    fprintf(out, "set        %s\n", text);
+  }
   fprintf(out, "method     %s\n", deco_result_method(r));
   fmt_num(a, deco_result_h(r));
   fmt_num(b, s->h);
@@ -102,13 +107,13 @@ static void widen(size_t *w, const char *s) {
   if (n > *w) *w = n;
 }
 
-void cli_print_summary(FILE *out, const char *model, const deco_settings *s,
-                       const deco_result *r, const deco_system *sys) {
+void cli_print_summary(FILE *out, const char *model, const cli_sets *sets,
+                       const deco_settings *s, const deco_result *r, const deco_system *sys) {
   static const char *const head[NCOLS] = {"output",        "unit",          "final",
                                           "exact",         "max abs error", "max rel error",
                                           "round-off",     "share",
                                           "coupling error"};
-  print_header(out, model, s, r);
+  print_header(out, model, sets, s, r);
   int p = deco_result_noutputs(r);
   if (p <= 0) return;
   /* The round-off columns (single runs): the largest difference from the

@@ -39,6 +39,23 @@ int deco_lang_load(deco_ctx *ctx, const char *path, const char *buf, size_t len,
                    const char *base_dir, deco_model **model, deco_env **env,
                    deco_settings *settings);
 
+/* A `let` constant replaced by a value (--set NAME=VALUE), for parameter
+ * sweeps: the let's expression is not evaluated, and every use of NAME
+ * sees value.  name is borrowed for the call. */
+typedef struct deco_lang_set {
+  const char *name;
+  double value;
+} deco_lang_set;
+
+/* deco_lang_load with nset overrides (set may be NULL when nset is 0).
+ * Errors besides deco_lang_load's, all DECO_EMODEL: a name that is not a
+ * let of the model ("--set X: the model has no let 'X'"), at no place; a
+ * let whose expression has s (a transfer function, not a number), at the
+ * let; a name given twice. */
+int deco_lang_load_set(deco_ctx *ctx, const char *path, const char *buf, size_t len,
+                       const char *base_dir, const deco_lang_set *set, int nset,
+                       deco_model **model, deco_env **env, deco_settings *settings);
+
 /* Parse only (no files opened, no model built): syntax and lexical errors,
  * the nesting and name limits, and overflowing number literals, for the fuzz
  * target and tests.  Returns DECO_OK or the error status (raised in ctx). */

@@ -274,6 +274,17 @@ static int visit(builder *b, int root, int *stack, int *iter, int *order, int *n
 
 static int eval_let(builder *b, letval *lv) {
   node *e = lv->st->arg[0];
+  if (lv->set) {
+    const deco_lang_set *o = &b->over[lv->set - 1];
+    if (!node_is_const(b, e))
+      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, b_loc(b, lv->st->nline, lv->st->ncol),
+                           "--set %s: '%s' is a let in s (a transfer function), not a number",
+                           o->name, o->name);
+    lv->c = o->value;
+    lv->is_const = 1;
+    lv->done = 1;
+    return DECO_OK;
+  }
   if (node_is_const(b, e)) {
     int rc = eval_real(b, e, &lv->c);
     lv->is_const = rc == DECO_OK;
@@ -285,8 +296,30 @@ static int eval_let(builder *b, letval *lv) {
   return rc;
 }
 
+/* Marks the lets that --set overrides; a name that is no let, or one given
+ * twice, is an error of the command line. */
+static int mark_overrides(builder *b) {
+  for (int j = 0; j < b->nover; j++) {
+    const char *name = b->over[j].name;
+    for (int k = 0; k < j; k++)
+      if (strcmp(b->over[k].name, name) == 0)
+        return DECO_RAISE(b->ctx, DECO_EMODEL, "--set %s is given twice", name);
+    int found = 0;
+    for (int i = 0; i < b->nlets && !found; i++)
+      if (strcmp(b_name(b, b->lets[i].st->name), name) == 0) {
+        b->lets[i].set = j + 1;
+        found = 1;
+      }
+    if (!found)
+      return DECO_RAISE(b->ctx, DECO_EMODEL, "--set %s: the model has no let '%s'", name, name);
+  }
+  return DECO_OK;
+}
+
 static int pass_lets(builder *b) {
-  int rc = DECO_OK;
+  int rc = mark_overrides(b);
+  if (rc)
+    return rc;
   for (int i = 0; i < b->nlets && !rc; i++) {
     b->lets[i].dep0 = b->ndeps;
     rc = collect(b, b->lets[i].st->arg[0]);
@@ -352,6 +385,12 @@ static void builder_free(builder *b) {
 int deco_lang_load(deco_ctx *ctx, const char *path, const char *buf, size_t len,
                    const char *base_dir, deco_model **model, deco_env **env,
                    deco_settings *settings) {
+  return deco_lang_load_set(ctx, path, buf, len, base_dir, NULL, 0, model, env, settings);
+}
+
+int deco_lang_load_set(deco_ctx *ctx, const char *path, const char *buf, size_t len,
+                       const char *base_dir, const deco_lang_set *set, int nset,
+                       deco_model **model, deco_env **env, deco_settings *settings) {
   builder b;
   memset(&b, 0, sizeof b);
   if (model)
@@ -365,6 +404,8 @@ int deco_lang_load(deco_ctx *ctx, const char *path, const char *buf, size_t len,
   b.ctx = ctx;
   b.path = path;
   b.base_dir = base_dir;
+  b.over = set;
+  b.nover = nset > 0 && set ? nset : 0;
   deco_settings_init(&b.set);
   int rc = parse_model(ctx, path, buf, len, &b.t);
   if (!rc)

@@ -255,6 +255,7 @@ typedef struct letval {
   int state;    /* for the cycle search */
   int done;     /* evaluated */
   int is_const; /* no s, only constant lets: the value is c */
+  int set;      /* 1 + the index of the --set override, or 0 */
   double c;
   deco_ratfn r;   /* otherwise the rational function */
   int dep0, dep1; /* its references to other lets: deps[dep0 .. dep1) */
@@ -278,6 +279,8 @@ typedef struct builder {
   deco_model *m;
   deco_env *env;
   deco_settings set;
+  const deco_lang_set *over; /* --set overrides (borrowed), nover of them */
+  int nover;
   deco_loc keyloc[DECO_NKEYS];       /* where each simulate key was first given */
   char name[DECO_LANG_MAX_NAME + 1]; /* a NUL-terminated copy of a span */
 } builder;

@@ -65,7 +65,7 @@ output y = osc
 simulate t_end = 5000, h = 1, dt_out = 1, method = euler, reference = none
 """
 
-CHECK_FIELDS = ["model", "states", "poles", "poles_complete", "poles_method", "poles_accurate",
+CHECK_FIELDS = ["model", "set", "states", "poles", "poles_complete", "poles_method", "poles_accurate",
                 "poles_accurate_note", "stability", "stable", "blocks", "subsystems", "stable_step",
                 "outputs", "method", "h", "h_source", "step_check"]
 OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info"]

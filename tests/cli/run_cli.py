@@ -55,7 +55,7 @@ output y = lag
 simulate t_end = 1
 """
 
-RUN_FIELDS = ["model", "method", "h", "t_end", "dt_out", "precision", "backend", "workers",
+RUN_FIELDS = ["model", "set", "method", "h", "t_end", "dt_out", "precision", "backend", "workers",
               "coupling", "coupling_step", "coupling_radius", "coupling_radius_method",
               "coupling_error_note",
               "reference", "outputs", "steps", "rejected", "wall_s", "comm_share", "realtime",

@@ -34,7 +34,7 @@ OUTPUTS = ["dV_fuel", "dV_elevator", "dalpha_fuel", "dalpha_elev"]
 # tests/data/num_aircraft_ref.csv names the outputs by their blocks.
 REF_COLUMNS = ["A11", "A12", "A21", "A22"]
 DESIGN_BACKENDS = ["serial", "openmp", "mpi", "hybrid"]
-TOP_FIELDS = ["model", "method", "h", "t_end", "coupling", "coupling_step", "runs", "exact",
+TOP_FIELDS = ["model", "set", "method", "h", "t_end", "coupling", "coupling_step", "runs", "exact",
               "bitwise_identical", "skipped"]
 RUN_FIELDS = ["backend", "workers", "precision", "outputs", "identical_to_serial", "wall_s"]
 BAD = """input u = step(1)
