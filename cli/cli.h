@@ -269,6 +269,10 @@ int cli_write_json(FILE *f, const char *model, const cli_sets *sets, const deco_
 /* The --set overrides as a JSON object {NAME: VALUE}, or null when there
  * are none (NULL when out of memory). */
 struct json_t;
+/* Every JSON document decosim writes: o indented, its reals in the shortest
+ * decimal that reads back as the same double, then a newline.  0, or -1
+ * (out of memory, or the write failed with errno set). */
+int cli_json_dump(struct json_t *o, FILE *f);
 struct json_t *cli_sets_json(const cli_sets *sets);
 /* "Kp = 3, Ki = 0.5" into buf (empty when there are none). */
 void cli_sets_text(const cli_sets *sets, char *buf, size_t size);

@@ -478,9 +478,9 @@ static int write_json_to(FILE *f, const void *arg) {
   json_t *o = decompose_object(arg);
   if (!o)
     return -1;
-  int rc = json_dumpf(o, f, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17));
+  int rc = cli_json_dump(o, f);
   json_decref(o);
-  return rc != 0 || fputc('\n', f) == EOF ? -1 : 0;
+  return rc;
 }
 
 static int present(decompose_state *c) {

@@ -1,11 +1,14 @@
-/* The run object of DESIGN section 4 as JSON, through jansson.  Reals carry
- * 17 significant digits so that they read back to the same double; a value
- * that is not finite (no reference, an identically zero exact output) is
- * null, as JSON has no NaN. */
+/* The run object of DESIGN section 4 as JSON, through jansson, and the
+ * writer of every JSON document (cli_json_dump).  Reals are the shortest
+ * decimals that read back to the same double; a value that is not finite
+ * (no reference, an identically zero exact output) is null, as JSON has no
+ * NaN. */
 #include "cli.h"
 
 #include <jansson.h>
 #include <math.h>
+#include <stdlib.h>
+#include <string.h>
 
 static json_t *real_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
 
@@ -143,13 +146,55 @@ void cli_sets_text(const cli_sets *sets, char *buf, size_t size) {
   }
 }
 
+/* jansson writes reals with %.17g and has no other format (2.14): its text
+ * is rewritten here, each real outside a string replaced by the shortest
+ * decimal that reads back as the same double (deco_format_shortest), with
+ * ".0" kept on an integral one so that it stays a real for every reader.
+ * Integers and strings pass as they are. */
+int cli_json_dump(json_t *o, FILE *f) {
+  char *text = json_dumps(o, JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17));
+  if (!text) return -1;
+  int rc = 0;
+  const char *p = text;
+  while (*p && rc == 0) {
+    if (*p == '"') {
+      /* A string, escapes included, as it is. */
+      const char *q = p + 1;
+      while (*q && *q != '"') q += (*q == '\\' && q[1]) ? 2 : 1;
+      if (*q) q++;
+      rc = fwrite(p, 1, (size_t)(q - p), f) == (size_t)(q - p) ? 0 : -1;
+      p = q;
+    } else if (*p == '-' || (*p >= '0' && *p <= '9')) {
+      const char *q = p;
+      int real = 0;
+      while (*q && strchr("+-0123456789.eE", *q)) {
+        real |= *q == '.' || *q == 'e' || *q == 'E';
+        q++;
+      }
+      char num[DECO_G17_MAX + 2];
+      if (real) {
+        int n = deco_format_shortest(strtod(p, NULL), num);
+        if (!strpbrk(num, ".e")) memcpy(num + n, ".0", 3);
+        rc = fputs(num, f) == EOF ? -1 : 0;
+      } else {
+        rc = fwrite(p, 1, (size_t)(q - p), f) == (size_t)(q - p) ? 0 : -1;
+      }
+      p = q;
+    } else {
+      rc = fputc(*p, f) == EOF ? -1 : 0;
+      p++;
+    }
+  }
+  free(text);
+  if (rc != 0 || fputc('\n', f) == EOF) return -1;
+  return 0;
+}
+
 int cli_write_json(FILE *f, const char *model, const cli_sets *sets, const deco_settings *s,
                    const deco_result *r, const deco_system *sys, const cli_target_json *target) {
   json_t *o = run_object(model, sets, s, r, sys, target);
   if (!o) return -1;
-  size_t flags = JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17);
-  int rc = json_dumpf(o, f, flags);
+  int rc = cli_json_dump(o, f);
   json_decref(o);
-  if (rc != 0 || fputc('\n', f) == EOF) return -1;
-  return 0;
+  return rc;
 }

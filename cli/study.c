@@ -234,8 +234,7 @@ static int json_doc(FILE *f, const void *arg) {
     put(root, "methods", arr, &ok);
     arr = NULL;
   }
-  size_t flags = JSON_INDENT(2) | JSON_PRESERVE_ORDER | JSON_REAL_PRECISION(17);
-  int rc = !ok || json_dumpf(root, f, flags) != 0 || fputc('\n', f) == EOF ? -1 : 0;
+  int rc = !ok || cli_json_dump(root, f) != 0 ? -1 : 0;
   json_decref(root);
   json_decref(arr);
   return rc;

@@ -11,6 +11,9 @@
 - A dt_out with more digits (0.0125) and one a ratio within 1e-9 of an
   integer (t_end 1, dt_out 1/3 written as 0.3333333333333333) give the
   decimal grid too.
+- Every real in the JSON documents (run, check, study, compare) is written
+  the same way (jansson's %.17g text rewritten), and an integral real keeps
+  its ".0" so that it stays a real.
 - The live view's events carry the CSV's time stamps (tested in
   run_live.py); the values read back the same.
 - The summary table is aligned by display width: units "°C/s" (5 bytes, 4
@@ -35,10 +38,16 @@ import unicodedata
 from decimal import Decimal
 
 from clitest import arguments, check, finish
+from run_backends import mpi_env
+
+
+SRC = None  # the source directory, for mpi_env (compare starts mpirun)
 
 
 def run(exe, args, cwd):
-    p = subprocess.run([exe] + args, cwd=cwd, capture_output=True, text=True, timeout=300)
+    env = mpi_env(SRC) if args and args[0] == "compare" else None
+    p = subprocess.run([exe] + args, cwd=cwd, capture_output=True, text=True, timeout=300,
+                       env=env)
     return p.returncode, p.stdout, p.stderr
 
 
@@ -150,6 +159,40 @@ def test_summary(exe, src, work):
           rc == 0 and "written    standard output (JSON)" in err, err[-300:])
 
 
+def json_reals(text):
+    """The reals of a JSON text as written (Python's parser hands them over)."""
+    seen = []
+
+    def grab(s):
+        seen.append(s)
+        return float(s)
+
+    json.loads(text, parse_float=grab)
+    return seen
+
+
+def test_json(exe, src, work):
+    aircraft = os.path.join(src, "examples", "aircraft.deco")
+    docs = {}
+    for cmd, extra in (("run", []), ("check", []),
+                       ("study", ["--methods", "rk4", "--precision", "double"]),
+                       ("compare", ["--t-end", "2", "--precision", "double"])):
+        rc, out, err = run(exe, [cmd, aircraft, "--json", "-", "--quiet"] + extra, work)
+        check("%s --json - runs" % cmd, rc == 0, err[-300:])
+        if rc == 0:
+            docs[cmd] = out
+    for cmd, text in docs.items():
+        reals = json_reals(text)
+        longer = [r for r in reals if sig_digits(r) != sig_digits(repr(float(r)))]
+        check("%s: %d reals, each the shortest round trip (%d are not: %s)"
+              % (cmd, len(reals), len(longer), longer[:3]), reals and not longer)
+        check("%s: integral reals keep their point" % cmd,
+              all(("." in r or "e" in r.lower()) for r in reals))
+    if "run" in docs:
+        d = json.loads(docs["run"])
+        check("run: t_end is the real 25.0", isinstance(d["t_end"], float) and d["t_end"] == 25.0)
+
+
 def test_help_and_check(exe, src, work):
     rc, out, _ = run(exe, ["study", "--help"], work)
     m = re.search(r"skipped:\n((?: {25}\S+ +.*\n)+)", out)
@@ -164,11 +207,14 @@ def test_help_and_check(exe, src, work):
 
 
 def main():
+    global SRC
     exe, src = arguments(__doc__)
+    SRC = src
     with tempfile.TemporaryDirectory() as work:
         test_csv(exe, src, work)
         test_summary(exe, src, work)
         test_help_and_check(exe, src, work)
+        test_json(exe, src, work)
     finish()
 
 

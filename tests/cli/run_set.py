@@ -25,6 +25,7 @@ import subprocess
 import tempfile
 
 from clitest import arguments, check, finish
+from run_backends import mpi_env
 
 LAG = """let tau = 2
 input u = step(1)
@@ -48,8 +49,13 @@ simulate t_end = 20, h = 1e-3, dt_out = 0.01
 """
 
 
+SRC = None  # the source directory, for mpi_env (compare starts mpirun)
+
+
 def run(exe, args, cwd):
-    p = subprocess.run([exe] + args, cwd=cwd, capture_output=True, text=True, timeout=300)
+    env = mpi_env(SRC) if args and args[0] == "compare" else None
+    p = subprocess.run([exe] + args, cwd=cwd, capture_output=True, text=True, timeout=300,
+                       env=env)
     return p.returncode, p.stdout, p.stderr
 
 
@@ -127,7 +133,9 @@ def test_refused(exe, work):
 
 
 def main():
+    global SRC
     exe, src = arguments(__doc__)
+    SRC = src
     with tempfile.TemporaryDirectory() as work:
         test_sweep(exe, work)
         test_pid(exe, work)
