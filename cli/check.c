@@ -652,6 +652,36 @@ static void print_step_info(FILE *out, const check_state *c) {
     }
     fputc('\n', out);
   }
+  /* Each "-" (and a steady state of 0 from the round-off bound) has its
+   * reason below the table: one line per output and field, a repeated
+   * reason of one output once. */
+  static const char *const field[] = {"steady state", "rise time", "settling time",
+                                      "overshoot", "peak"};
+  for (int i = 0; i < c->p; i++) {
+    const deco_step_info *s = &c->info[i];
+    if (!s->available)
+      continue;
+    const char *last = NULL;
+    for (int f = DECO_SI_STEADY_STATE; f <= DECO_SI_PEAK; f++) {
+      const char *n = deco_step_info_note(s, f);
+      if (!n)
+        continue;
+      if (last && strcmp(last, n) == 0) {
+        continue;
+      }
+      /* The fields sharing this reason. */
+      char names[96] = "";
+      size_t len = 0;
+      for (int g = f; g <= DECO_SI_PEAK; g++) {
+        const char *m = deco_step_info_note(s, g);
+        if (m && strcmp(m, n) == 0)
+          len += (size_t)snprintf(names + len, sizeof names - len, "%s%s", len ? ", " : "",
+                                  field[g]);
+      }
+      fprintf(out, "  %s %s: %s\n", deco_system_output_name(c->sys, i), names, n);
+      last = n;
+    }
+  }
 }
 
 /* ---- The figure (--plot) ---- */

@@ -89,6 +89,13 @@ static json_t *step_info_object(const deco_step_info *s, int *ok) {
   put(o, "overshoot_pct", real_or_null(s->overshoot_pct), ok);
   put(o, "peak", real_or_null(s->peak), ok);
   put(o, "peak_time", real_or_null(s->peak_time), ok);
+  /* Every null, and a steady state of 0 from the round-off bound, says why. */
+  static const char *const keys[] = {"steady_state_note", "rise_time_note",
+                                     "settling_time_note", "overshoot_pct_note", "peak_note"};
+  for (int f = DECO_SI_STEADY_STATE; f <= DECO_SI_PEAK; f++) {
+    const char *n = deco_step_info_note(s, f);
+    put(o, keys[f], n ? json_string(n) : json_null(), ok);
+  }
   return o;
 }
 

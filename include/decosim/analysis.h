@@ -231,11 +231,17 @@ int deco_analysis_block_roots(deco_ctx *ctx, const deco_model *m, int b, deco_ro
  * precedence (an output's note is the highest over its inputs): */
 enum deco_dc_note {
   DECO_DC_OK = 0,           /* a finite gain */
-  DECO_DC_UNDAMPED = 1,     /* finite, but poles on the imaginary axis: no steady state */
-  DECO_DC_TOO_LARGE = 2,    /* null: the subsystem is above DECO_DENSE_MAX states */
-  DECO_DC_POLE_AT_ZERO = 3, /* null: an integrator (A singular) */
-  DECO_DC_UNSTABLE = 4      /* null: a pole in the right half plane */
+  DECO_DC_ZERO = 1,         /* 0: the computed gain is within its round-off bound of 0 */
+  DECO_DC_UNDAMPED = 2,     /* finite, but poles on the imaginary axis: no steady state */
+  DECO_DC_TOO_LARGE = 3,    /* null: the subsystem is above DECO_DENSE_MAX states */
+  DECO_DC_POLE_AT_ZERO = 4, /* null: an integrator (A singular) */
+  DECO_DC_UNSTABLE = 5      /* null: a pole in the right half plane */
 };
+/* DECO_DC_ZERO: |D u - C A^{-1} B u| <= 64 eps (||C||_1 ||A^{-1}||_1 ||B u||_1
+ * + |D u|), with ||A^{-1}||_1 from LAPACK's condition estimate (dgecon):
+ * what the solve can leave of an exact 0 (a loop with an integrator drives
+ * the integrator's input to 0; the PID loop of examples/pid_error.deco
+ * gave 8.9e-16 for its error e).  The gain is then 0. */
 
 /* G[i * m + j] for output i and input j (p * m entries, caller's storage;
  * NaN where the gain is null) and note[i * m + j] (enum deco_dc_note).
@@ -352,7 +358,26 @@ typedef struct deco_step_info {
   int available;
   const char *why; /* static text, or NULL */
   double steady_state, rise_time, settling_time, overshoot_pct, peak, peak_time;
+  /* Why each field that is NaN is: read them with deco_step_info_note. */
+  const char *steady_state_note, *rise_time_note, *settling_time_note, *overshoot_pct_note,
+      *peak_note;
+  char settling_text[160], rise_text[160]; /* cut off by t_end, with the numbers */
 } deco_step_info;
+
+enum deco_step_field {
+  DECO_SI_STEADY_STATE,
+  DECO_SI_RISE_TIME,
+  DECO_SI_SETTLING_TIME,
+  DECO_SI_OVERSHOOT,
+  DECO_SI_PEAK /* peak and peak_time */
+};
+/* Why field (enum deco_step_field) of s is null (NaN), or what qualifies
+ * it: "the steady state is 0: a percentage of it is not defined", "not
+ * settled by t_end = 60 s; settles at 117.4 s (--t-end 240)" (the analysis
+ * repeated over 4, 16 and 64 times the span to find it), the DC note of a
+ * steady state of 0 from the round-off bound; NULL when there is nothing
+ * to say.  Owned by s (or static). */
+const char *deco_step_info_note(const deco_step_info *s, int field);
 
 /* info has deco_system_noutputs(sys) entries (caller's storage).  env as for
  * deco_exact_alloc; t_end > 0 and finite (DECO_EINVAL otherwise).

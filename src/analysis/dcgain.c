@@ -5,6 +5,7 @@
  * 3.1), by a dense LU solve (LAPACK dgetrf/dgetrs) over the subsystem that
  * matters: the states the input reaches and the output sees (structure.c).
  * The poles of that subsystem say whether the limit exists. */
+#include <float.h>
 #include <lapack.h>
 #include <math.h>
 
@@ -12,6 +13,8 @@
 
 const char *deco_analysis_dc_note_text(int note) {
   switch (note) {
+  case DECO_DC_ZERO:
+    return "0: the computed gain is below its round-off bound (64 eps ||C|| ||A^-1|| ||B||)";
   case DECO_DC_UNDAMPED:
     return "undamped poles on the imaginary axis: the response oscillates without settling";
   case DECO_DC_TOO_LARGE:
@@ -47,25 +50,37 @@ static void classify(const deco_root *p, int k, deco_subset_gain *g) {
   }
 }
 
-/* x = A^{-1} b with A overwritten by its LU factors; 0, or 1 when A is
- * exactly singular (not an error here: it is the note).  Cannot poll: a
- * large one is bracketed as blocking. */
-static int solve(deco_ctx *ctx, int k, double *A, int *ipiv, double *b) {
+/* x = A^{-1} b with A overwritten by its LU factors, and *inv1 the 1-norm
+ * of A^{-1} from LAPACK's estimate (dgecon; work: 4k doubles, k ints); 0,
+ * or 1 when A is exactly singular (not an error here: it is the note).
+ * Cannot poll: a large one is bracketed as blocking. */
+static int solve(deco_ctx *ctx, int k, double *A, int *ipiv, double *b, double *work,
+                 lapack_int *iwork, double *inv1) {
   lapack_int n = k, lda = k, info = 0, one = 1;
+  double anorm = 0.0, rcond = 0.0;
+  for (int j = 0; j < k; j++) {
+    double col = 0.0;
+    for (int i = 0; i < k; i++) col += fabs(A[i + (size_t)j * k]);
+    if (col > anorm) anorm = col;
+  }
   int blocked = deco_block_large(ctx, k);
   LAPACK_dgetrf(&n, &n, A, &lda, ipiv, &info);
   if (info == 0) {
-    char tr = 'N';
+    char tr = 'N', norm = '1';
     LAPACK_dgetrs(&tr, &n, &one, A, &lda, ipiv, b, &lda, &info);
+    lapack_int cinfo = 0;
+    LAPACK_dgecon(&norm, &n, A, &lda, &anorm, &rcond, work, iwork, &cinfo);
   }
   deco_unblock(ctx, blocked);
+  *inv1 = rcond > 0.0 && anorm > 0.0 ? 1.0 / (rcond * anorm) : INFINITY;
   return info != 0;
 }
 
 typedef struct gain_work {
-  double *A, *B, *c, *d, *b;
+  double *A, *B, *c, *d, *b, *work;
   deco_root *poles;
   int *ipiv;
+  lapack_int *iwork;
 } gain_work;
 
 static void work_free(gain_work *w) {
@@ -76,6 +91,8 @@ static void work_free(gain_work *w) {
   deco_free(w->b);
   deco_free(w->poles);
   deco_free(w->ipiv);
+  deco_free(w->work);
+  deco_free(w->iwork);
 }
 
 static int work_alloc(deco_ctx *ctx, gain_work *w, size_t k, size_t m) {
@@ -86,7 +103,10 @@ static int work_alloc(deco_ctx *ctx, gain_work *w, size_t k, size_t m) {
   w->b = deco_alloc(ctx, k, sizeof *w->b);
   w->poles = deco_alloc(ctx, k, sizeof *w->poles);
   w->ipiv = deco_alloc(ctx, k, sizeof *w->ipiv);
-  if (!w->A || !w->B || !w->c || !w->d || !w->b || !w->poles || !w->ipiv)
+  w->work = deco_alloc(ctx, 4 * k, sizeof *w->work);
+  w->iwork = deco_alloc(ctx, k, sizeof *w->iwork);
+  if (!w->A || !w->B || !w->c || !w->d || !w->b || !w->poles || !w->ipiv || !w->work ||
+      !w->iwork)
     return DECO_ENOMEM;
   return DECO_OK;
 }
@@ -116,15 +136,29 @@ int deco_subset_gain_eval(deco_ctx *ctx, const deco_reach *r, int i, const doubl
         acc += w.B[a + (size_t)j * k] * u[j];
       w.b[a] = acc;
     }
-    int singular = g->note < DECO_DC_POLE_AT_ZERO && k > 0 ? solve(ctx, k, w.A, w.ipiv, w.b) : 0;
+    double bnorm = 0.0, inv1 = 0.0;
+    for (int a = 0; a < k; a++)
+      bnorm += fabs(w.b[a]);
+    int singular = g->note < DECO_DC_POLE_AT_ZERO && k > 0
+                       ? solve(ctx, k, w.A, w.ipiv, w.b, w.work, w.iwork, &inv1)
+                       : 0;
     if (singular && g->note < DECO_DC_POLE_AT_ZERO)
       g->note = DECO_DC_POLE_AT_ZERO;
     if (g->note < DECO_DC_TOO_LARGE) {
-      double y = 0.0;
+      double y = 0.0, du = 0.0, cnorm = 0.0;
       for (int j = 0; j < m; j++)
-        y += w.d[j] * u[j];
-      for (int a = 0; a < k; a++)
+        du += w.d[j] * u[j];
+      y = du;
+      for (int a = 0; a < k; a++) {
         y -= w.c[a] * w.b[a];
+        cnorm += fabs(w.c[a]);
+      }
+      /* What the solve leaves of an exact 0 (analysis.h, DECO_DC_ZERO). */
+      double bound = 64.0 * DBL_EPSILON * (cnorm * inv1 * bnorm + fabs(du));
+      if (y != 0.0 && fabs(y) <= bound && g->note == DECO_DC_OK) {
+        y = 0.0;
+        g->note = DECO_DC_ZERO;
+      }
       g->value = y;
     }
   }

@@ -30,6 +30,7 @@
  * evaluations inside a sub-interval fall back to that exponential. */
 #include <float.h>
 #include <math.h>
+#include <stdio.h>
 #include <stdint.h>
 #include <string.h>
 
@@ -668,6 +669,49 @@ static int metrics(deco_ctx *ctx, resp *r, double t_end, double max_im, deco_ste
 
 /* ---- Per output ---- */
 
+/* A rise or settling that t_end cuts off: say so, and where it ends, from
+ * the same analysis over 4, 16 and 64 times the span (the first that
+ * shows it), so that the user learns the --t-end that would. */
+static int beyond_t_end(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, double t_end,
+                        const deco_subset_gain *g, deco_step_info *info) {
+  int rise = isnan(info->rise_time), settle = isnan(info->settling_time);
+  if (rise) {
+    snprintf(info->rise_text, sizeof info->rise_text,
+             "does not reach 90 %% of its steady state by t_end = %g s", t_end);
+  }
+  if (settle) {
+    snprintf(info->settling_text, sizeof info->settling_text,
+             "not settled (within 2 %% of its steady state) by t_end = %g s", t_end);
+  }
+  if (rise && !settle)
+    return DECO_OK; /* cannot happen: settled means risen; kept simple */
+  for (double f = 4.0; f <= 64.0; f *= 4.0) {
+    deco_step_info more;
+    memset(&more, 0, sizeof more);
+    more.steady_state = info->steady_state;
+    resp re;
+    int rc = resp_init(ctx, &re, r, i, env, f * t_end);
+    if (rc == DECO_OK)
+      rc = metrics(ctx, &re, f * t_end, g->max_im, &more);
+    resp_free(&re);
+    if (rc != DECO_OK)
+      return rc;
+    if (!isnan(more.settling_time)) {
+      if (settle)
+        snprintf(info->settling_text, sizeof info->settling_text,
+                 "not settled by t_end = %g s; settles at %.4g s (--t-end %g)", t_end,
+                 more.settling_time, f * t_end);
+      if (rise && !isnan(more.rise_time))
+        snprintf(info->rise_text, sizeof info->rise_text,
+                 "does not reach 90 %% of its steady state by t_end = %g s; rise time %.4g s "
+                 "(--t-end %g)",
+                 t_end, more.rise_time, f * t_end);
+      return DECO_OK;
+    }
+  }
+  return DECO_OK;
+}
+
 /* A step: an exosystem of one state and at most one breakpoint, before which
  * it is 0 (a pulse has two edges, or is nonzero before its one edge). */
 static int is_step(const deco_signal *sig, double *amp) {
@@ -730,8 +774,21 @@ static int one_output(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, 
   if (rc != DECO_OK)
     return rc;
   info->available = 1;
-  if (g.note != DECO_DC_OK || g.value == 0.0) {
-    info->steady_state = g.note == DECO_DC_OK ? 0.0 : NAN;
+  if ((g.note != DECO_DC_OK && g.note != DECO_DC_ZERO) || g.value == 0.0) {
+    /* A steady state of 0 has no percentages: the rise (10 % to 90 % of
+     * it), the 2 % band and the overshoot are fractions of 0. */
+    info->steady_state = g.note == DECO_DC_OK || g.note == DECO_DC_ZERO ? 0.0 : NAN;
+    if (info->steady_state == 0.0) {
+      info->rise_time_note = info->settling_time_note = info->overshoot_pct_note =
+          "the steady state is 0: a percentage of it is not defined";
+      info->peak_note = "the steady state is 0: the peak is taken on the side of the steady "
+                        "state, which 0 does not have";
+      if (g.note == DECO_DC_ZERO)
+        info->steady_state_note = deco_analysis_dc_note_text(DECO_DC_ZERO);
+    } else {
+      info->steady_state_note = info->rise_time_note = info->settling_time_note =
+          info->overshoot_pct_note = info->peak_note = deco_analysis_dc_note_text(g.note);
+    }
     return DECO_OK;
   }
   info->steady_state = g.value;
@@ -740,6 +797,8 @@ static int one_output(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, 
   if (rc == DECO_OK)
     rc = metrics(ctx, &re, t_end, g.max_im, info);
   resp_free(&re);
+  if (rc == DECO_OK && (isnan(info->rise_time) || isnan(info->settling_time)))
+    rc = beyond_t_end(ctx, r, env, i, t_end, &g, info);
   return rc;
 }
 
@@ -779,4 +838,15 @@ int deco_analysis_step_info(deco_ctx *ctx, const deco_system *sys, const deco_en
   deco_free(u);
   deco_reach_clear(&r);
   return rc;
+}
+
+const char *deco_step_info_note(const deco_step_info *s, int field) {
+  switch (field) {
+  case DECO_SI_STEADY_STATE: return s->steady_state_note;
+  case DECO_SI_RISE_TIME: return s->rise_text[0] ? s->rise_text : s->rise_time_note;
+  case DECO_SI_SETTLING_TIME: return s->settling_text[0] ? s->settling_text : s->settling_time_note;
+  case DECO_SI_OVERSHOOT: return s->overshoot_pct_note;
+  case DECO_SI_PEAK: return s->peak_note;
+  default: return NULL;
+  }
 }

@@ -70,7 +70,8 @@ CHECK_FIELDS = ["model", "set", "states", "poles", "poles_complete", "poles_meth
                 "outputs", "method", "h", "h_source", "step_check"]
 OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info"]
 STEP_FIELDS = ["steady_state", "rise_time", "settling_time", "overshoot_pct", "peak",
-               "peak_time"]
+               "peak_time", "steady_state_note", "rise_time_note", "settling_time_note",
+               "overshoot_pct_note", "peak_note"]
 METHODS = ["euler", "backward-euler", "trapezoid", "heun", "rk4", "ab2", "ab3", "dopri5",
            "exact", "taylor", "chebyshev"]
 

@@ -54,6 +54,9 @@ TOL = {
     # oscillation has decayed (measured 2.3e-13 relative).
     "aircraft": dict(exact=1e-10, discrete=1e-11, max_rel=1e-10, exact_run=1e-12,
                      final_rel=1e-12),
+    # rk4, h = 1e-3: measured 1.7e-10 of scale (a closed-loop pole near -24, the
+    # derivative filter's: (h lambda)^5 / 120 a step over 20000 steps).
+    "pid_error": dict(exact=5e-10, discrete=1e-11, max_rel=5e-10, exact_run=1e-12),
     # rk4, h = 1e-3: measured 1.1e-13 of scale (closed-loop poles of modulus 2).
     "feedback": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
     # rk4, h = 1e-3: measured 1.6e-13 of scale (eigenvalues of modulus 2.06).

@@ -316,7 +316,7 @@ static void test_alloc_failures(void **state) {
   deco_step_info info[4];
   double G[8];
   int note[8], ok = 0;
-  for (long k = 1; k < 400 && !ok; k++) {
+  for (long k = 1; k < 1500 && !ok; k++) {
     deco_ctx_clear(l.ctx);
     deco_ctx_fail_after(l.ctx, k);
     int a = deco_analysis_dc_gain(l.ctx, l.sys, G, note);
