@@ -35,10 +35,9 @@ import re
 import subprocess
 import sys
 import tempfile
-import xml.etree.ElementTree as ET
 
 from clitest import arguments, check, finish, partials
-from run_plot import png_pixels, near
+from run_plot import check_vector_formats, near, png_pixels
 
 BLUE = (31, 90, 180)        # the exact responses
 FILL = (196, 218, 244)      # the chosen method's region
@@ -210,30 +209,7 @@ def test_png(exe, src, work):
 
 
 def test_formats(exe, src, work):
-    aircraft = os.path.join(src, "examples", "aircraft.deco")
-    svg, pdf = os.path.join(work, "fig.svg"), os.path.join(work, "fig.pdf")
-    rc, _, err = run(exe, ["check", aircraft, "--plot", svg, "--quiet"], work)
-    check("--plot fig.svg runs", rc == 0, err)
-    if rc == 0:
-        try:
-            root = ET.parse(svg).getroot()
-            ok = root.tag.endswith("svg") and root.get("width") == "1600pt" and \
-                root.get("height") == "1200pt"
-            paths = sum(1 for e in root.iter() if e.tag.endswith("path"))
-            check("SVG root 1600pt x 1200pt", ok, str(root.attrib))
-            check("SVG has paths (%d)" % paths, paths > 200)
-        except ET.ParseError as e:
-            check("SVG is well-formed XML", False, str(e))
-    rc, _, err = run(exe, ["check", aircraft, "--plot", pdf, "--quiet"], work)
-    check("--plot fig.pdf runs", rc == 0, err)
-    if rc == 0:
-        data = open(pdf, "rb").read()
-        check("PDF header and trailer",
-              data.startswith(b"%PDF-") and data.rstrip().endswith(b"%%EOF"))
-        m = re.search(rb"/MediaBox \[\s*([\d.]+)\s+([\d.]+)\s+([\d.]+)\s+([\d.]+)\s*\]", data)
-        check("PDF page aspect 4:3", m is not None and abs(
-            (float(m.group(3)) - float(m.group(1))) /
-            (float(m.group(4)) - float(m.group(2))) - 4 / 3) < 1e-3)
+    check_vector_formats(exe, "check", work, 200)
 
 
 def test_stiff(exe, work):

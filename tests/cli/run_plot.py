@@ -134,11 +134,16 @@ def test_png(exe, src, work):
     return fig
 
 
-def test_formats(exe, src, work):
-    aircraft = os.path.join(src, "examples", "aircraft.deco")
+def check_vector_formats(exe, command, work, min_paths):
+    """`decosim COMMAND examples/aircraft.deco --plot fig.svg|fig.pdf` (command:
+    "run" or "check"): an SVG of 1600pt x 1200pt with at least min_paths paths,
+    and a PDF with its header, trailer and a 4:3 page.  Shared by the run and
+    check figure tests."""
+    aircraft = os.path.join(os.path.dirname(os.path.dirname(os.path.dirname(
+        os.path.abspath(__file__)))), "examples", "aircraft.deco")
     svg, pdf = os.path.join(work, "fig.svg"), os.path.join(work, "fig.pdf")
-    rc, _, err = run(exe, ["run", aircraft, "--plot", svg, "--quiet"], work)
-    check("--plot fig.svg runs", rc == 0, err)
+    rc, _, err = run(exe, [command, aircraft, "--plot", svg, "--quiet"], work)
+    check("%s --plot fig.svg runs" % command, rc == 0, err)
     if rc == 0:
         try:
             root = ET.parse(svg).getroot()
@@ -146,11 +151,11 @@ def test_formats(exe, src, work):
                 root.get("height") == "1200pt"
             paths = sum(1 for e in root.iter() if e.tag.endswith("path"))
             check("SVG root 1600pt x 1200pt", ok, str(root.attrib))
-            check("SVG has paths (%d)" % paths, paths > 50)
+            check("SVG has paths (%d)" % paths, paths > min_paths)
         except ET.ParseError as e:
             check("SVG is well-formed XML", False, str(e))
-    rc, _, err = run(exe, ["run", aircraft, "--plot", pdf, "--quiet"], work)
-    check("--plot fig.pdf runs", rc == 0, err)
+    rc, _, err = run(exe, [command, aircraft, "--plot", pdf, "--quiet"], work)
+    check("%s --plot fig.pdf runs" % command, rc == 0, err)
     if rc == 0:
         data = open(pdf, "rb").read()
         check("PDF header and trailer",
@@ -162,6 +167,10 @@ def test_formats(exe, src, work):
                   m.group(0).decode())
         else:
             check("PDF has a MediaBox", False)
+
+
+def test_formats(exe, src, work):
+    check_vector_formats(exe, "run", work, 50)
 
 
 def test_many(exe, work):
