@@ -487,8 +487,8 @@ static int analyse_stability(deco_ctx *ctx, const deco_system *sys, const deco_s
     if (si->limit == 0.0) snprintf(lim, sizeof lim, "no positive step is stable");
     else snprintf(lim, sizeof lim, "largest stable step %.6g s", si->limit);
     deco_ctx_warn(ctx, DECO_NOLOC,
-                  "h = %g is outside %s's stability region for this model (%s%s): the run will "
-                  "diverge",
+                  "h = %g is outside %s's stability region for this model (%s%s): the modes "
+                  "outside it grow every step, so the run may diverge",
                   h, si->method, lim, large ? ", estimated from the extreme poles" : "");
   }
   return DECO_OK;

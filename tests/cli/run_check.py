@@ -260,7 +260,8 @@ def check_usage(r, aircraft):
 
 
 WARNING = ("decosim: warning: h = 0.02 is outside euler's stability region for this model "
-           "(largest stable step 0.0108199 s): the run will diverge\n")
+           "(largest stable step 0.0108199 s): the modes outside it grow every step, so the "
+           "run may diverge\n")
 
 
 def check_warnings(r, aircraft):
