@@ -17,7 +17,7 @@ option(DECO_FUZZ "Build the libFuzzer parser target (clang only)" OFF)
 set(DECO_WARN -Wall -Wextra -Wpedantic -Wshadow -Wconversion
     $<$<COMPILE_LANGUAGE:C>:-Wstrict-prototypes> $<$<COMPILE_LANGUAGE:C>:-Wmissing-prototypes>
     -Wno-sign-conversion)
-# C++ only for the one shim over libdouble-conversion (src/core/g17.cc).
+# C++ only for the one shim over libdouble-conversion (src/core/dtoa.cc).
 set(CMAKE_CXX_STANDARD 11)
 set(CMAKE_CXX_EXTENSIONS OFF)
 add_compile_options(${DECO_WARN} -ffp-contract=off -fno-fast-math)
@@ -52,7 +52,7 @@ foreach(lib klu amd colamd btf suitesparseconfig)
   list(APPEND KLU_LIBS ${KLU_${lib}_LIB})
 endforeach()
 find_library(M_LIB m)
-# double-conversion: the digits of the CSV's %.17g cells (src/core/g17.cc).
+# double-conversion: the digits of the CSV's and JSON's numbers (src/core/dtoa.cc).
 find_path(DCONV_INCLUDE_DIR double-conversion/double-conversion.h REQUIRED)
 find_library(DCONV_LIB double-conversion REQUIRED)
 # The estimate and single-precision comparison runs take turns with the main

@@ -140,7 +140,7 @@ void cli_sets_text(const cli_sets *sets, char *buf, size_t size) {
   size_t n = 0;
   buf[0] = '\0';
   for (int i = 0; sets && i < sets->n && n < size; i++) {
-    char v[DECO_G17_MAX];
+    char v[DECO_SHORTEST_MAX];
     deco_format_shortest(sets->value[i], v);
     n += (size_t)snprintf(buf + n, size - n, "%s%s = %s", i ? ", " : "", sets->name[i], v);
   }
@@ -171,7 +171,7 @@ int cli_json_dump(json_t *o, FILE *f) {
         real |= *q == '.' || *q == 'e' || *q == 'E';
         q++;
       }
-      char num[DECO_G17_MAX + 2];
+      char num[DECO_SHORTEST_MAX + 2];
       if (real) {
         int n = deco_format_shortest(strtod(p, NULL), num);
         if (!strpbrk(num, ".e")) memcpy(num + n, ".0", 3);

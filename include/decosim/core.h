@@ -211,21 +211,15 @@ enum deco_number {
 int deco_number_read(const char *s, size_t n, double *v);
 const char *deco_number_problem(int kind);
 
-/* Writes v as printf's "%.17g" does, byte for byte (17 significant digits,
- * correctly rounded: every double reads back as itself), into buf (at least
- * DECO_G17_MAX bytes, NUL-terminated); returns the length.  The digits come
- * from Google's double-conversion (libdouble-conversion), about 3 times
- * faster than glibc's printf (60 against 195 ns a value): printf was most of
- * a wide CSV's cost.  tests/unit/test_g17.c checks the bytes against
- * printf.  Thread-safe; does not allocate. */
-#define DECO_G17_MAX 32
-int deco_format_g17(double v, char *buf);
 /* Writes v in the fewest significant digits that read back as v (the
  * shortest round trip: Loitsch's Grisu3 with double-conversion's bignum
  * fallback when Grisu cannot decide, F. Loitsch, "Printing Floating-Point
  * Numbers Quickly and Accurately with Integers", PLDI 2010), laid out as %g
- * lays out 17 digits: 0.1, 31.011071419991595, 1e-05, 1.5e+300.  Same
- * buffer and return as deco_format_g17. */
+ * lays out 17 digits: 0.1, 31.011071419991595, 1e-05, 1.5e+300, into buf
+ * (at least DECO_SHORTEST_MAX bytes, NUL-terminated); returns the length.
+ * About 3 times faster than glibc's printf("%.17g"), which was most of a
+ * wide CSV's cost.  Thread-safe; does not allocate. */
+#define DECO_SHORTEST_MAX 32
 int deco_format_shortest(double v, char *buf);
 /* v >= 0 (finite) as digits x 10^exp10 with the fewest digits that read
  * back as v (0.01: 1 and -2); 0, or -1 for a negative or non-finite v. */

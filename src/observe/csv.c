@@ -30,13 +30,14 @@
 #include <sys/statvfs.h>
 
 #define IOBUF_SIZE (64u * 1024u)
-/* "%.17g" of a double takes at most 24 bytes ("-2.2250738585072014e-308"). */
+/* A double's shortest decimal takes at most 24 bytes ("-2.2250738585072014e-308"). */
 #define CELL_MAX 32
 
 /* The most cells (samples x columns) a CSV may have. */
 #define CELLS_MAX 1e9
-/* Bytes a cell takes, for the free-space estimate: "%.17g" of a typical
- * value is 18 to 23 characters with its comma; the time column is shorter. */
+/* Bytes a cell takes, for the free-space estimate: a typical value needs 16
+ * or 17 digits, 18 to 23 characters with its comma; the time column is
+ * shorter. */
 #define CELL_BYTES 20.0
 
 typedef struct csv_sink {

@@ -85,9 +85,9 @@ typedef struct live {
 double live_now(void);
 /* An absolute CLOCK_MONOTONIC deadline s seconds after now, for cv. */
 void live_deadline(struct timespec *ts, double s);
-/* Appends JSON for v (%.17g, so that it reads back to the same bits, as
- * the CSV's cells do; null for a non-finite value) at buf + *pos, which
- * must have 26 bytes free. */
+/* Appends JSON for v (its shortest decimal, which reads back to the same
+ * bits, as the CSV's cells do; null for a non-finite value) at buf + *pos,
+ * which must have 26 bytes free. */
 void live_put_number(char *buf, size_t *pos, double v);
 
 /* The server (live_serve.c).  live_listen parses text ("HOST:PORT"),

@@ -1,31 +1,17 @@
-// "%.17g" from double-conversion's digits (core.h, deco_format_g17).
+// Decimal text of doubles from double-conversion's digits (core.h,
+// deco_format_shortest, deco_decimal_of, deco_format_decimal_product).
 //
-// DoubleToAscii(PRECISION, 17) gives the 17 correctly rounded significant
-// digits and the decimal point's place; the layout is printf's %g for
-// precision P = 17 (C11 7.21.6.1): with X the exponent of the first digit,
-// fixed notation when P > X >= -4, else d.ddde+XX (at least two exponent
-// digits), trailing zeros and a trailing point removed.  Non-finite values
-// (never written by a run; a safeguard) go to snprintf.  The only C++ in
-// decosim: the library has no C interface.
-//
-// Ties.  double-conversion rounds a value exactly halfway between two
-// 17-digit numbers up; glibc rounds it to even (769 of 2 million random
-// doubles differed).  A tie needs the exact decimal expansion of v to have
-// exactly 18 significant digits, the last a 5.  With v = M 2^u, M odd:
-// - u < 0: v = M 5^-u / 10^-u, and M 5^-u is odd, so its last digit is 5
-//   and it has no trailing zero: a tie is exactly 1e17 <= M 5^-u < 1e18,
-//   which needs -u <= 25 (5^26 has 19 digits);
-// - u >= 0: v is an integer; a tie makes it a multiple of 5 (its expansion
-//   is 17 digits, a 5, zeros), so M is, and v >= 1e17.
-// Those few go to snprintf: the bits of every other value are unaffected.
+// DoubleToAscii(SHORTEST) gives the fewest significant digits that read back
+// as the double, and the decimal point's place; the layout is printf's %g
+// for precision P = 17 (C11 7.21.6.1): with X the exponent of the first
+// digit, fixed notation when P > X >= -4, else d.ddde+XX (at least two
+// exponent digits), no trailing zeros.  Non-finite values (never written by
+// a run; a safeguard) go to snprintf.  The only C++ in decosim: the library
+// has no C interface.
 #include <double-conversion/double-conversion.h>
 
 #include <cmath>
-#include <cstdint>
 #include <cstdio>
-#include <cstring>
-
-extern "C" int deco_format_g17(double v, char *buf);
 
 namespace {
 
@@ -46,27 +32,6 @@ int put_exponent(char *o, int x) {
   while (nd) o[n++] = d[--nd];
   return n;
 }
-
-// Whether v (finite, nonzero) may lie halfway between two 17-digit numbers.
-bool maybe_tie(double v) {
-  std::uint64_t b;
-  std::memcpy(&b, &v, sizeof b);
-  int e = (int)((b >> 52) & 0x7ff);
-  std::uint64_t m = b & ((1ull << 52) - 1);
-  if (e == 0) return false;  // subnormal: u = -1074, far below -25
-  m |= 1ull << 52;
-  int u = e - 1075;
-  int z = __builtin_ctzll(m);
-  m >>= z;
-  u += z;
-  if (u >= 0) return m % 5u == 0 && (v >= 1e17 || v <= -1e17);
-  if (u < -25) return false;
-  std::uint64_t p5 = 1;
-  for (int i = 0; i < -u; i++) p5 *= 5u;
-  const std::uint64_t lo = 100000000000000000ull, hi = 1000000000000000000ull;
-  return m >= (lo + p5 - 1) / p5 && m <= (hi - 1) / p5;
-}
-
 
 // printf's %g layout for P = 17 of the significant digits dig[0..len) (no
 // trailing zeros) with the decimal point after `point` of them.
@@ -108,20 +73,6 @@ int zero(double v, char *buf) {
 }
 
 }  // namespace
-
-extern "C" int deco_format_g17(double v, char *buf) {
-  using double_conversion::DoubleToStringConverter;
-  if (!(v - v == 0.0) || (v != 0.0 && maybe_tie(v))) return std::snprintf(buf, 32, "%.17g", v);
-  if (v == 0.0) return zero(v, buf);
-  char dig[P + 2];
-  bool neg = false;
-  int len = 0, point = 0;
-  DoubleToStringConverter::DoubleToAscii(v, DoubleToStringConverter::PRECISION, P, dig,
-                                         (int)sizeof dig, &neg, &len, &point);
-  // Trailing zeros carry nothing in %g.
-  while (len > 1 && dig[len - 1] == '0') len--;
-  return layout(neg, dig, len, point, buf);
-}
 
 extern "C" int deco_format_shortest(double v, char *buf) {
   using double_conversion::DoubleToStringConverter;

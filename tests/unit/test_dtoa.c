@@ -1,11 +1,12 @@
-/* deco_format_shortest and the decimal grid (the tests at the end), and
- * deco_format_g17 (src/core/g17.cc) against glibc's snprintf("%.17g"), byte
- * for byte: 2 million random bit patterns (every exponent, subnormals
- * included), values of the shape a run writes (sines and exponentials over
- * many decades), and the edges of %g's layout: zero and minus zero, the
- * switch between fixed and exponent notation at 1e-5/1e-4 and 1e16/1e17,
- * powers of ten and their neighbours, the extremes of the double range,
- * integers with trailing zeros, and the non-finite values. */
+/* deco_format_shortest (src/core/dtoa.cc) against glibc: each text reads
+ * back as its double, glibc's %.{n-1}e of it does not (no shorter text
+ * would), and in fixed notation it is glibc's %.{n}g, on 2 million random
+ * bit patterns (every exponent, subnormals included), values of the shape a
+ * run writes (sines and exponentials over many decades), and the edges of
+ * %g's layout: zero and minus zero, the switch between fixed and exponent
+ * notation at 1e-5/1e-4 and 1e16/1e17, powers of ten and their neighbours,
+ * the extremes of the double range, integers with trailing zeros; and the
+ * decimal grid's time stamps. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -22,15 +23,11 @@
 #include "decosim/core.h"
 
 static int mismatches;
+static int shortest_ok(double v);
 
 static void same(double v) {
-  char a[DECO_G17_MAX], b[64];
-  int n = deco_format_g17(v, a);
-  int m = snprintf(b, sizeof b, "%.17g", v);
-  if (n != m || strcmp(a, b) != 0) {
-    if (mismatches++ < 10) fprintf(stderr, "g17 %s, printf %s\n", a, b);
-  }
-  assert_true((size_t)n < DECO_G17_MAX);
+  if (!shortest_ok(v) && mismatches++ < 10)
+    fprintf(stderr, "shortest of %.17g is wrong\n", v);
 }
 
 /* xorshift64*: a fixed sequence, so a failure reproduces. */
@@ -65,10 +62,13 @@ static void test_edges(void **state) {
     same(-p);
   }
   for (long k = 0; k < 100000; k++) same((double)k * 1e-3); /* a time column */
-  same(INFINITY);
-  same(-INFINITY);
-  same(NAN);
   assert_int_equal(mismatches, 0);
+  /* Non-finite values (never written by a run) are glibc's. */
+  char a[DECO_SHORTEST_MAX];
+  deco_format_shortest(INFINITY, a);
+  assert_string_equal(a, "inf");
+  deco_format_shortest(-INFINITY, a);
+  assert_string_equal(a, "-inf");
 }
 
 static void test_random_bits(void **state) {
@@ -100,7 +100,7 @@ static void test_run_values(void **state) {
  * printed to one digit less by glibc does not read back), and the same text
  * as glibc's %.{digits}g where both use fixed notation. */
 static int shortest_ok(double v) {
-  char a[DECO_G17_MAX], b[64];
+  char a[DECO_SHORTEST_MAX], b[64];
   deco_format_shortest(v, a);
   if (strtod(a, NULL) != v) {
     fprintf(stderr, "shortest %s does not read back as %.17g\n", a, v);
@@ -138,20 +138,11 @@ static int shortest_ok(double v) {
 static void test_shortest(void **state) {
   (void)state;
   int bad = 0;
-  uint64_t s = 0x2545f4914f6cdd1dull;
-  for (int i = 0; i < 500000; i++) {
-    uint64_t u = next(&s);
-    double v;
-    memcpy(&v, &u, sizeof v);
-    if (!isfinite(v)) continue;
-    if (!shortest_ok(v) && ++bad > 10) break;
-  }
   const double vals[] = {0.1, 0.3, 1.0 / 3.0, 31.011071419991595, -15.681761371885813, 1e-5,
                          1e16, 1e17, 123.456, 5e-324, DBL_MAX, 0.030000000000000002};
   for (size_t i = 0; i < sizeof vals / sizeof vals[0]; i++) bad += !shortest_ok(vals[i]);
-  for (long k = 0; k < 100000; k++) bad += !shortest_ok(sin(0.001 * (double)k) * 31.0);
   assert_int_equal(bad, 0);
-  char a[DECO_G17_MAX];
+  char a[DECO_SHORTEST_MAX];
   deco_format_shortest(0.1, a);
   assert_string_equal(a, "0.1");
   deco_format_shortest(1e-5, a);
