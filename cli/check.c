@@ -444,11 +444,7 @@ static void print_accuracy(FILE *out, const check_state *c) {
 
 static void print_poles(FILE *out, const check_state *c) {
   fprintf(out, "model      %s\n", c->o->model);
-  if (c->o->sets.n) {
-    char text[1024];
-    cli_sets_text(&c->o->sets, text, sizeof text);
-    fprintf(out, "set        %s\n", text);
-  }
+  cli_print_sets(out, &c->o->sets);
   fprintf(out, "states     %zu\n", c->n);
   if (c->extreme) {
     if (c->npoles)
@@ -661,14 +657,16 @@ static void print_step_info(FILE *out, const check_state *c) {
     const deco_step_info *s = &c->info[i];
     if (!s->available)
       continue;
-    const char *last = NULL;
     for (int f = DECO_SI_STEADY_STATE; f <= DECO_SI_PEAK; f++) {
       const char *n = deco_step_info_note(s, f);
-      if (!n)
-        continue;
-      if (last && strcmp(last, n) == 0) {
-        continue;
+      /* A reason an earlier field has was printed with that field. */
+      int said = 0;
+      for (int g = DECO_SI_STEADY_STATE; g < f && n && !said; g++) {
+        const char *m = deco_step_info_note(s, g);
+        said = m && strcmp(m, n) == 0;
       }
+      if (!n || said)
+        continue;
       /* The fields sharing this reason. */
       char names[96] = "";
       size_t len = 0;
@@ -679,7 +677,6 @@ static void print_step_info(FILE *out, const check_state *c) {
                                   field[g]);
       }
       fprintf(out, "  %s %s: %s\n", deco_system_output_name(c->sys, i), names, n);
-      last = n;
     }
   }
 }

@@ -274,7 +274,8 @@ struct json_t;
  * (out of memory, or the write failed with errno set). */
 int cli_json_dump(struct json_t *o, FILE *f);
 struct json_t *cli_sets_json(const cli_sets *sets);
-/* "Kp = 3, Ki = 0.5" into buf (empty when there are none). */
-void cli_sets_text(const cli_sets *sets, char *buf, size_t size);
+/* The summaries' line "set        Kp = 3, Ki = 0.5" (nothing without
+ * overrides; sets may be NULL). */
+void cli_print_sets(FILE *out, const cli_sets *sets);
 
 #endif

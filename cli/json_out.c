@@ -136,14 +136,15 @@ json_t *cli_sets_json(const cli_sets *sets) {
   return o;
 }
 
-void cli_sets_text(const cli_sets *sets, char *buf, size_t size) {
-  size_t n = 0;
-  buf[0] = '\0';
-  for (int i = 0; sets && i < sets->n && n < size; i++) {
+void cli_print_sets(FILE *out, const cli_sets *sets) {
+  if (!sets || sets->n == 0) return;
+  fputs("set        ", out);
+  for (int i = 0; i < sets->n; i++) {
     char v[DECO_SHORTEST_MAX];
     deco_format_shortest(sets->value[i], v);
-    n += (size_t)snprintf(buf + n, size - n, "%s%s = %s", i ? ", " : "", sets->name[i], v);
+    fprintf(out, "%s%s = %s", i ? ", " : "", sets->name[i], v);
   }
+  fputc('\n', out);
 }
 
 /* jansson writes reals with %.17g and has no other format (2.14): its text

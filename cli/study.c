@@ -150,11 +150,7 @@ static void print_tables(FILE *out, const study_state *c) {
   const deco_settings *s = &c->mf.settings;
   char a[40];
   fprintf(out, "model      %s\n", c->o->model);
-  if (c->o->sets.n) {
-    char text[1024];
-    cli_sets_text(&c->o->sets, text, sizeof text);
-    fprintf(out, "set        %s\n", text);
-  }
+  cli_print_sets(out, &c->o->sets);
   fprintf(out, "t_end      %.10g\ndt_out     %.10g (the largest step tested)\n", s->t_end,
           s->dt_out);
   fprintf(out, "target     %g (max rel error, worst output)\n", c->target);

@@ -39,11 +39,7 @@ static void print_header(FILE *out, const char *model, const cli_sets *sets,
                          const deco_settings *s, const deco_result *r) {
   char a[NUM_MAX], b[NUM_MAX];
   fprintf(out, "model      %s\n", model);
-  if (sets && sets->n) {
-    char text[1024];
-    cli_sets_text(sets, text, sizeof text);
-    fprintf(out, "set        %s\n", text);
-  }
+  cli_print_sets(out, sets);
   fprintf(out, "method     %s\n", deco_result_method(r));
   fmt_num(a, deco_result_h(r));
   fmt_num(b, s->h);

@@ -683,8 +683,6 @@ static int beyond_t_end(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i
     snprintf(info->settling_text, sizeof info->settling_text,
              "not settled (within 2 %% of its steady state) by t_end = %g s", t_end);
   }
-  if (rise && !settle)
-    return DECO_OK; /* cannot happen: settled means risen; kept simple */
   for (double f = 4.0; f <= 64.0; f *= 4.0) {
     deco_step_info more;
     memset(&more, 0, sizeof more);

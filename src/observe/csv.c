@@ -51,13 +51,7 @@ typedef struct csv_sink {
   size_t line_cap;
   int noutputs;
   int exact; /* the exact columns follow the outputs (deco_sink_csv_alloc_exact) */
-  /* The grid's time stamps: dt_out = dt_digits x 10^dt_exp10 (grid: 0 when
-   * the header gave no dt_out; the times are then written as they come). */
-  int grid;
-  unsigned long long dt_digits;
-  int dt_exp10;
-  size_t nsamples;
-  double t_end;
+  deco_stamp stamp; /* the time column */
 } csv_sink;
 
 static int raise_io(deco_ctx *ctx, const char *verb, const char *path, int err) {
@@ -115,10 +109,7 @@ static int csv_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
   int rc = check_size(ctx, c, h);
   if (rc != DECO_OK) return rc;
   c->noutputs = h->noutputs;
-  c->nsamples = h->nsamples;
-  c->t_end = h->t_end;
-  c->grid = h->dt_out > 0.0 && h->nsamples > 0 &&
-            deco_decimal_of(h->dt_out, &c->dt_digits, &c->dt_exp10) == 0;
+  deco_stamp_init(&c->stamp, h);
   c->line_cap =
       ((size_t)h->noutputs * (c->exact ? 2 : 1) + 1) * (CELL_MAX + 1) + 2 + DECO_DECIMAL_MAX;
   c->line = deco_alloc(ctx, c->line_cap, 1);
@@ -150,13 +141,7 @@ static void put_cell(csv_sink *c, size_t *pos, double v, int first) {
 static int csv_write_exact(deco_ctx *ctx, void *self, size_t k, double t, const double *y,
                            const double *yexact) {
   csv_sink *c = self;
-  size_t pos = 0;
-  if (c->grid && k + 1 < c->nsamples)
-    pos = (size_t)deco_format_decimal_product(k, c->dt_digits, c->dt_exp10, c->line);
-  else if (c->grid)
-    put_cell(c, &pos, c->t_end, 1);
-  else
-    put_cell(c, &pos, t, 1);
+  size_t pos = (size_t)deco_stamp_format(&c->stamp, k, t, c->line);
   for (int i = 0; i < c->noutputs; i++) put_cell(c, &pos, y[i], 0);
   for (int i = 0; c->exact && i < c->noutputs; i++) put_cell(c, &pos, yexact ? yexact[i] : NAN, 0);
   c->line[pos++] = '\n';

@@ -43,14 +43,11 @@ void live_put_number(char *buf, size_t *pos, double v) {
   *pos += (size_t)(n > 0 ? n : 0);
 }
 
-/* The time an event carries: the CSV's decimal time stamp of sample k, read
- * back (the double nearest k x dt_out in decimal; the last one t_end). */
+/* The time an event carries: the CSV's time stamp of sample k, read back
+ * (the double nearest k x dt_out in decimal; the last one t_end). */
 static double grid_time(const live *L, size_t k, double t) {
-  if (!L->grid) return t;
-  if (k + 1 >= L->nsamples) return L->t_end;
   char buf[DECO_DECIMAL_MAX];
-  deco_format_decimal_product(k, L->dt_digits, L->dt_exp10, buf);
-  return strtod(buf, NULL);
+  return deco_stamp_format(&L->stamp, k, t, buf) > 0 ? strtod(buf, NULL) : t;
 }
 
 /* JSON string of s (quotes included) at out + *pos; out NULL only counts.
@@ -151,8 +148,7 @@ static int live_open(deco_ctx *ctx, void *self, const deco_sink_header *h) {
   L->ring = ring;
   L->nsamples = h->nsamples;
   L->t_end = h->t_end;
-  L->grid = h->dt_out > 0.0 && h->nsamples > 0 &&
-            deco_decimal_of(h->dt_out, &L->dt_digits, &L->dt_exp10) == 0;
+  deco_stamp_init(&L->stamp, h);
   L->noutputs = h->noutputs;
   L->shown = shown;
   L->every = every;

@@ -62,11 +62,7 @@ typedef struct live {
   size_t meta_len;
   size_t nsamples;
   double t_end;
-  /* dt_out = dt_digits x 10^dt_exp10 (grid: the header gave one), so that
-   * an event's t is the CSV's decimal time stamp (csv.c). */
-  int grid;
-  unsigned long long dt_digits;
-  int dt_exp10;
+  deco_stamp stamp; /* an event's t is the CSV's time stamp, read back */
   int noutputs, shown;
   size_t every;      /* m */
   live_event *ring;  /* LIVE_HISTORY events; event n (kept n-th) at n % LIVE_HISTORY */

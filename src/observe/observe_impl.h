@@ -32,6 +32,24 @@ typedef struct deco_sink_ops {
                      const double *yexact);
 } deco_sink_ops;
 
+/* The output grid's time stamps as text, for the sinks that write them
+ * (csv.c, and live.c, whose events must match the CSV): sample k <
+ * nsamples - 1 is k x dt_out computed in decimal from dt_out's shortest
+ * digits (0.03, not 0.030000000000000002), the last t_end; without a grid
+ * (a header with dt_out 0) the sample's own t, as its shortest decimal. */
+typedef struct deco_stamp {
+  int grid;
+  unsigned long long digits; /* dt_out = digits x 10^exp10 */
+  int exp10;
+  size_t nsamples;
+  double t_end;
+} deco_stamp;
+void deco_stamp_init(deco_stamp *st, const deco_sink_header *h);
+/* The stamp of sample k (at t) into buf (DECO_DECIMAL_MAX bytes,
+ * NUL-terminated); returns its length, 0 (an empty text) for a non-finite t
+ * without a grid. */
+int deco_stamp_format(const deco_stamp *st, size_t k, double t, char *buf);
+
 /* Wrap self in a sink.  Takes ownership of self: on failure (an ops entry
  * missing: DECO_EINVAL; out of memory) ops->abort(self, 0) and ops->free(self) are called and NULL
  * returned. */

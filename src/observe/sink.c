@@ -4,6 +4,8 @@
  * the capability flags tell it which sinks must see every sample. */
 #include "observe_impl.h"
 
+#include <math.h>
+
 enum sink_state { SINK_NEW, SINK_OPEN, SINK_COMMITTED, SINK_FAILED, SINK_ABORTED };
 
 struct deco_sink {
@@ -102,3 +104,21 @@ void *deco_sink_self(const deco_sink *s, const deco_sink_ops *ops) {
 
 unsigned deco_sink_caps(const deco_sink *s) { return s->ops->caps; }
 const char *deco_sink_kind(const deco_sink *s) { return s->ops->kind; }
+
+void deco_stamp_init(deco_stamp *st, const deco_sink_header *h) {
+  st->nsamples = h->nsamples;
+  st->t_end = h->t_end;
+  st->grid = h->dt_out > 0.0 && h->nsamples > 0 &&
+             deco_decimal_of(h->dt_out, &st->digits, &st->exp10) == 0;
+}
+
+int deco_stamp_format(const deco_stamp *st, size_t k, double t, char *buf) {
+  if (st->grid && k + 1 < st->nsamples)
+    return deco_format_decimal_product(k, st->digits, st->exp10, buf);
+  double v = st->grid ? st->t_end : t;
+  if (!isfinite(v)) {
+    buf[0] = '\0';
+    return 0;
+  }
+  return deco_format_shortest(v, buf);
+}
