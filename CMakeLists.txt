@@ -55,6 +55,11 @@ find_library(M_LIB m)
 # double-conversion: the digits of the CSV's and JSON's numbers (src/core/dtoa.cc).
 find_path(DCONV_INCLUDE_DIR double-conversion/double-conversion.h REQUIRED)
 find_library(DCONV_LIB double-conversion REQUIRED)
+# SLICOT, the library Octave's control package uses: minimal realisations
+# (TB01PD) and transmission zeros (AB08ND) in src/analysis/slicot.c.  Debian
+# ships it static and in Fortran, so gfortran's runtime is linked by hand.
+find_library(SLICOT_LIB NAMES libslicot.a slicot REQUIRED)
+find_library(GFORTRAN_LIB NAMES gfortran libgfortran.so.5 REQUIRED)
 # The estimate and single-precision comparison runs take turns with the main
 # run on a second thread (src/experiment/companion.c).
 set(THREADS_PREFER_PTHREAD_FLAG ON)
@@ -126,6 +131,7 @@ target_link_libraries(decosim PUBLIC PkgConfig::JANSSON PkgConfig::PLPLOT PkgCon
                       ${KLU_LIBS} Threads::Threads OpenMP::OpenMP_C)
 target_include_directories(decosim PRIVATE ${METIS_INCLUDE_DIR} ${DCONV_INCLUDE_DIR})
 target_link_libraries(decosim PUBLIC ${METIS_LIB} ${DCONV_LIB})
+target_link_libraries(decosim PUBLIC ${SLICOT_LIB} ${LAPACK_LIB} ${BLAS_LIB} ${GFORTRAN_LIB})
 
 file(GLOB DECO_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/cli/*.c)
 add_executable(decosim_cli ${DECO_CLI_SOURCES})
@@ -139,4 +145,5 @@ endif()
 
 enable_testing()
 add_subdirectory(tests)
+include(cmake/install.cmake)
 add_subdirectory(bench)

@@ -10,6 +10,9 @@
 #   make fuzz    clang libFuzzer build in build-fuzz/, run each fuzz target (the parser;
 #                the whole path of check and run) for 60 s
 #   make bench   build, then bench/run.sh (writes bench/results/; see docs/performance.md)
+#   make install build, then install under PREFIX (default /usr/local; DESTDIR=D
+#                stages the files under D, as a package build does): the command, the
+#                library with its decosim.pc, the headers, the man page, the examples
 #   make clean   remove the build directories
 
 JOBS ?= 2
@@ -75,6 +78,16 @@ fuzz: deps
 
 bench: build
 	sh bench/run.sh $(BUILD)
+
+# The prefix is given when configuring, so that GNUInstallDirs picks the library
+# directory that goes with it; what goes where is cmake/install.cmake.
+PREFIX ?= /usr/local
+.PHONY: install
+install: deps
+	$(CMAKE) -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release -DDECO_WERROR=ON \
+	    -DCMAKE_INSTALL_PREFIX=$(PREFIX)
+	$(CMAKE) --build $(BUILD) -j $(JOBS)
+	DESTDIR="$(DESTDIR)" $(CMAKE) --install $(BUILD)
 
 clean: deps
 	rm -rf $(BUILD) $(ASAN) $(FUZZ)

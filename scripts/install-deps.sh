@@ -19,8 +19,8 @@ PACKAGES="
 cmake make gcc clang libclang-rt-14-dev pkg-config
 liblapacke-dev libopenblas-dev libarpack2-dev libjansson-dev libcmocka-dev libmetis-dev
 libsuitesparse-dev libopenmpi-dev openmpi-bin libomp-14-dev
-libplplot-dev plplot-driver-cairo fonts-dejavu-core libdouble-conversion-dev
-libmicrohttpd-dev chromium
+libplplot-dev plplot-driver-cairo fonts-dejavu-core libdouble-conversion-dev libslicot-dev
+libmicrohttpd-dev chromium man-db
 python3 python3-mpmath python3-numpy python3-scipy
 hyperfine
 "

@@ -59,3 +59,16 @@ set_tests_properties(fuzz_whole_replay PROPERTIES TIMEOUT 600)
 if(DECO_FUZZ)
   add_subdirectory(fuzz)
 endif()
+
+# make install (cmake/install.cmake): this build installed into temporary prefixes,
+# a user's program built with pkg-config against it, the man page rendered, an
+# installed example run.  A sanitized library needs the sanitizers at link time.
+set(DECO_INSTALL_CFLAGS "")
+if(DECO_SANITIZE)
+  set(DECO_INSTALL_CFLAGS "-fsanitize=address,undefined")
+endif()
+add_test(NAME run_install
+         COMMAND ${DECO_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install.py
+                 --decosim ${DECO_BIN} --source ${CMAKE_SOURCE_DIR} --build ${CMAKE_BINARY_DIR}
+                 --cmake ${CMAKE_COMMAND} --cc ${CMAKE_C_COMPILER} --cflags=${DECO_INSTALL_CFLAGS})
+set_tests_properties(run_install PROPERTIES TIMEOUT 120)
