@@ -602,6 +602,8 @@ void cli_print_help(FILE *out) {
         "                       values at t_end beside the exact ones, and whether\n"
         "                       each run is bitwise serial's\n"
         "  plot RUN.csv -o FILE the figure of a saved run (the CSV of 'run -o')\n"
+        "  bode MODEL           the frequency response of each input-output pair, its\n"
+        "                       gain and phase margins and its bandwidth\n"
         "\n"
         "Options:\n"
         "  -h, --help           show this help ('decosim run --help', 'decosim check\n"

@@ -25,6 +25,7 @@
 #include "check.h"
 #include "diag.h"
 
+#include <ctype.h>
 #include <errno.h>
 #include <jansson.h>
 #include <math.h>
@@ -166,7 +167,8 @@ static int settings(check_state *c) {
 }
 
 static int assemble(check_state *c) {
-  if (!(c->sys = deco_system_assemble(c->ctx, c->mf.model))) {
+  if (!(c->sys = deco_system_assemble(c->ctx, c->mf.model)) ||
+      deco_env_check_impulses(c->ctx, c->mf.env, c->sys, 0.0) != DECO_OK) {
     cli_model_report(&c->mf, 1);
     return cli_exit_status(deco_ctx_status(c->ctx), c->running);
   }
@@ -220,6 +222,84 @@ static int analyse_poles(check_state *c) {
   return DECO_OK;
 }
 
+/* Each mode v[k] replaced by the nearest of ref (n entries) not yet taken,
+ * when within 1e-6 of the scale max(1, largest |ref|): a hidden mode is an
+ * eigenvalue of A, found from a split-off block of the staircase, where a
+ * multiple pole at 0 comes out at about sqrt(eps) from 0; the poles of A
+ * (exact for 1-by-1 and modal blocks) are the same values, better. */
+static void snap_modes(const deco_root *ref, size_t n, deco_root *v, int nv) {
+  double scale = 1.0;
+  for (size_t a = 0; a < n; a++)
+    scale = fmax(scale, hypot(ref[a].re, ref[a].im));
+  unsigned char taken[POLES_SNAP];
+  size_t nt = n < POLES_SNAP ? n : POLES_SNAP;
+  memset(taken, 0, sizeof taken);
+  for (int k = 0; k < nv; k++) {
+    size_t best = nt;
+    double dist = 1e-6 * scale;
+    for (size_t a = 0; a < nt; a++) {
+      double d = hypot(ref[a].re - v[k].re, ref[a].im - v[k].im);
+      if (!taken[a] && d <= dist) {
+        dist = d;
+        best = a;
+      }
+    }
+    if (best < nt) {
+      taken[best] = 1;
+      v[k] = ref[best];
+    }
+  }
+}
+
+static void densify(deco_csr m, double *a) {
+  for (int i = 0; i < m.rows; i++)
+    for (size_t p = m.rowptr[i]; p < m.rowptr[i + 1]; p++)
+      a[(size_t)i + (size_t)m.col[p] * (size_t)m.rows] += m.val[p];
+}
+
+/* An ss block's own poles (eigenvalues of its A), transmission zeros and
+ * hidden modes, from its matrices as written (dense: up to DECO_DENSE_MAX
+ * states, above which they are left out). */
+static int analyse_ss_block(check_state *c, block_roots *br) {
+  deco_csr A, B, C, D;
+  if (deco_model_block_ss(c->mf.model, br->block, &A, &B, &C, &D) != 0)
+    return DECO_OK;
+  int n = A.rows, m = B.cols, p = C.rows;
+  if (n > DECO_DENSE_MAX)
+    return DECO_OK;
+  size_t k = (size_t)n + 1;
+  br->z = deco_alloc(c->ctx, 2 * k, sizeof *br->z);
+  br->p = deco_alloc(c->ctx, 2 * k, sizeof *br->p);
+  size_t na = (size_t)n * (size_t)n, nb = (size_t)n * (size_t)m, nc = (size_t)p * (size_t)n;
+  double *a = deco_alloc(c->ctx, na + nb + nc + (size_t)p * (size_t)m + 1, sizeof *a);
+  if (!br->z || !br->p || !a) {
+    deco_free(a);
+    return DECO_ENOMEM;
+  }
+  br->hu = br->z + k;
+  br->ho = br->p + k;
+  double *b = a + na, *cm = b + nb, *d = cm + nc;
+  densify(A, a);
+  densify(B, b);
+  densify(C, cm);
+  densify(D, d);
+  int rc = deco_analysis_eig(c->ctx, n, a, br->p);
+  br->np = n;
+  if (rc == DECO_OK)
+    rc = deco_ss_transmission_zeros(c->ctx, n, m, p, a, b, cm, d, 0.0, br->z, &br->nz);
+  if (rc == DECO_OK)
+    rc = deco_ss_hidden_modes(c->ctx, n, m, p, a, b, cm, 0.0, br->hu, &br->nhu, br->ho,
+                              &br->nho);
+  deco_free(a);
+  if (rc != DECO_OK)
+    return rc;
+  br->ss_done = 1;
+  br->hidden_done = 1;
+  snap_modes(br->p, (size_t)br->np, br->hu, br->nhu);
+  snap_modes(br->p, (size_t)br->np, br->ho, br->nho);
+  return DECO_OK;
+}
+
 static int analyse_blocks(check_state *c) {
   int nb = deco_model_nblocks(c->mf.model);
   c->blocks = deco_alloc(c->ctx, (size_t)nb + 1, sizeof *c->blocks);
@@ -227,18 +307,39 @@ static int analyse_blocks(check_state *c) {
     return DECO_ENOMEM;
   for (int b = 0; b < nb; b++) {
     int kind = deco_model_block_kind(c->mf.model, b);
-    if (kind != DECO_BLOCK_TF && kind != DECO_BLOCK_ZPK)
+    if (kind != DECO_BLOCK_TF && kind != DECO_BLOCK_ZPK && kind != DECO_BLOCK_SS)
       continue;
     block_roots *br = &c->blocks[c->nblocks++];
-    size_t k = (size_t)deco_model_block_nstates(c->mf.model, b) + 1;
     br->block = b;
-    br->z = deco_alloc(c->ctx, k, sizeof *br->z);
-    br->p = deco_alloc(c->ctx, k, sizeof *br->p);
+    br->kind = kind;
+    if (kind == DECO_BLOCK_SS) {
+      int rc = analyse_ss_block(c, br);
+      if (rc != DECO_OK)
+        return rc;
+      continue;
+    }
+    size_t k = (size_t)deco_model_block_nstates(c->mf.model, b) + 1;
+    br->z = deco_alloc(c->ctx, 2 * k, sizeof *br->z);
+    br->p = deco_alloc(c->ctx, 2 * k, sizeof *br->p);
     if (!br->z || !br->p)
       return DECO_ENOMEM;
+    br->hu = br->z + k;
+    br->ho = br->p + k;
     int rc = deco_analysis_block_roots(c->ctx, c->mf.model, b, br->z, &br->nz, br->p, &br->np);
     if (rc != DECO_OK)
       return rc;
+    /* The hidden modes above the dense limit are not computed (the block's
+     * poles still are, as roots). */
+    if (k - 1 > DECO_DENSE_MAX)
+      continue;
+    rc = deco_analysis_block_hidden(c->ctx, c->mf.model, b, br->hu, &br->nhu, br->ho, &br->nho);
+    if (rc != DECO_OK)
+      return rc;
+    br->hidden_done = 1;
+    /* Shown as the block's own poles they are (the roots of its
+     * denominator, computed alone, are the more accurate values). */
+    snap_modes(br->p, (size_t)br->np, br->hu, br->nhu);
+    snap_modes(br->p, (size_t)br->np, br->ho, br->nho);
   }
   return DECO_OK;
 }
@@ -337,6 +438,58 @@ static int analyse_step(check_state *c) {
   return rc;
 }
 
+/* The hidden modes of the whole system and its input-output poles (dense
+ * up to DECO_DENSE_MAX states; above, hidden_skip says so). */
+static int analyse_hidden(check_state *c) {
+  if (c->n > DECO_DENSE_MAX) {
+    snprintf(c->hidden_skip, sizeof c->hidden_skip, "not computed: %zu states > %d", c->n,
+             DECO_DENSE_MAX);
+    return DECO_OK;
+  }
+  size_t k = c->n + 1;
+  if (!(c->unc = deco_alloc(c->ctx, 4 * k, sizeof *c->unc)))
+    return DECO_ENOMEM;
+  c->unobs = c->unc + k;
+  c->minpoles = c->unobs + k;
+  c->tzeros = c->minpoles + k;
+  int rc = deco_analysis_hidden(c->ctx, c->sys, c->unc, &c->nunc, c->unobs, &c->nunobs,
+                                c->minpoles, &c->nmin);
+  if (rc == DECO_OK)
+    rc = deco_analysis_system_zeros(c->ctx, c->sys, c->tzeros, &c->ntz);
+  if (rc != DECO_OK)
+    return rc;
+  c->hidden_done = 1;
+  snap_modes(c->poles, c->npoles, c->unc, c->nunc);
+  snap_modes(c->poles, c->npoles, c->unobs, c->nunobs);
+  c->stability_io = deco_analysis_stability(c->minpoles, (size_t)c->nmin);
+  return DECO_OK;
+}
+
+/* A pair whose output is a structural zero: its steady state is 0 for that
+ * reason, and the percentages of it are not defined (what
+ * deco_analysis_step_info_pairs computed from a gain of a few ulps, when
+ * the round-off bound did not catch it, is replaced). */
+static void structural_steps(check_state *c) {
+  static const char *const pct = "the steady state is 0: a percentage of it is not defined";
+  static const char *const pk = "the steady state is 0: the peak is taken on the side of the "
+                                "steady state, which 0 does not have";
+  for (int i = 0; c->pinfo && i < c->p; i++) {
+    if (!c->dc_why[(size_t)i * DECO_DC_WHY_LEN])
+      continue;
+    for (int j = 0; j < c->m; j++) {
+      deco_step_info *s = &c->pinfo[(size_t)i * c->m + j];
+      if (!s->available)
+        continue;
+      s->steady_state = 0.0;
+      s->rise_time = s->settling_time = s->overshoot_pct = s->peak = s->peak_time = NAN;
+      s->steady_state_note = c->dc_why + (size_t)i * DECO_DC_WHY_LEN;
+      s->rise_time_note = s->settling_time_note = s->overshoot_pct_note = pct;
+      s->peak_note = pk;
+      s->rise_text[0] = s->settling_text[0] = '\0';
+    }
+  }
+}
+
 static int analyse(check_state *c) {
   c->n = deco_system_nstates(c->sys);
   c->p = deco_system_noutputs(c->sys);
@@ -349,12 +502,26 @@ static int analyse(check_state *c) {
     rc = analyse_blocks(c);
   if (rc == DECO_OK)
     rc = analyse_subsystems(c);
+  if (rc == DECO_OK)
+    rc = analyse_hidden(c);
   if (rc == DECO_OK) {
     c->G = deco_alloc(c->ctx, pm, sizeof *c->G);
     c->note = deco_alloc(c->ctx, pm, sizeof *c->note);
-    rc = c->G && c->note ? deco_analysis_dc_gain(c->ctx, c->sys, c->G, c->note) : DECO_ENOMEM;
+    c->dc_why = deco_alloc(c->ctx, (size_t)c->p * DECO_DC_WHY_LEN + 1, 1);
+    rc = c->G && c->note && c->dc_why ? deco_analysis_dc_gain(c->ctx, c->sys, c->G, c->note)
+                                      : DECO_ENOMEM;
   }
+  if (rc == DECO_OK)
+    rc = deco_analysis_dc_structural(c->ctx, c->mf.model, c->sys, c->G, c->note, c->dc_why);
   if (rc == DECO_OK && c->t_end > 0.0) {
+    c->pinfo = deco_alloc(c->ctx, pm, sizeof *c->pinfo);
+    rc = c->pinfo ? deco_analysis_step_info_pairs(c->ctx, c->sys, c->t_end, c->pinfo)
+                  : DECO_ENOMEM;
+    structural_steps(c);
+  }
+  /* The figure draws the responses to the model's own signals, and marks
+   * their metrics: those of each output as driven by them. */
+  if (rc == DECO_OK && c->t_end > 0.0 && c->plot_out) {
     c->info = deco_alloc(c->ctx, (size_t)c->p + 1, sizeof *c->info);
     rc = c->info ? deco_analysis_step_info(c->ctx, c->sys, c->mf.env, c->t_end, c->info)
                  : DECO_ENOMEM;
@@ -372,6 +539,17 @@ int check_output_note(const check_state *c, int i) {
     if (c->note[(size_t)i * c->m + j] > best)
       best = c->note[(size_t)i * c->m + j];
   return best;
+}
+
+const char *check_output_note_text(const check_state *c, int i) {
+  int note = check_output_note(c, i);
+  if (note == DECO_DC_STRUCTURAL && c->dc_why[(size_t)i * DECO_DC_WHY_LEN])
+    return c->dc_why + (size_t)i * DECO_DC_WHY_LEN;
+  return deco_analysis_dc_note_text(note);
+}
+
+const deco_step_info *check_pair_info(const check_state *c, int i, int j) {
+  return c->pinfo ? &c->pinfo[(size_t)i * c->m + j] : NULL;
 }
 
 /* ---- The human tables ---- */
@@ -442,6 +620,31 @@ static void print_accuracy(FILE *out, const check_state *c) {
           loose, c->npoles, worst);
 }
 
+/* The hidden modes of the whole system and its minimal order. */
+static void print_hidden(FILE *out, const check_state *c) {
+  if (!c->hidden_done) {
+    if (c->hidden_skip[0])
+      fprintf(out, "hidden     %s\n", c->hidden_skip);
+    return;
+  }
+  if (c->m > 0 && c->p > 0) {
+    fputs("zeros      ", out);
+    print_roots(out, c->tzeros, (size_t)c->ntz, POLES_SHOWN, ", ");
+    fputs(" (transmission zeros, inputs to outputs)\n", out);
+  }
+  if (c->nmin == (int)c->n) {
+    fputs("hidden     none (the realisation is minimal)\n", out);
+    return;
+  }
+  fputs("hidden     not controllable: ", out);
+  print_roots(out, c->unc, (size_t)c->nunc, POLES_SHOWN, ", ");
+  fputs("\n           not observable: ", out);
+  print_roots(out, c->unobs, (size_t)c->nunobs, POLES_SHOWN, ", ");
+  fprintf(out, "\nminimal    %d of %zu states; input-output poles ", c->nmin, c->n);
+  print_roots(out, c->minpoles, (size_t)c->nmin, POLES_SHOWN, ", ");
+  fputc('\n', out);
+}
+
 static void print_poles(FILE *out, const check_state *c) {
   fprintf(out, "model      %s\n", c->o->model);
   cli_print_sets(out, &c->o->sets);
@@ -458,6 +661,12 @@ static void print_poles(FILE *out, const check_state *c) {
     fputs("stability  undetermined (a pole's error bound does not tell on which side of the "
           "imaginary axis it lies)\npoles      ",
           out);
+  } else if (c->hidden_done && c->nmin < (int)c->n && c->stability_io != c->stability) {
+    /* Hidden modes that change the verdict: both stabilities. */
+    fprintf(out, "stability  %s (internal); input-output %s\n",
+            deco_analysis_stability_name(c->stability),
+            deco_analysis_stability_name(c->stability_io));
+    fputs("poles      ", out);
   } else {
     fprintf(out, "stability  %s\n", deco_analysis_stability_name(c->stability));
     fputs("poles      ", out);
@@ -465,6 +674,101 @@ static void print_poles(FILE *out, const check_state *c) {
   print_roots(out, c->poles, c->npoles, POLES_SHOWN, "\n           ");
   fputc('\n', out);
   print_accuracy(out, c);
+  print_hidden(out, c);
+}
+
+/* The text of block b's tf(...) call as written, with minreal( ) around
+ * its first argument ("tf(minreal(L / (1 + L)), in = r)"), white space
+ * runs as one space; "" when it is not found (the statement is read from
+ * the block's declaration on). */
+void check_minreal_text(const check_state *c, int b, char *buf, size_t size) {
+  buf[0] = '\0';
+  deco_loc loc = deco_model_block_loc(c->mf.model, b);
+  const char *s = c->mf.buf, *end = s ? s + c->mf.len : NULL;
+  for (int line = 1; s && s < end && line < loc.line; s++)
+    line += *s == '\n';
+  const char *call = NULL;
+  for (const char *q = s; q && q + 3 <= end; q++)
+    if (q[0] == 't' && q[1] == 'f' && q[2] == '(' && (q == c->mf.buf || !isalnum(q[-1]))) {
+      call = q + 3;
+      break;
+    }
+  if (!call)
+    return;
+  size_t n = (size_t)snprintf(buf, size, "tf(minreal(");
+  int depth = 0, space = 0, closed = 0;
+  for (const char *q = call; q < end && n + 4 < size; q++) {
+    char ch = *q;
+    if (ch == '#') { /* a comment to the end of its line */
+      while (q < end && *q != '\n')
+        q++;
+      ch = ' ';
+    }
+    if (ch == '(' || ch == '[')
+      depth++;
+    else if ((ch == ')' || ch == ']') && depth > 0)
+      depth--;
+    else if (depth == 0 && (ch == ',' || ch == ')') && !closed) {
+      while (n > 0 && buf[n - 1] == ' ')
+        n--;
+      buf[n++] = ')';
+      closed = 1;
+    }
+    if (ch == ')' && depth == 0 && closed && (q[0] == ')')) {
+      buf[n++] = ')';
+      buf[n] = '\0';
+      return;
+    }
+    if (ch == ' ' || ch == '\t' || ch == '\n' || ch == '\r') {
+      space = 1;
+      continue;
+    }
+    if (space && n > 0 && buf[n - 1] != '(')
+      buf[n++] = ' ';
+    space = 0;
+    buf[n++] = ch;
+  }
+  buf[0] = '\0'; /* not closed: not shown */
+}
+
+/* The note under the blocks for each tf or zpk block whose own realisation
+ * hides modes. */
+static void print_block_notes(FILE *out, const check_state *c) {
+  for (int k = 0; k < c->nblocks; k++) {
+    const block_roots *b = &c->blocks[k];
+    if (!b->hidden_done || (b->nhu == 0 && b->nho == 0))
+      continue;
+    const char *name = deco_model_block_name(c->mf.model, b->block);
+    fprintf(out, "  block %s: ", name);
+    if (b->kind == DECO_BLOCK_SS) {
+      if (b->nhu > 0) {
+        fprintf(out, "mode%s ", b->nhu > 1 ? "s" : "");
+        print_roots(out, b->hu, (size_t)b->nhu, POLES_SHOWN, ", ");
+        fprintf(out, " %s not controllable%s", b->nhu > 1 ? "are" : "is", b->nho ? ", " : "");
+      }
+      if (b->nho > 0) {
+        fprintf(out, "mode%s ", b->nho > 1 ? "s" : "");
+        print_roots(out, b->ho, (size_t)b->nho, POLES_SHOWN, ", ");
+        fprintf(out, " %s not observable", b->nho > 1 ? "are" : "is");
+      }
+      fprintf(out, "; ss(minreal(%s), in = ...) is its minimal realisation\n", name);
+      continue;
+    }
+    fprintf(out, "mode%s ", b->nho > 1 ? "s" : "");
+    print_roots(out, b->ho, (size_t)b->nho, POLES_SHOWN, ", ");
+    fprintf(out, " %s not observable", b->nho > 1 ? "are" : "is");
+    char text[512];
+    if (b->kind == DECO_BLOCK_TF)
+      check_minreal_text(c, b->block, text, sizeof text);
+    else
+      text[0] = '\0';
+    if (text[0])
+      fprintf(out, "; write %s\n", text);
+    else if (b->kind == DECO_BLOCK_TF)
+      fputs("; write its transfer function as tf(minreal(...), ...)\n", out);
+    else
+      fputs("; leave the cancelling zero-pole pairs out of the zpk block\n", out);
+  }
 }
 
 static void print_blocks(FILE *out, const check_state *c) {
@@ -473,12 +777,32 @@ static void print_blocks(FILE *out, const check_state *c) {
   fputs("\nblock zeros and poles\n", out);
   for (int k = 0; k < c->nblocks; k++) {
     const block_roots *b = &c->blocks[k];
-    fprintf(out, "  %s\n    zeros  ", deco_model_block_name(c->mf.model, b->block));
+    fprintf(out, "  %s\n", deco_model_block_name(c->mf.model, b->block));
+    if (b->kind == DECO_BLOCK_SS && !b->ss_done) {
+      fputs("    (ss, above the dense limit: its states are among the system's poles above)\n",
+            out);
+      continue;
+    }
+    fputs(b->kind == DECO_BLOCK_SS ? "    transmission zeros  " : "    zeros  ", out);
     print_roots(out, b->z, (size_t)b->nz, POLES_SHOWN, ", ");
     fputs("\n    poles  ", out);
     print_roots(out, b->p, (size_t)b->np, POLES_SHOWN, ", ");
+    if (b->hidden_done && b->kind == DECO_BLOCK_SS && b->nhu > 0) {
+      fputs("\n    uncontrollable  ", out);
+      print_roots(out, b->hu, (size_t)b->nhu, POLES_SHOWN, ", ");
+    }
+    if (b->hidden_done && b->kind == DECO_BLOCK_SS && b->nho > 0) {
+      fputs("\n    unobservable  ", out);
+      print_roots(out, b->ho, (size_t)b->nho, POLES_SHOWN, ", ");
+    }
+    if (b->hidden_done && b->kind != DECO_BLOCK_SS && b->nho + b->nhu > 0) {
+      fputs("\n    hidden ", out);
+      print_roots(out, b->ho, (size_t)b->nho, POLES_SHOWN, ", ");
+      fputs(" (not observable in its own realisation)", out);
+    }
     fputc('\n', out);
   }
+  print_block_notes(out, c);
 }
 
 static void print_steps(FILE *out, const check_state *c) {
@@ -590,95 +914,153 @@ static void print_step_check(FILE *out, const check_state *c) {
             check_step_verdict(c, c->run_h) ? "stable" : "unstable");
 }
 
+/* Output i as the tables name it: "y", or "y [rad]" with its unit (a unit
+ * may be UTF-8: "°C", "µm"). */
+static const char *output_label(const check_state *c, int i, char *buf, size_t size) {
+  const char *name = deco_system_output_name(c->sys, i), *unit = deco_system_output_unit(c->sys, i);
+  if (!unit || !unit[0])
+    return name;
+  snprintf(buf, size, "%s [%s]", name, unit);
+  return buf;
+}
+
+/* The display width of the widest output label, at least head's. */
 static size_t name_width(const check_state *c, const char *head) {
-  size_t w = strlen(head);
-  for (int i = 0; i < c->p; i++)
-    if (strlen(deco_system_output_name(c->sys, i)) > w)
-      w = strlen(deco_system_output_name(c->sys, i));
+  size_t w = cli_text_width(head);
+  for (int i = 0; i < c->p; i++) {
+    char buf[600];
+    size_t wi = cli_text_width(output_label(c, i, buf, sizeof buf));
+    if (wi > w)
+      w = wi;
+  }
   return w;
+}
+
+static size_t input_width(const check_state *c, const char *head) {
+  size_t w = cli_text_width(head);
+  for (int j = 0; j < c->m; j++)
+    if (cli_text_width(deco_system_input_name(c->sys, j)) > w)
+      w = cli_text_width(deco_system_input_name(c->sys, j));
+  return w;
+}
+
+/* Two spaces, then s right-aligned in width columns of display. */
+static void cell(FILE *out, const char *s, size_t width) {
+  fputs("  ", out);
+  cli_text_pad(out, s, width, 1);
 }
 
 static void print_gains(FILE *out, const check_state *c) {
   if (c->p == 0 || c->m == 0)
     return;
-  int w = (int)name_width(c, "DC gain");
-  fprintf(out, "\n%-*s", w, "DC gain");
+  size_t w = name_width(c, "DC gain");
+  fputc('\n', out);
+  cli_text_pad(out, "DC gain", w, 0);
   for (int j = 0; j < c->m; j++)
-    fprintf(out, "  %12s", deco_system_input_name(c->sys, j));
+    cell(out, deco_system_input_name(c->sys, j), 12);
   fputc('\n', out);
   for (int i = 0; i < c->p; i++) {
-    fprintf(out, "%-*s", w, deco_system_output_name(c->sys, i));
+    char label[600];
+    cli_text_pad(out, output_label(c, i, label, sizeof label), w, 0);
     for (int j = 0; j < c->m; j++) {
       char buf[32];
       fmt(buf, sizeof buf, c->G[(size_t)i * c->m + j]);
-      fprintf(out, "  %12s", buf);
+      cell(out, buf, 12);
     }
-    const char *t = deco_analysis_dc_note_text(check_output_note(c, i));
+    const char *t = check_output_note_text(c, i);
     fprintf(out, t ? "  (%s)\n" : "\n", t);
   }
 }
 
+/* The reasons below the step table for one pair: one line per reason, the
+ * fields sharing it named together.  who is "e" or "e from r". */
+static void print_reasons(FILE *out, const deco_step_info *s, const char *who) {
+  static const char *const field[] = {"steady state", "rise time", "settling time",
+                                      "overshoot", "peak"};
+  for (int f = DECO_SI_STEADY_STATE; f <= DECO_SI_PEAK; f++) {
+    const char *n = deco_step_info_note(s, f);
+    /* A reason an earlier field has was printed with that field. */
+    int said = 0;
+    for (int g = DECO_SI_STEADY_STATE; g < f && n && !said; g++) {
+      const char *m = deco_step_info_note(s, g);
+      said = m && strcmp(m, n) == 0;
+    }
+    if (!n || said)
+      continue;
+    char names[96] = "";
+    size_t len = 0;
+    for (int g = f; g <= DECO_SI_PEAK; g++) {
+      const char *m = deco_step_info_note(s, g);
+      if (m && strcmp(m, n) == 0)
+        len += (size_t)snprintf(names + len, sizeof names - len, "%s%s", len ? ", " : "",
+                                field[g]);
+    }
+    fprintf(out, "  %s %s: %s\n", who, names, n);
+  }
+}
+
+/* The step table: a row per output, or with several inputs a row per
+ * input-output pair (an input column), each a unit step on that input
+ * alone; the reason for every "-" below it. */
 static void print_step_info(FILE *out, const check_state *c) {
   if (c->p == 0)
     return;
-  if (!c->info) {
+  if (!c->pinfo) {
     fputs("\nstep response: no t_end (give --t-end or simulate t_end = ...)\n", out);
+    return;
+  }
+  if (c->m == 0) {
+    fputs("\nstep response: the model has no inputs\n", out);
     return;
   }
   static const char *const head[6] = {"steady state", "rise time", "settling time",
                                       "overshoot %",  "peak",      "peak time"};
-  int w = (int)name_width(c, "output");
-  fprintf(out, "\nstep response over [0, %.6g] s\n%-*s", c->t_end, w, "output");
+  size_t w = name_width(c, "output"), wi = c->m > 1 ? input_width(c, "input") : 0;
+  fprintf(out, "\nstep response over [0, %.6g] s%s\n", c->t_end,
+          c->m > 1 ? " (a unit step on each input alone)" : " (a unit step on the input)");
+  cli_text_pad(out, "output", w, 0);
+  if (wi) {
+    fputs("  ", out);
+    cli_text_pad(out, "input", wi, 0);
+  }
   for (int k = 0; k < 6; k++)
-    fprintf(out, "  %13s", head[k]);
+    cell(out, head[k], 13);
   fputc('\n', out);
-  for (int i = 0; i < c->p; i++) {
-    const deco_step_info *s = &c->info[i];
-    fprintf(out, "%-*s", w, deco_system_output_name(c->sys, i));
-    if (!s->available) {
-      fprintf(out, "  (%s)\n", s->why ? s->why : "not available");
-      continue;
-    }
-    double v[6] = {s->steady_state,  s->rise_time, s->settling_time,
-                   s->overshoot_pct, s->peak,      s->peak_time};
-    for (int k = 0; k < 6; k++) {
-      char buf[32];
-      fmt(buf, sizeof buf, v[k]);
-      fprintf(out, "  %13s", buf);
-    }
-    fputc('\n', out);
-  }
-  /* Each "-" (and a steady state of 0 from the round-off bound) has its
-   * reason below the table: one line per output and field, a repeated
-   * reason of one output once. */
-  static const char *const field[] = {"steady state", "rise time", "settling time",
-                                      "overshoot", "peak"};
-  for (int i = 0; i < c->p; i++) {
-    const deco_step_info *s = &c->info[i];
-    if (!s->available)
-      continue;
-    for (int f = DECO_SI_STEADY_STATE; f <= DECO_SI_PEAK; f++) {
-      const char *n = deco_step_info_note(s, f);
-      /* A reason an earlier field has was printed with that field. */
-      int said = 0;
-      for (int g = DECO_SI_STEADY_STATE; g < f && n && !said; g++) {
-        const char *m = deco_step_info_note(s, g);
-        said = m && strcmp(m, n) == 0;
+  for (int i = 0; i < c->p; i++)
+    for (int j = 0; j < c->m; j++) {
+      const deco_step_info *s = check_pair_info(c, i, j);
+      char label[600];
+      cli_text_pad(out, output_label(c, i, label, sizeof label), w, 0);
+      if (wi) {
+        fputs("  ", out);
+        cli_text_pad(out, deco_system_input_name(c->sys, j), wi, 0);
       }
-      if (!n || said)
+      if (!s->available) {
+        fprintf(out, "  (%s)\n", s->why ? s->why : "not available");
         continue;
-      /* The fields sharing this reason. */
-      char names[96] = "";
-      size_t len = 0;
-      for (int g = f; g <= DECO_SI_PEAK; g++) {
-        const char *m = deco_step_info_note(s, g);
-        if (m && strcmp(m, n) == 0)
-          len += (size_t)snprintf(names + len, sizeof names - len, "%s%s", len ? ", " : "",
-                                  field[g]);
       }
-      fprintf(out, "  %s %s: %s\n", deco_system_output_name(c->sys, i), names, n);
+      double v[6] = {s->steady_state,  s->rise_time, s->settling_time,
+                     s->overshoot_pct, s->peak,      s->peak_time};
+      for (int k = 0; k < 6; k++) {
+        char buf[32];
+        fmt(buf, sizeof buf, v[k]);
+        cell(out, buf, 13);
+      }
+      fputc('\n', out);
     }
-  }
+  for (int i = 0; i < c->p; i++)
+    for (int j = 0; j < c->m; j++) {
+      const deco_step_info *s = check_pair_info(c, i, j);
+      if (!s->available)
+        continue;
+      char who[600];
+      if (c->m > 1)
+        snprintf(who, sizeof who, "%s from %s", deco_system_output_name(c->sys, i),
+                 deco_system_input_name(c->sys, j));
+      else
+        snprintf(who, sizeof who, "%s", deco_system_output_name(c->sys, i));
+      print_reasons(out, s, who);
+    }
 }
 
 /* ---- The figure (--plot) ---- */
@@ -781,6 +1163,8 @@ static int present(check_state *c) {
   if (!c->o->quiet) {
     print_poles(out, c);
     print_blocks(out, c);
+    if (c->t_end > 0.0)
+      cli_print_check_delays(out, c->ctx, c->mf.model, c->t_end);
     print_steps(out, c);
     print_step_check(out, c);
     print_gains(out, c);
@@ -808,6 +1192,9 @@ static void cleanup(check_state *c) {
   deco_free(c->G);
   deco_free(c->note);
   deco_free(c->info);
+  deco_free(c->pinfo);
+  deco_free(c->dc_why);
+  deco_free(c->unc);
   deco_system_free(c->sys);
   cli_model_clear(&c->mf);
   deco_ctx_free(c->ctx);

@@ -14,6 +14,8 @@
 
 #define MAX_METHODS 16
 #define POLES_SHOWN 40
+/* Poles a hidden mode is matched against (check.c, snap_modes). */
+#define POLES_SNAP 4096
 /* Extreme poles asked of ARPACK per set (largest magnitude, rightmost). */
 #define EXTREME_NEV 8
 
@@ -27,10 +29,16 @@
  * warning counts it). */
 #define STEP_RTOL 1e-12
 
-/* The zeros and poles of one tf or zpk block. */
+/* The zeros and poles of one tf or zpk block, and the modes its own
+ * realisation hides (deco_analysis_block_hidden); an ss block is listed
+ * with kind only (its matrices are not available through model.h). */
 typedef struct block_roots {
-  int block, nz, np;
+  int block, kind, nz, np;
   deco_root *z, *p;
+  int hidden_done; /* the hidden modes were computed */
+  int ss_done;     /* an ss block analysed from its own matrices (z: transmission zeros) */
+  int nhu, nho;
+  deco_root *hu, *ho; /* uncontrollable, unobservable: in z's and p's allocation */
 } block_roots;
 
 typedef struct check_state {
@@ -56,8 +64,17 @@ typedef struct check_state {
   int nblocks;
   double *G;            /* p * m */
   int *note;            /* p * m */
+  char *dc_why;         /* p * DECO_DC_WHY_LEN: the reason of a structural zero, or "" */
   double t_end;         /* 0: none given */
-  deco_step_info *info; /* p, or NULL without t_end */
+  deco_step_info *info; /* p, for the figure (--plot), else NULL */
+  deco_step_info *pinfo; /* p * m: per input-output pair, or NULL without t_end */
+  /* The hidden modes of the whole system (deco_analysis_hidden): when
+   * hidden_done; hidden_skip says why not ("not computed: N states > 2000"). */
+  int hidden_done;
+  char hidden_skip[96];
+  deco_root *unc, *unobs, *minpoles, *tzeros; /* n each, one allocation (unc) */
+  int nunc, nunobs, nmin, ntz;
+  int stability_io;
   cli_outputs outs;
   deco_outfile *json_out; /* --json, borrowed from outs */
   deco_outfile *plot_out; /* --plot, borrowed from outs */
@@ -84,6 +101,15 @@ typedef struct check_state {
 
 /* The note of output i: the strongest over its inputs (enum deco_dc_note). */
 int check_output_note(const check_state *c, int i);
+/* The text of output i's DC note (the structural reason, the note's text),
+ * or NULL when it has none. */
+const char *check_output_note_text(const check_state *c, int i);
+/* The text of block b's tf(...) call with minreal( ) around its transfer
+ * function, as the block is written ("tf(minreal(L / (1 + L)), in = r)"),
+ * or "" when it is not found. */
+void check_minreal_text(const check_state *c, int b, char *buf, size_t size);
+/* The step information of output i for input j, or NULL without t_end. */
+const deco_step_info *check_pair_info(const check_state *c, int i, int j);
 /* 1 when h is within the method's largest stable step, 0 when not, -1 when
  * that is not known (no poles found, a region not known). */
 int check_step_verdict(const check_state *c, double h);

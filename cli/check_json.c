@@ -47,6 +47,22 @@ static json_t *roots_array(const deco_root *r, size_t n, const double *err, cons
   return arr;
 }
 
+/* {"uncontrollable": [...], "unobservable": [...]}. */
+static json_t *hidden_object(const deco_root *u, int nu, const deco_root *o, int no, int *ok) {
+  json_t *h = json_object();
+  if (!h) {
+    *ok = 0;
+    return NULL;
+  }
+  put(h, "uncontrollable", roots_array(u, (size_t)nu, NULL, NULL, ok), ok);
+  put(h, "unobservable", roots_array(o, (size_t)no, NULL, NULL, ok), ok);
+  return h;
+}
+
+static const char *kind_name(int kind) {
+  return kind == DECO_BLOCK_TF ? "tf" : kind == DECO_BLOCK_ZPK ? "zpk" : "ss";
+}
+
 static json_t *blocks_array(const check_state *c, int *ok) {
   json_t *arr = json_array();
   if (!arr)
@@ -55,9 +71,22 @@ static json_t *blocks_array(const check_state *c, int *ok) {
     const block_roots *b = &c->blocks[k];
     json_t *o = json_object();
     if (o) {
+      int ss = b->kind == DECO_BLOCK_SS && !b->ss_done;
       put(o, "name", json_string(deco_model_block_name(c->mf.model, b->block)), ok);
-      put(o, "zeros", roots_array(b->z, (size_t)b->nz, NULL, NULL, ok), ok);
-      put(o, "poles", roots_array(b->p, (size_t)b->np, NULL, NULL, ok), ok);
+      put(o, "kind", json_string(kind_name(b->kind)), ok);
+      put(o, "zeros", ss ? json_null() : roots_array(b->z, (size_t)b->nz, NULL, NULL, ok), ok);
+      put(o, "poles", ss ? json_null() : roots_array(b->p, (size_t)b->np, NULL, NULL, ok), ok);
+      put(o, "hidden_modes",
+          b->hidden_done ? hidden_object(b->hu, b->nhu, b->ho, b->nho, ok) : json_null(), ok);
+      char text[512] = "";
+      if (b->kind == DECO_BLOCK_TF && b->hidden_done && b->nho + b->nhu > 0)
+        check_minreal_text(c, b->block, text, sizeof text);
+      put(o, "minreal", text[0] ? json_string(text) : json_null(), ok);
+      put(o, "note",
+          ss ? json_string("the block has more states than the dense limit: its zeros, poles "
+                           "and hidden modes are not computed")
+             : json_null(),
+          ok);
     }
     append(arr, o, ok);
   }
@@ -99,6 +128,28 @@ static json_t *step_info_object(const deco_step_info *s, int *ok) {
   return o;
 }
 
+/* step_info and step_info_note of output i: objects keyed by input. */
+static void put_step_info(json_t *o, const check_state *c, int i, int *ok) {
+  json_t *si = json_object(), *notes = json_object();
+  if (!si || !notes) {
+    json_decref(si);
+    json_decref(notes);
+    *ok = 0;
+    return;
+  }
+  for (int j = 0; j < c->m; j++) {
+    const char *in = deco_system_input_name(c->sys, j);
+    const deco_step_info *s = check_pair_info(c, i, j);
+    put(si, in, step_info_object(s, ok), ok);
+    const char *why = !s ? "no t_end (give --t-end T, or t_end in the simulate line)"
+                      : s->available ? NULL
+                                     : s->why ? s->why : "not available";
+    put(notes, in, why ? json_string(why) : json_null(), ok);
+  }
+  put(o, "step_info", si, ok);
+  put(o, "step_info_note", notes, ok);
+}
+
 static json_t *outputs_array(const check_state *c, int *ok) {
   json_t *arr = json_array();
   if (!arr)
@@ -115,9 +166,9 @@ static json_t *outputs_array(const check_state *c, int *ok) {
     for (int j = 0; j < c->m; j++)
       put(g, deco_system_input_name(c->sys, j), real_or_null(c->G[(size_t)i * c->m + j]), ok);
     put(o, "dc_gain", g, ok);
-    const char *t = deco_analysis_dc_note_text(check_output_note(c, i));
+    const char *t = check_output_note_text(c, i);
     put(o, "dc_gain_note", t ? json_string(t) : json_null(), ok);
-    put(o, "step_info", step_info_object(c->info ? &c->info[i] : NULL, ok), ok);
+    put_step_info(o, c, i, ok);
     append(arr, o, ok);
   }
   return arr;
@@ -191,7 +242,24 @@ static json_t *check_object(const check_state *c) {
   put(o, "stability", known ? json_string(deco_analysis_stability_name(c->stability)) : json_null(),
       &ok);
   put(o, "stable", known ? json_boolean(c->stability == DECO_STABLE) : json_null(), &ok);
+  put(o, "stability_io",
+      c->hidden_done ? json_string(deco_analysis_stability_name(c->stability_io)) : json_null(),
+      &ok);
+  put(o, "minimal_states", c->hidden_done ? json_integer(c->nmin) : json_null(), &ok);
+  put(o, "minimal_poles",
+      c->hidden_done ? roots_array(c->minpoles, (size_t)c->nmin, NULL, NULL, &ok) : json_null(),
+      &ok);
+  put(o, "transmission_zeros",
+      c->hidden_done ? roots_array(c->tzeros, (size_t)c->ntz, NULL, NULL, &ok) : json_null(),
+      &ok);
+  put(o, "hidden_modes",
+      c->hidden_done ? hidden_object(c->unc, c->nunc, c->unobs, c->nunobs, &ok) : json_null(),
+      &ok);
+  put(o, "hidden_modes_note", c->hidden_skip[0] ? json_string(c->hidden_skip) : json_null(),
+      &ok);
   put(o, "blocks", blocks_array(c, &ok), &ok);
+  put(o, "delays",
+      c->t_end > 0.0 ? cli_check_delays_json(c->ctx, c->mf.model, c->t_end) : json_array(), &ok);
   put(o, "subsystems", subsystems_array(c, &ok), &ok);
   put(o, "stable_step", steps_object(c, &ok), &ok);
   put(o, "outputs", outputs_array(c, &ok), &ok);

@@ -241,6 +241,11 @@ void cli_print_plot_help(FILE *out);
 int cli_compare(int argc, char **argv);
 void cli_print_compare_help(FILE *out);
 
+/* `decosim bode`: the whole command, its options and its help (cli/bode.c);
+ * returns the exit status. */
+int cli_bode(int argc, char **argv);
+void cli_print_bode_help(FILE *out);
+
 /* Name of a reference mode (enum deco_reference) as the JSON writes it. */
 const char *cli_reference_name(int ref);
 
@@ -249,6 +254,16 @@ const char *cli_reference_name(int ref);
 /* The round-off share of output i of a single run: roundoff_error over
  * max_abs_error, at most 1; NaN when either is unknown. */
 double cli_roundoff_share(const deco_result *r, int i);
+/* cli/delays.c.  One line per Pade delay of the model (run's summary): the
+ * reference is of the approximated model, not of the true dead time. */
+void cli_print_delays(FILE *out, const deco_model *m);
+/* check's section on the delays: each with its order, and its block's step
+ * error against the true delay over [0, t_end] (deco_analysis_delay_error),
+ * or the reason there is none.  Nothing when the model has no delay. */
+void cli_print_check_delays(FILE *out, deco_ctx *ctx, const deco_model *m, double t_end);
+/* The same as a JSON array [{block, dead_time_s, pade_order, step_error,
+ * step_error_note}] (NULL when out of memory). */
+struct json_t *cli_check_delays_json(deco_ctx *ctx, const deco_model *m, double t_end);
 void cli_print_summary(FILE *out, const char *model, const cli_sets *sets,
                        const deco_settings *s, const deco_result *r, const deco_system *sys);
 
@@ -262,10 +277,12 @@ typedef struct cli_target_json {
 } cli_target_json;
 
 /* The run object of DESIGN section 4 as JSON, written to f, with the target
- * fields when target is not NULL.  Returns 0, or -1 when out of memory or the
- * write fails (errno set by the write). */
+ * fields when target is not NULL and the model's Pade delays from mdl (may
+ * be NULL: none).  Returns 0, or -1 when out of memory or the write fails
+ * (errno set by the write). */
 int cli_write_json(FILE *f, const char *model, const cli_sets *sets, const deco_settings *s,
-                   const deco_result *r, const deco_system *sys, const cli_target_json *target);
+                   const deco_result *r, const deco_system *sys, const cli_target_json *target,
+                   const deco_model *mdl);
 /* The --set overrides as a JSON object {NAME: VALUE}, or null when there
  * are none (NULL when out of memory). */
 struct json_t;

@@ -184,27 +184,33 @@ static void print_table(FILE *out, const compare_state *c, int q) {
   head[nh++] = "vs exact";
   size_t w[MAX_COLS];
   char cells[MAX_COLS][NUM_MAX];
+  /* Widths in display columns (cli_text_width): a name or a cell may hold
+   * UTF-8. */
   for (int j = 0; j < nh; j++)
-    w[j] = strlen(head[j]);
+    w[j] = cli_text_width(head[j]);
   int p = compare_noutputs(serial);
   for (int i = 0; i < p; i++) {
-    if (strlen(compare_output_name(serial, i)) > w[0])
-      w[0] = strlen(compare_output_name(serial, i));
+    if (cli_text_width(compare_output_name(serial, i)) > w[0])
+      w[0] = cli_text_width(compare_output_name(serial, i));
     int n = row_cells(c, serial, i, cells);
     for (int j = 0; j < n; j++)
-      if (strlen(cells[j]) > w[j + 1])
-        w[j + 1] = strlen(cells[j]);
+      if (cli_text_width(cells[j]) > w[j + 1])
+        w[j + 1] = cli_text_width(cells[j]);
   }
   fprintf(out, "\nprecision %s\n", c->prec[q]);
-  fprintf(out, "%-*s", (int)w[0], head[0]);
-  for (int j = 1; j < nh; j++)
-    fprintf(out, "  %*s", (int)w[j], head[j]);
+  cli_text_pad(out, head[0], w[0], 0);
+  for (int j = 1; j < nh; j++) {
+    fputs("  ", out);
+    cli_text_pad(out, head[j], w[j], 1);
+  }
   fputc('\n', out);
   for (int i = 0; i < p; i++) {
     int n = row_cells(c, serial, i, cells);
-    fprintf(out, "%-*s", (int)w[0], compare_output_name(serial, i));
-    for (int j = 0; j < n; j++)
-      fprintf(out, "  %*s", (int)w[j + 1], cells[j]);
+    cli_text_pad(out, compare_output_name(serial, i), w[0], 0);
+    for (int j = 0; j < n; j++) {
+      fputs("  ", out);
+      cli_text_pad(out, cells[j], w[j + 1], 1);
+    }
     fputc('\n', out);
   }
   print_bitwise(out, c, q);

@@ -54,9 +54,33 @@ static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *
   return arr;
 }
 
+/* [{block, dead_time_s, pade_order}] of the model's delays. */
+static json_t *delays_array(const deco_model *m, int *ok) {
+  json_t *arr = json_array();
+  if (!arr) {
+    *ok = 0;
+    return NULL;
+  }
+  for (int b = 0; m && b < deco_model_nblocks(m); b++) {
+    int n = 0;
+    const deco_model_delay *d = deco_model_block_delays(m, b, &n);
+    for (int i = 0; i < n; i++) {
+      json_t *o = json_object();
+      if (!o || json_array_append_new(arr, o) != 0) {
+        *ok = 0;
+        return arr;
+      }
+      put(o, "block", json_string(deco_model_block_name(m, b)), ok);
+      put(o, "dead_time_s", real_or_null(d[i].T), ok);
+      put(o, "pade_order", json_integer(d[i].order), ok);
+    }
+  }
+  return arr;
+}
+
 static json_t *run_object(const char *model, const cli_sets *sets, const deco_settings *s,
                           const deco_result *r, const deco_system *sys,
-                          const cli_target_json *t) {
+                          const cli_target_json *t, const deco_model *mdl) {
   json_t *o = json_object();
   int ok = o != NULL;
   if (!ok) return NULL;
@@ -81,6 +105,7 @@ static json_t *run_object(const char *model, const cli_sets *sets, const deco_se
   const char *cnote = deco_result_coupling_note(r);
   put(o, "coupling_error_note", cnote ? json_string(cnote) : json_null(), &ok);
   put(o, "reference", json_string(cli_reference_name(deco_result_reference(r))), &ok);
+  put(o, "delays", delays_array(mdl, &ok), &ok);
   put(o, "outputs", outputs_array(r, sys, &ok), &ok);
   put(o, "steps", json_integer(deco_result_steps(r)), &ok);
   put(o, "rejected", json_integer(deco_result_rejected(r)), &ok);
@@ -192,8 +217,9 @@ int cli_json_dump(json_t *o, FILE *f) {
 }
 
 int cli_write_json(FILE *f, const char *model, const cli_sets *sets, const deco_settings *s,
-                   const deco_result *r, const deco_system *sys, const cli_target_json *target) {
-  json_t *o = run_object(model, sets, s, r, sys, target);
+                   const deco_result *r, const deco_system *sys, const cli_target_json *target,
+                   const deco_model *mdl) {
+  json_t *o = run_object(model, sets, s, r, sys, target, mdl);
   if (!o) return -1;
   int rc = cli_json_dump(o, f);
   json_decref(o);

@@ -15,6 +15,7 @@ typedef struct command {
 static const command commands[] = {
     {"run", cli_run},      {"check", cli_check}, {"study", cli_study},
     {"compare", cli_compare}, {"decompose", cli_decompose}, {"plot", cli_plot},
+    {"bode", cli_bode},
 };
 
 static const command *find_command(const char *name) {
@@ -37,6 +38,7 @@ static int help(int argc, char **argv) {
   else if (c->fn == cli_decompose) cli_print_decompose_help(stdout);
   else if (c->fn == cli_compare) cli_print_compare_help(stdout);
   else if (c->fn == cli_plot) cli_print_plot_help(stdout);
+  else if (c->fn == cli_bode) cli_print_bode_help(stdout);
   else cli_print_run_help(stdout);
   return CLI_OK;
 }

@@ -406,7 +406,7 @@ static int json_doc(FILE *f, const void *arg) {
   cli_target_json t = {r->m.settings.target, r->target_met, r->auto_method,
                        r->choice.found && r->choice.limited_by_dt_out, r->choice.nruns};
   return cli_write_json(f, r->o->model, &r->o->sets, &r->m.settings, r->result, r->sys,
-                        r->has_target ? &t : NULL);
+                        r->has_target ? &t : NULL, r->m.model);
 }
 
 /* The JSON summary, to standard output or to its file (committed: renamed
@@ -456,6 +456,7 @@ static int present(run_state *r) {
   FILE *out = taken ? stderr : stdout;
   if (!r->o->quiet) {
     cli_print_summary(out, r->o->model, &r->o->sets, &r->m.settings, r->result, r->sys);
+    cli_print_delays(out, r->m.model);
     if (r->has_target) print_target(out, r);
   }
   int rc = write_json(r);

@@ -30,7 +30,8 @@ import sys
 STAGES = ["core", "model", "signal", "analysis", "integrate", "partition", "exec",
           "observe", "experiment", "lang"]
 HEADER_STAGE = {"core.h": "core", "dense.h": "core", "poly.h": "model", "model.h": "model",
-                "signal.h": "signal", "analysis.h": "analysis", "integrate.h": "integrate",
+                "signal.h": "signal", "analysis.h": "analysis", "freq.h": "analysis",
+                "integrate.h": "integrate",
                 "partition.h": "partition", "exec.h": "exec", "observe.h": "observe",
                 "experiment.h": "experiment", "lang.h": "lang"}
 INCLUDE = re.compile(r'^\s*#\s*include\s*([<"])([^>"]+)[>"]')

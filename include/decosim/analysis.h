@@ -223,6 +223,81 @@ const char *deco_analysis_stability_name(int stability);
 int deco_analysis_block_roots(deco_ctx *ctx, const deco_model *m, int b, deco_root *zeros,
                               int *nz, deco_root *poles, int *np);
 
+/* ---- Minimal realisations, hidden modes and zeros (slicot.c) ----
+ *
+ * Dense state-space systems (A n-by-n, B n-by-m, C p-by-n, D p-by-m,
+ * column-major, leading dimensions n, n, p, p) through SLICOT, the library
+ * of the Octave control package.  n above DECO_DENSE_MAX is DECO_ELIMIT
+ * (checked before allocating).  tol <= 0 asks for SLICOT's default rank
+ * tolerance (about n^2 eps times the norm of [B A], resp. of the system
+ * matrix).  Each call allocates inside the call (O((n + m + p)^2) doubles,
+ * freed before return) and is bracketed by deco_ctx_block_begin/_end from
+ * DECO_BLOCK_DIM states on (it cannot poll).  Errors: DECO_EINVAL (bad
+ * sizes, NULL arrays), DECO_ELIMIT, DECO_ENOMEM, DECO_ELAPACK (SLICOT or
+ * LAPACK reported INFO != 0; the code is in the message), DECO_EVALUE (a
+ * non-finite entry reaching the eigenvalues). */
+
+/* The minimal realisation of (A, B, C), SLICOT TB01PD job 'M' with equilibration ('S'):
+ * A n-by-n, B n-by-m, C p-by-n, dense column-major with leading dimensions n, n, p, overwritten
+ * on return by the minimal realisation: A nr-by-nr (leading dimension nr), B nr-by-m (ld nr),
+ * C p-by-nr (ld p).  tol <= 0: SLICOT's default tolerance.  D is unchanged by minreal.
+ * Errors: DECO_EINVAL for bad sizes, DECO_ENOMEM, DECO_ELAPACK (SLICOT is built on LAPACK) when
+ * SLICOT reports INFO != 0; DECO_ELIMIT above DECO_DENSE_MAX. */
+int deco_ss_minreal(deco_ctx *ctx, int n, int m, int p, double *A, double *B, double *C,
+                    double tol, int *nr);
+/* The uncontrollable modes of (A, B) into unc (*nunc of them) and the
+ * unobservable modes of (A, C) into unobs (*nunobs), each with room for n
+ * entries (caller's storage), in deco_analysis_eig's order: the
+ * eigenvalues of the block that the controllability staircase (TB01UD,
+ * after TB01ID balancing) splits off, and the same for the dual
+ * (A', C', B').  A mode both uncontrollable and unobservable is in both
+ * lists.  A, B, C are not modified.  m = 0: every mode is uncontrollable;
+ * p = 0: every mode is unobservable. */
+int deco_ss_hidden_modes(deco_ctx *ctx, int n, int m, int p, const double *A, const double *B,
+                         const double *C, double tol, deco_root *unc, int *nunc,
+                         deco_root *unobs, int *nunobs);
+/* The finite invariant zeros of (A, B, C, D) (the values of s where the
+ * system matrix [[s I - A, -B], [C, D]] loses its normal rank, hidden modes
+ * included) into zeros (room for n entries, caller's storage; *nz of them,
+ * deco_analysis_eig's order): SLICOT AB08ND's regular pencil and its
+ * generalised eigenvalues by LAPACK dggev.  D may be NULL when m p = 0.
+ * Not modified. */
+int deco_ss_invariant_zeros(deco_ctx *ctx, int n, int m, int p, const double *A,
+                            const double *B, const double *C, const double *D, double tol,
+                            deco_root *zeros, int *nz);
+/* The transmission zeros: the invariant zeros of the minimal realisation
+ * (deco_ss_minreal, then deco_ss_invariant_zeros), so that a hidden mode is
+ * not reported as a zero.  Arguments as deco_ss_invariant_zeros. */
+int deco_ss_transmission_zeros(deco_ctx *ctx, int n, int m, int p, const double *A,
+                               const double *B, const double *C, const double *D, double tol,
+                               deco_root *zeros, int *nz);
+/* The assembled system as a whole (all inputs, all outputs), dense: its
+ * uncontrollable and unobservable modes as deco_ss_hidden_modes, the order
+ * *nr of a minimal realisation (deco_ss_minreal) and that realisation's
+ * poles (the input-output poles) in minpoles.  unc, unobs and minpoles have
+ * deco_system_nstates(sys) entries each (caller's storage).  Input-output
+ * stability is deco_analysis_stability(minpoles, *nr).  DECO_ELIMIT above
+ * DECO_DENSE_MAX states (checked before allocating): the caller says "not
+ * computed".  Allocates about 4 n^2 doubles inside the call. */
+int deco_analysis_hidden(deco_ctx *ctx, const deco_system *sys, deco_root *unc, int *nunc,
+                         deco_root *unobs, int *nunobs, deco_root *minpoles, int *nr);
+/* The transmission zeros of the assembled system from all its inputs to all
+ * its outputs (deco_ss_transmission_zeros of its dense A, B, C, D) into
+ * zeros (deco_system_nstates(sys) entries, caller's storage).  DECO_ELIMIT
+ * above DECO_DENSE_MAX states. */
+int deco_analysis_system_zeros(deco_ctx *ctx, const deco_system *sys, deco_root *zeros,
+                               int *nz);
+/* The hidden modes of tf or zpk block b of m in its own realisation: the
+ * controllable companion form of its stored transfer function
+ * (deco_model_block_tf), which is controllable, so every cancelled pole
+ * (a common root of numerator and denominator, to SLICOT's rank
+ * tolerance) is an unobservable mode.  unc and unobs have
+ * deco_model_block_nstates(m, b) entries each (caller's storage).
+ * DECO_EINVAL when b is not a tf or zpk block; else as
+ * deco_ss_hidden_modes. */
+int deco_analysis_block_hidden(deco_ctx *ctx, const deco_model *m, int b, deco_root *unc,
+                               int *nunc, deco_root *unobs, int *nunobs);
+
 /* ---- DC gains (dcgain.c) ----
  *
  * G_ij(0) = D_ij - C_i A^{-1} B_j over the states that input j reaches and
@@ -235,7 +310,12 @@ enum deco_dc_note {
   DECO_DC_UNDAMPED = 2,     /* finite, but poles on the imaginary axis: no steady state */
   DECO_DC_TOO_LARGE = 3,    /* null: the subsystem is above DECO_DENSE_MAX states */
   DECO_DC_POLE_AT_ZERO = 4, /* null: an integrator (A singular) */
-  DECO_DC_UNSTABLE = 5      /* null: a pole in the right half plane */
+  DECO_DC_UNSTABLE = 5,     /* null: a pole in the right half plane */
+  /* 0 exactly: the output is a zero signal of the block diagram at steady
+   * state (deco_analysis_dc_structural).  Numbered last to keep the others;
+   * it is set only on outputs whose every pair was DECO_DC_OK or
+   * DECO_DC_ZERO, so it never meets the notes above within one output. */
+  DECO_DC_STRUCTURAL = 6
 };
 /* DECO_DC_ZERO: |D u - C A^{-1} B u| <= 64 eps (||C||_1 ||A^{-1}||_1 ||B u||_1
  * + |D u|), with ||A^{-1}||_1 from LAPACK's condition estimate (dgecon):
@@ -251,6 +331,22 @@ int deco_analysis_dc_gain(deco_ctx *ctx, const deco_system *sys, double *G, int 
 /* The text of a note ("no finite steady state: pole at 0", "unstable",
  * ...); NULL for DECO_DC_OK. */
 const char *deco_analysis_dc_note_text(int note);
+/* Structural zeros of the DC gain, after deco_analysis_dc_gain (G and note
+ * as it left them): an output whose gain exists (every pair DECO_DC_OK or
+ * DECO_DC_ZERO) and that is 0 at every equilibrium by the rows of [A B]
+ * themselves (the input of an integrator, a block fed by such a signal,
+ * a gain of it: dcgain.c says how it is found) gets G = 0 exactly and
+ * DECO_DC_STRUCTURAL from every input, and its reason in why + i *
+ * DECO_DC_WHY_LEN ("0 exactly: the input of integrator C at steady
+ * state"; "" for the others).  why has p * DECO_DC_WHY_LEN chars
+ * (caller's storage).  m (the model; may be NULL) names integrators: a tf
+ * or zpk block whose denominator is 0 at s = 0 and numerator is not.
+ * Subsystems above 400 states are not searched (the round-off rule
+ * stays).  Allocates inside the call; polls per output.  Errors:
+ * DECO_ENOMEM, DECO_EINTERRUPT. */
+#define DECO_DC_WHY_LEN 160
+int deco_analysis_dc_structural(deco_ctx *ctx, const deco_model *m, const deco_system *sys,
+                                double *G, int *note, char *why);
 
 /* ---- Extreme poles of large systems (arpack.c) ----
  *
@@ -389,6 +485,33 @@ const char *deco_step_info_note(const deco_step_info *s, int field);
  * (an exponential that overflows), DECO_EINTERRUPT. */
 int deco_analysis_step_info(deco_ctx *ctx, const deco_system *sys, const deco_env *env,
                             double t_end, deco_step_info *info);
+/* The step metrics per input-output pair, as Octave's step: for each input
+ * j, a unit step at t = 0 on j alone (every other input 0) from rest (x0 =
+ * 0, whatever the model's initial state and its own signals), and each
+ * output's response to it over [0, t_end].  info[i * m + j] for output i
+ * and input j (p * m entries, caller's storage); available is 0 with why
+ * "this input does not drive the output" (no state path and no
+ * feed-through), or "the subsystem the output sees is too large for the
+ * step analysis" (above DECO_STEPINFO_MAX states).  Notes and cost as
+ * deco_analysis_step_info, once per pair.  Errors as
+ * deco_analysis_step_info. */
+int deco_analysis_step_info_pairs(deco_ctx *ctx, const deco_system *sys, double t_end,
+                                  deco_step_info *info);
+
+/* ---- What a Pade delay costs (delay.c) ---- */
+
+/* The largest difference over [0, t_end] between the unit step response of
+ * G = num/den (a block with its dead time replaced by a Pade approximant,
+ * as simulated) and that of its delay-free part R = rnum/rden shifted by
+ * the true dead time T (0 before T): max_k |y_G(t_k) - y_R(t_k - T)| on
+ * the grid t_k = k t_end / 2000, both from rest and exact to rounding
+ * (matrix exponentials of the companion forms).  Coefficients ascending,
+ * both proper.  *err gets the value (NaN on error).  Errors: DECO_EINVAL
+ * (improper, T < 0, t_end <= 0), DECO_ELIMIT (order above 200),
+ * DECO_ENOMEM, and deco_expm's.  Allocates its workspace inside. */
+int deco_analysis_delay_error(deco_ctx *ctx, const double *num, int nd, const double *den, int dd,
+                              const double *rnum, int rnd, const double *rden, int rdd, double T,
+                              double t_end, double *err);
 
 #ifdef __cplusplus
 }

@@ -91,6 +91,43 @@ typedef struct deco_ss_def {
 } deco_ss_def;
 int deco_model_set_ss(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
                       const deco_ss_def *def);
+/* Initial conditions of a tf or zpk block given as its output and
+ * derivatives at t = 0-, y0 = [y, y', y'', ...] (len entries, 1 <= len <= n,
+ * the block's order; the derivatives not given are 0): the state x0 with
+ * C A^k x0 = y0[k], k = 0..n-1, for the block's realisation (A, C), so the
+ * response does not depend on the realisation chosen.  At 0- the inputs
+ * are 0, so D does not enter.  Call after deco_model_set_tf/_zpk.  Errors
+ * (DECO_EMODEL at loc): a block that is not tf/zpk or has no states, a
+ * length that does not fit its order, and a realisation that is not
+ * observable (its observability matrix has reciprocal condition number
+ * below 1e-13 in the 1-norm: numerator and denominator share a factor) with
+ * a note suggesting minreal; DECO_EVALUE for a non-finite entry. */
+int deco_model_set_y0(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, const double *y0,
+                      int len);
+
+/* A dead time inside a block's transfer function, replaced there by its
+ * [order/order] Pade approximant (the language's delay(T, order = N)): kept
+ * so that check can say what the approximation costs.  loc is the call. */
+typedef struct deco_model_delay {
+  double T;
+  int order;
+  deco_loc loc;
+} deco_model_delay;
+/* Records one for a defined block (copied; loc interned). */
+int deco_model_add_delay(deco_ctx *ctx, deco_model *m, int block, const deco_model_delay *d);
+/* The delays recorded for block b (borrowed; *n of them, 0 and NULL when none). */
+const deco_model_delay *deco_model_block_delays(const deco_model *m, int b, int *n);
+/* The block's transfer function without its delays, R, when the block is R
+ * times the delays' Pade factors (so that the true response is R's
+ * shifted by the total dead time); not set when a delay sits inside a loop
+ * or a sum.  Coefficients ascending, copied.  The getter returns 0 and
+ * leaves its arguments alone when none was set, else 1 with borrowed
+ * arrays. */
+int deco_model_set_delay_free(deco_ctx *ctx, deco_model *m, int block, const double *num, int nd,
+                              const double *den, int dd);
+int deco_model_block_delay_free(const deco_model *m, int b, const double **num, int *nd,
+                                const double **den, int *dd);
+
 int deco_model_set_gain(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
                         double k, deco_sigref in);
 /* sum: y = sum_i coef[i] * sig[i].  n >= 1. */
@@ -196,6 +233,11 @@ typedef struct deco_csr {
   const int *col;
   const double *val;
 } deco_csr;
+
+/* An ss block's own matrices as set (borrowed views, valid while the model
+ * lives).  Returns 0, or -1 (outputs untouched) when b is not an ss block. */
+int deco_model_block_ss(const deco_model *m, int b, deco_csr *A, deco_csr *B, deco_csr *C,
+                        deco_csr *D);
 
 size_t deco_system_nstates(const deco_system *s);
 int deco_system_ninputs(const deco_system *s);

@@ -378,6 +378,44 @@ typedef struct deco_realtime {
 } deco_realtime;
 void deco_pacer_stats(const deco_pacer *p, deco_realtime *s);
 
+
+/* ---- The Bode figure (bodefig.c) ---- */
+/* The figure of `decosim bode --plot`: for each input-output pair (the
+ * first 16, with a warning) a magnitude panel (dB over log w) above a phase
+ * panel (degrees over log w), with 0 dB and the -180 + k 360 degree lines
+ * dashed and every crossover marked and labelled: each gain margin a
+ * vertical from the curve up (or down) to 0 dB at its phase crossover, each
+ * phase margin a vertical from the -180 line to the curve at its gain
+ * crossover, their values above the panels (the first of each kind first),
+ * and the bandwidth's -3 dB point.  PLplot, cairo; the page, fonts and file handling of the run
+ * figure.  Plain data, all borrowed for the call. */
+typedef struct deco_bodefig_pair {
+  const char *from, *to;   /* the input's and the output's names */
+  size_t n;                /* frequencies (>= 2) */
+  const double *w;         /* n, increasing, > 0, rad/s */
+  const double *mag_db;    /* n (NaN: not drawn) */
+  const double *phase_deg; /* n, unwrapped (NaN: not drawn) */
+  size_t ngm;
+  const double *gm_w, *gm_db; /* ngm each: the gain margins (freq.h's order) */
+  size_t npm;
+  const double *pm_w, *pm_deg; /* npm each: the phase margins, in (0, 360] */
+  double bandwidth;            /* marked at its -3 dB point; NaN: none */
+} deco_bodefig_pair;
+
+typedef struct deco_bodefig {
+  const char *title; /* the figure's head, or NULL */
+  int npairs;
+  const deco_bodefig_pair *pairs;
+} deco_bodefig;
+
+/* Draw f into out, a created output file (DECO_OUTFILE_WHOLE) named .png
+ * (1600x1200 px), .svg or .pdf, through a private temporary as the run
+ * figure does, and commit out.  Errors: DECO_EINVAL (no pairs, fewer than 2
+ * frequencies, frequencies not positive and increasing, a name without one
+ * of those endings), DECO_ENOMEM, DECO_EIO (the temporary, the write, the
+ * commit); after a failure deco_outfile_abort removes the temporary. */
+int deco_bodefig_write(deco_ctx *ctx, const deco_bodefig *f, deco_outfile *out);
+
 #ifdef __cplusplus
 }
 #endif

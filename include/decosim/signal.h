@@ -14,6 +14,7 @@
 
 #include <stddef.h>
 #include "decosim/core.h"
+#include "decosim/model.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -31,11 +32,23 @@ typedef struct deco_signal deco_signal;
  *   ramp(slope, t0):       slope (t - t0) for t >= t0, else 0.
  *   sine(amp, f, phase):   amp sin(2 pi f t + phase).
  *   pulse(amp, t0, width): amp on [t0, t0 + width), else 0 (breakpoints at
- *                          both edges; t0 + width must differ from t0). */
+ *                          both edges; t0 + width must differ from t0).
+ *   impulse(area, t0):     area times a Dirac delta at t0; t0 >= 0 (DECO_EVALUE
+ *                          for a negative t0).  Its value is 0 everywhere and
+ *                          it has no exosystem: its whole effect is the jump
+ *                          x(t0+) = x(t0-) + B[:, j] area of the state of the
+ *                          system it drives as input j (deco_env_jump).  t0 > 0
+ *                          is a breakpoint; t0 = 0 acts on the initial state;
+ *                          a sample at t0 is taken after the jump (from the
+ *                          right, as for a step). */
 deco_signal *deco_signal_step(deco_ctx *ctx, double amp, double t0);
 deco_signal *deco_signal_ramp(deco_ctx *ctx, double slope, double t0);
 deco_signal *deco_signal_sine(deco_ctx *ctx, double amp, double freq_hz, double phase_rad);
 deco_signal *deco_signal_pulse(deco_ctx *ctx, double amp, double t0, double width);
+deco_signal *deco_signal_impulse(deco_ctx *ctx, double area, double t0);
+/* 1 when sig is an impulse, with its area and time in *area and *t0 (each
+ * may be NULL); else 0 (also for NULL). */
+int deco_signal_impulse_of(const deco_signal *sig, double *area, double *t0);
 /* Piecewise linear through (t[i], v[i]), t strictly increasing, n >= 1;
  * constant before the first and after the last point; every point is a
  * breakpoint.  Copies.  DECO_EVALUE for non-finite, non-increasing or
@@ -62,7 +75,8 @@ void deco_signal_free(deco_signal *sig);
 double deco_signal_value(const deco_signal *sig, double t, int side);
 /* Breakpoints in (0, inf), sorted, unique; the array is owned by the signal. */
 size_t deco_signal_breakpoints(const deco_signal *sig, const double **bp);
-/* Dimension of the exosystem (1 for step and pulse, 2 for ramp, sine, table). */
+/* Dimension of the exosystem (1 for step and pulse, 2 for ramp, sine, table,
+ * 0 for an impulse, whose value is 0 between its jumps). */
 int deco_signal_exo_dim(const deco_signal *sig);
 /* S (k-by-k column-major), c (k) and z0 (k) of the piece starting at tb.
  * tb may be any time: z0 is then the exosystem state at tb of the piece that
@@ -74,6 +88,7 @@ int deco_signal_exo_dim(const deco_signal *sig);
  *          c = (amp, 0).
  *   table: w = (value, slope of the piece), w1' = w2, c = (1, 0); the slope
  *          is 0 before the first and after the last point.
+ *   impulse: nothing is written (dimension 0).
  * S and c are the same on every piece of a signal; only z0 changes. */
 void deco_signal_exo(const deco_signal *sig, double tb, double *S, double *c, double *z0);
 
@@ -104,6 +119,32 @@ int deco_env_breakpoints(deco_ctx *ctx, const deco_env *env, double t0, double t
                          double **bp, size_t *n);
 /* Total exosystem dimension (sum over inputs). */
 int deco_env_exo_dim(const deco_env *env);
+/* ---- Impulses: the jumps of the state ----
+ * Every walk of the driver and the exact reference apply the jumps through
+ * these two functions, so that every method, precision and backend adds the
+ * same doubles.  t is compared exactly: the walks land on the breakpoint
+ * itself (the double t0), and at the start on t = 0. */
+/* The number of inputs whose impulse acts at exactly t.  Does not allocate. */
+int deco_env_jumps_at(const deco_env *env, double t);
+/* The jump of rows [first, first + n) of the state of sys (env drives its
+ * inputs, same indices) at t: dx[i] = sum, over the entries of row first + i
+ * of B in column order whose input j has an impulse at exactly t, of
+ * B(first + i, j) area_j.  dx has n entries (caller's); every one is
+ * written (0 for rows that no impulse reaches).  Returns the number of
+ * impulses at t.  Does not allocate. */
+int deco_env_jump(const deco_env *env, const deco_system *sys, double t, size_t first, size_t n,
+                  double *dx);
+/* Before a run of sys over [0, t_end] (t_end <= 0: not known, nothing is
+ * warned about it): DECO_EMODEL, at the input's place (deco_env_name), for
+ * an impulse with a direct feed-through to an output (a nonzero entry of
+ * D's column j), whose response would contain a Dirac delta: "impulse r
+ * reaches output y through a direct feed-through (D = 2): its response
+ * would contain a Dirac delta"; a warning for an impulse at t0 > t_end,
+ * which the run never reaches (one at t0 = t_end is in the last sample,
+ * from the right).  DECO_OK otherwise.  Allocates only the warning's
+ * record (deco_ctx_warn). */
+int deco_env_check_impulses(deco_ctx *ctx, const deco_env *env, const deco_system *sys,
+                            double t_end);
 /* Name input i for messages: copies name (NULL: unnamed, "input 3"); at is
  * where its signal is written (borrowed: at.file must outlive env; NOLOC:
  * no place).  DECO_OK, DECO_EINVAL for i out of range, DECO_ENOMEM. */

@@ -25,7 +25,13 @@
  * the aircraft's four outputs).  The stream keeps only z, the exponentials
  * and the breakpoints; a rewind starts again from x0 with the same
  * exponentials, so a second pass costs the propagation alone and gives the
- * same bits. */
+ * same bits.
+ *
+ * Impulses.  An impulse has no exosystem; at its time (a breakpoint, or the
+ * start) x jumps by the column of B times its area, the increment of
+ * deco_env_jump that the driver adds too, after the exosystem state is set
+ * anew and before a sample at that time (the state from the right); one at
+ * t_end itself is in the last sample. */
 #include <cblas.h>
 #include <float.h>
 #include <math.h>
@@ -48,6 +54,7 @@ struct deco_exact_ref {
   double *zd, *znd;   /* double copies of z, zn (large systems only) */
   double *w;          /* exosystem state, k */
   double *u;          /* inputs */
+  double *dx;         /* an impulse's jump of x, n */
   double *bp;         /* breakpoints in (0, t_end) (owned) */
   size_t nbp, ib;     /* their count and the next one */
   double *xpeak;      /* n: the largest |x_i| over the samples read, or NULL */
@@ -115,6 +122,16 @@ static int reset_exo(deco_ctx *ctx, deco_exact_ref *r, double t) {
   return rc;
 }
 
+/* x += the jump of the impulses at exactly t (added in long double to the
+ * same double increments the driver adds). */
+static void jump(deco_exact_ref *r, double t) {
+  if (r->ex->nin == 0 || deco_env_jumps_at(r->ex->env, t) == 0)
+    return;
+  deco_env_jump(r->ex->env, r->ex->sys, t, 0, (size_t)r->ex->n, r->dx);
+  for (int i = 0; i < r->ex->n; i++)
+    r->z[i] += (ldbl)r->dx[i];
+}
+
 /* The state peaks when asked for, and y = C x + D u(t) with u from the
  * right (sums in row order) when y is not NULL. */
 static void sample(deco_exact_ref *r, double t, double *y) {
@@ -150,6 +167,7 @@ static int interval(deco_ctx *ctx, deco_exact_ref *r, double t_prev, double t_ne
       return rc;
     if ((rc = reset_exo(ctx, r, b)) != DECO_OK)
       return rc;
+    jump(r, b);
     ta = b;
   }
   if ((rc = advance(ctx, r, t_next - ta, t_next)) != DECO_OK)
@@ -205,6 +223,7 @@ void deco_exact_ref_free(deco_exact_ref *r) {
   deco_free(r->znd);
   deco_free(r->w);
   deco_free(r->u);
+  deco_free(r->dx);
   deco_free(r->bp);
   deco_free(r->xpeak);
   deco_free(r->buf);
@@ -222,6 +241,7 @@ static int ref_alloc_work(deco_ctx *ctx, deco_exact_ref *r, int peaks, int ext_m
       !(r->z = deco_alloc(ctx, d, sizeof *r->z)) || !(r->zn = deco_alloc(ctx, d, sizeof *r->zn)) ||
       !(r->w = deco_alloc(ctx, (size_t)r->ex->k + 1, sizeof *r->w)) ||
       !(r->u = deco_alloc(ctx, (size_t)r->ex->nin + 1, sizeof *r->u)) ||
+      !(r->dx = deco_alloc(ctx, (size_t)r->ex->n + 1, sizeof *r->dx)) ||
       (peaks && !(r->xpeak = deco_alloc(ctx, (size_t)r->ex->n + 1, sizeof *r->xpeak))))
     return DECO_ENOMEM;
   if (!ext && (!(r->E_outd = deco_alloc(ctx, dd, sizeof *r->E_outd)) ||
@@ -313,12 +333,17 @@ int deco_exact_ref_read(deco_ctx *ctx, deco_exact_ref *r, size_t max, double *Y,
         r->z[i] = x0[i];
       if ((rc = reset_exo(ctx, r, 0.0)) != DECO_OK)
         break;
+      jump(r, 0.0);
       sample(r, 0.0, y);
     } else {
       double t_prev = deco_grid_time(k - 1, r->count, r->t_end, r->dt_out);
       double t_k = deco_grid_time(k, r->count, r->t_end, r->dt_out);
       if ((rc = interval(ctx, r, t_prev, t_k)) != DECO_OK)
         break;
+      /* t_end is no breakpoint, but an impulse there is in the last sample
+       * (from the right), as the driver's last sample has it. */
+      if (k + 1 == r->count)
+        jump(r, t_k);
       sample(r, t_k, y);
     }
     r->next++;

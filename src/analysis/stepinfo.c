@@ -300,8 +300,10 @@ static double y_after(walk *w) {
 
 /* ---- The response's setup ---- */
 
-/* The subsystem as a deco_system of its own (one output). */
-static deco_system *make_sub(deco_ctx *ctx, const deco_reach *rc, int i, double *c, double *d) {
+/* The subsystem as a deco_system of its own (one output); from_rest: with
+ * x0 = 0 (the response of one input pair, as Octave's step). */
+static deco_system *make_sub(deco_ctx *ctx, const deco_reach *rc, int i, double *c, double *d,
+                             int from_rest) {
   int k = rc->count, m = deco_system_ninputs(rc->sys);
   double *A = deco_alloc(ctx, (size_t)k * k + 1, sizeof *A);
   double *B = deco_alloc(ctx, (size_t)k * m + 1, sizeof *B);
@@ -312,7 +314,7 @@ static deco_system *make_sub(deco_ctx *ctx, const deco_reach *rc, int i, double 
     deco_reach_dense(rc, i, A, B, c, d);
     const double *sx0 = deco_system_x0(rc->sys);
     for (int a = 0; a < k; a++)
-      x0[a] = sx0 ? sx0[rc->idx[a]] : 0.0;
+      x0[a] = sx0 && !from_rest ? sx0[rc->idx[a]] : 0.0;
     if (deco_coo_from_dense(ctx, &cA, k, k, A) == DECO_OK &&
         deco_coo_from_dense(ctx, &cB, k, m, B) == DECO_OK &&
         deco_coo_from_dense(ctx, &cC, 1, k, c) == DECO_OK &&
@@ -347,7 +349,7 @@ static void resp_norms(resp *r) {
 }
 
 static int resp_init(deco_ctx *ctx, resp *r, const deco_reach *rc, int i, const deco_env *env,
-                     double t_end) {
+                     double t_end, int from_rest) {
   memset(r, 0, sizeof *r);
   r->ctx = ctx;
   r->env = env;
@@ -366,7 +368,7 @@ static int resp_init(deco_ctx *ctx, resp *r, const deco_reach *rc, int i, const 
     deco_reach_dense(rc, i, &dummy, &dummy, r->c, r->d);
     return DECO_OK;
   }
-  if (!(r->sub = make_sub(ctx, rc, i, r->c, r->d)))
+  if (!(r->sub = make_sub(ctx, rc, i, r->c, r->d, from_rest)))
     return deco_ctx_status(ctx);
   if (!(r->ex = deco_exact_alloc(ctx, r->sub, env)))
     return deco_ctx_status(ctx);
@@ -673,7 +675,7 @@ static int metrics(deco_ctx *ctx, resp *r, double t_end, double max_im, deco_ste
  * the same analysis over 4, 16 and 64 times the span (the first that
  * shows it), so that the user learns the --t-end that would. */
 static int beyond_t_end(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, double t_end,
-                        const deco_subset_gain *g, deco_step_info *info) {
+                        const deco_subset_gain *g, int from_rest, deco_step_info *info) {
   int rise = isnan(info->rise_time), settle = isnan(info->settling_time);
   if (rise) {
     snprintf(info->rise_text, sizeof info->rise_text,
@@ -688,7 +690,7 @@ static int beyond_t_end(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i
     memset(&more, 0, sizeof more);
     more.steady_state = info->steady_state;
     resp re;
-    int rc = resp_init(ctx, &re, r, i, env, f * t_end);
+    int rc = resp_init(ctx, &re, r, i, env, f * t_end, from_rest);
     if (rc == DECO_OK)
       rc = metrics(ctx, &re, f * t_end, g->max_im, &more);
     resp_free(&re);
@@ -751,18 +753,10 @@ static int driving_steps(deco_reach *r, const deco_env *env, int i, double *u,
   return any ? 0 : -1;
 }
 
-static int one_output(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, double t_end,
-                      double *u, deco_step_info *info) {
-  if (driving_steps(r, env, i, u, info) != 0)
-    return DECO_OK;
-  int m = deco_system_ninputs(r->sys);
-  deco_reach_reset(r);
-  for (int j = 0; j < m; j++)
-    if (u[j] != 0.0)
-      deco_reach_from_input(r, j);
-  deco_reach_from_x0(r);
-  deco_reach_to_output(r, i);
-  deco_reach_subset(r);
+/* The metrics of output i for the input weights u over r's current subset
+ * (marked by the caller), the response's signals from env. */
+static int subset_metrics(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, double t_end,
+                          const double *u, int from_rest, deco_step_info *info) {
   if (r->count > DECO_STEPINFO_MAX) {
     info->why = "the subsystem the output sees is too large for the step analysis";
     return DECO_OK;
@@ -791,12 +785,98 @@ static int one_output(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, 
   }
   info->steady_state = g.value;
   resp re;
-  rc = resp_init(ctx, &re, r, i, env, t_end);
+  rc = resp_init(ctx, &re, r, i, env, t_end, from_rest);
   if (rc == DECO_OK)
     rc = metrics(ctx, &re, t_end, g.max_im, info);
   resp_free(&re);
   if (rc == DECO_OK && (isnan(info->rise_time) || isnan(info->settling_time)))
-    rc = beyond_t_end(ctx, r, env, i, t_end, &g, info);
+    rc = beyond_t_end(ctx, r, env, i, t_end, &g, from_rest, info);
+  return rc;
+}
+
+static int one_output(deco_ctx *ctx, deco_reach *r, const deco_env *env, int i, double t_end,
+                      double *u, deco_step_info *info) {
+  if (driving_steps(r, env, i, u, info) != 0)
+    return DECO_OK;
+  int m = deco_system_ninputs(r->sys);
+  deco_reach_reset(r);
+  for (int j = 0; j < m; j++)
+    if (u[j] != 0.0)
+      deco_reach_from_input(r, j);
+  deco_reach_from_x0(r);
+  deco_reach_to_output(r, i);
+  deco_reach_subset(r);
+  return subset_metrics(ctx, r, env, i, t_end, u, 0, info);
+}
+
+/* Input j drives output i: through states, or directly (D). */
+static int drives(deco_reach *r, int i, int j) {
+  deco_csr D = deco_system_D(r->sys);
+  deco_reach_reset(r);
+  deco_reach_from_input(r, j);
+  deco_reach_to_output(r, i);
+  deco_reach_subset(r);
+  int any = r->count > 0;
+  for (size_t p = D.rowptr[i]; p < D.rowptr[i + 1]; p++)
+    any |= D.col[p] == j && D.val[p] != 0.0;
+  return any;
+}
+
+/* An environment with a unit step at t = 0 on input j and 0 on the others
+ * (a step of amplitude 0: every signal a step, so that the response's
+ * exosystem is the step's). */
+static deco_env *unit_env(deco_ctx *ctx, int m, int j) {
+  deco_env *env = deco_env_alloc(ctx, m);
+  for (int k = 0; env && k < m; k++)
+    if (deco_env_set(ctx, env, k, deco_signal_step(ctx, k == j ? 1.0 : 0.0, 0.0)) != DECO_OK) {
+      deco_env_free(env);
+      env = NULL;
+    }
+  return env;
+}
+
+int deco_analysis_step_info_pairs(deco_ctx *ctx, const deco_system *sys, double t_end,
+                                  deco_step_info *info) {
+  if (!(t_end > 0.0) || !isfinite(t_end))
+    return DECO_RAISE(ctx, DECO_EINVAL, "step information: t_end must be positive, not %g", t_end);
+  int p = deco_system_noutputs(sys), m = deco_system_ninputs(sys);
+  size_t pm = (size_t)p * (size_t)m;
+  for (size_t k = 0; k < pm; k++) {
+    memset(&info[k], 0, sizeof info[k]);
+    info[k].steady_state = info[k].rise_time = info[k].settling_time = NAN;
+    info[k].overshoot_pct = info[k].peak = info[k].peak_time = NAN;
+    info[k].why = "this input does not drive the output";
+  }
+  if (pm == 0)
+    return DECO_OK;
+  deco_reach r;
+  if (deco_reach_init(ctx, &r, sys) != DECO_OK)
+    return DECO_ENOMEM;
+  double *u = deco_alloc(ctx, (size_t)m, sizeof *u);
+  int rc = u ? DECO_OK : DECO_ENOMEM, phase = deco_ctx_set_phase(ctx, DECO_PHASE_ANALYSIS);
+  for (int j = 0; rc == DECO_OK && j < m; j++) {
+    deco_env *env = unit_env(ctx, m, j);
+    if (!env) {
+      rc = deco_ctx_status(ctx) ? deco_ctx_status(ctx) : DECO_ENOMEM;
+      break;
+    }
+    for (int k = 0; k < m; k++)
+      u[k] = k == j;
+    for (int i = 0; rc == DECO_OK && i < p; i++) {
+      deco_step_info *s = &info[(size_t)i * (size_t)m + (size_t)j];
+      if ((rc = deco_ctx_poll(ctx)) != DECO_OK || !drives(&r, i, j))
+        continue;
+      /* drives() left the subset of input j and output i marked. */
+      rc = subset_metrics(ctx, &r, env, i, t_end, u, 1, s);
+      if (s->available)
+        s->why = NULL;
+    }
+    deco_env_free(env);
+  }
+  if (rc == DECO_OK)
+    deco_ctx_set_phase(ctx, phase);
+  deco_free(u);
+  deco_reach_clear(&r);
   return rc;
 }
 

@@ -822,6 +822,9 @@ static deco_result *run_system(deco_ctx *ctx, const deco_system *sys, const deco
                   s_in->method);
     return NULL;
   }
+  /* An impulse into a direct feed-through is refused before any sink is
+   * opened: its output would hold a Dirac delta. */
+  if (env && deco_env_check_impulses(ctx, env, sys, s_in->t_end) != DECO_OK) return NULL;
   exper e;
   memset(&e, 0, sizeof e);
   e.ctx = ctx;

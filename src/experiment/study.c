@@ -123,6 +123,7 @@ deco_study *deco_study_alloc(deco_ctx *ctx, const deco_system *sys, const deco_e
                              const deco_settings *s) {
   size_t n = deco_system_nstates(sys), dim = n + (size_t)deco_env_exo_dim(env);
   int p = deco_system_noutputs(sys);
+  if (deco_env_check_impulses(ctx, env, sys, s->t_end) != DECO_OK) return NULL;
   if (dim > DECO_DENSE_MAX) {
     DECO_RAISE(ctx, DECO_ELIMIT,
                "the error against step needs the exact reference, a dense exponential of %zu "

@@ -38,6 +38,11 @@ typedef struct deco_run {
   size_t mq, mcount; /* mcount: fixed-walk steps since the last macro start */
   double ma, me;
   size_t mm, mj;
+  /* Impulses (driver.c's land()): the jump of the impulses at a time, n
+   * entries (runs with inputs), and the last time a jump was added (-inf
+   * before any), so that a time reached by several routes jumps once. */
+  double *jump;
+  double tjump;
 } deco_run;
 
 /* The kinds of stop of the free and adaptive walks. */

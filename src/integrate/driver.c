@@ -14,6 +14,20 @@
  * breakpoint the stepper is reset: the signal changes piece there, and no
  * history or first-same-as-last stage from before it may be used after it.
  *
+ * Impulses.  An impulse of area a on input j at t0 moves the state at once,
+ * x(t0+) = x(t0-) + B[:, j] a (deco_env_jump), and is otherwise 0.  Every
+ * walk lands on t0 (a breakpoint; t0 = 0 is the start), and the jump is
+ * applied there by one function, land(), before the stepper's reset (so no
+ * history from before the jump is used after it, and under jacobi the held
+ * states are refreshed with it) and before a sample at t0, which is so the
+ * state from the right, as a step's input at its t0 is sampled from the
+ * right (an impulse at t_end is so in the last sample).  land() applies
+ * the impulses at t once: the walks reach t0 by
+ * several routes (a sample, the reset after the breakpoint, a macro step's
+ * reset at the same time), and only the first one adds the jump.  Each
+ * worker of a backend adds the jump to its own rows; the increment is the
+ * same double everywhere, so every backend gives the same bits.
+ *
  * All memory (state, sample buffers, breakpoints, the field, the stepper) is
  * allocated before the first step and freed after the last. */
 #include "integrate/drive_impl.h"
@@ -34,6 +48,23 @@ static size_t steps_for(double L, double h, int *exact) {
   if (exact) *exact = 0;
   double c = ceil(r);
   return c < 1.0 ? 1 : (size_t)c;
+}
+
+/* Adds the jump of the impulses at exactly t to x (r->x or r->xnew: the
+ * walk's own state at t), once per time: r->tjump is the last time a jump
+ * was added.  t_end is no breakpoint, but its sample lands here too, so an
+ * impulse at t_end is in the last sample, as the reference has it.  In
+ * single precision the increment is added in double and the sum rounded
+ * once. */
+static void land(deco_run *r, deco_real *x, double t) {
+  if (r->ninputs == 0 || !r->env) return;
+  if (!r->jump || !(t > r->tjump) || deco_env_jumps_at(r->env, t) == 0) return;
+  r->tjump = t;
+  deco_env_jump(r->env, r->sys, t, r->rhs->first, r->n, r->jump);
+  const double *dx = r->jump;
+  DECO_PAR(&r->field, w, lo, hi, {
+    for (size_t i = lo; i < hi; i++) x[i] = DECO_R((double)x[i] + dx[i]);
+  });
 }
 
 size_t deco_run_first_nonfinite(deco_run *r, const deco_real *x) {
@@ -125,6 +156,11 @@ static int call_sample(deco_run *r, size_t k, double t, const double *x, const d
 }
 
 int deco_run_sample(deco_run *r, size_t k, double t, const deco_real *xr) {
+  /* A sample of the walk's state at an impulse's time comes before the
+   * reset there (the adaptive and free walks sample a step's end first):
+   * the jump is added now, so the sample is from the right. */
+  if (xr == r->x) land(r, r->x, t);
+  else if (xr == r->xnew) land(r, r->xnew, t);
   if (deco_run_first_nonfinite(r, xr) != DECO_NO_INDEX) return deco_run_diverged(r, xr, t);
 #ifdef DECO_SINGLE
   /* Samples are doubles whatever the precision (float to double is exact). */
@@ -159,6 +195,7 @@ static int advance(deco_run *r, double t, double tb, double h_eff) {
 }
 
 int deco_run_reset(deco_run *r, double t) {
+  land(r, r->x, t);
   if (r->jacobi && r->rhs->DECO_RHS_HOLD) r->rhs->DECO_RHS_HOLD(r->rhs->self, r->x);
   return r->type->reset(r->ctx, r->st, &r->field, t, r->x);
 }
@@ -441,6 +478,7 @@ static void run_clear(deco_run *r) {
   deco_free(r->hfn);
   deco_free(r->u);
   deco_free(r->bp);
+  deco_free(r->jump);
 }
 
 static int run_setup(deco_run *r) {
@@ -472,6 +510,7 @@ static int run_setup(deco_run *r) {
   if (ninputs > 0) {
     int status = deco_env_breakpoints(ctx, r->env, 0.0, r->opts->t_end, &r->bp, &r->nb);
     if (status != DECO_OK) return status;
+    if (!(r->jump = deco_alloc(ctx, r->n > 0 ? r->n : 1, sizeof(double)))) return DECO_ENOMEM;
   }
   deco_stepper_setup s = {r->sys, r->env, r->n, r->opts->h, r->opts->rtol, r->opts->atol,
                           r->opts->outputs_only == 0, r->opts->spectrum_center,
@@ -504,6 +543,7 @@ static void run_init(deco_run *r, deco_ctx *ctx, const deco_stepper_type *type,
   r->n = rhs->n;
   r->count = deco_grid_count(opts->t_end, opts->dt_out);
   r->jacobi = opts->coupling_step > 0.0;
+  r->tjump = -INFINITY;
 }
 
 /* The walk of the run's kind, from t = 0. */
@@ -599,6 +639,7 @@ int deco_map_apply(deco_map *m, const double *x, double *y) {
   for (size_t i = 0; i < r->n; i++) r->x[i] = x[i];
   m->y = y;
   r->ib = 0;
+  r->tjump = -INFINITY;
   r->ma = 0.0;
   r->mm = 0;
   r->mcount = 0;

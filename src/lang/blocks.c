@@ -10,6 +10,7 @@
  * places given to them. */
 #include "lang_impl.h"
 
+#include <complex.h>
 #include <math.h>
 #include <stdio.h>
 #include <string.h>
@@ -86,14 +87,17 @@ int build_input(builder *b, stmt *s, const sym *y) {
   case SRC_PULSE:
     sig = deco_signal_pulse(b->ctx, a[0], a[1], a[2]);
     break;
+  case SRC_IMPULSE:
+    sig = deco_signal_impulse(b->ctx, a[0], a[1]);
+    break;
   default:
     sig = make_table(b, s);
     break;
   }
   if (!sig) {
-    /* The only argument a constructor refuses after our finiteness checks
-     * is a pulse's width. */
-    const node *at = s->sub == SRC_PULSE ? s->arg[2] : NULL;
+    /* The only arguments a constructor refuses after our finiteness checks
+     * are a pulse's width and an impulse's negative t0. */
+    const node *at = s->sub == SRC_PULSE ? s->arg[2] : s->sub == SRC_IMPULSE ? s->arg[1] : NULL;
     return relocate(b, deco_ctx_status(b->ctx), at ? node_loc(b, at) : b_loc(b, s->sline, s->scol));
   }
   int rc = deco_env_set(b->ctx, b->env, y->index, sig);
@@ -153,7 +157,7 @@ static int eval_dense(builder *b, node *n, const char *what, dmat *d) {
 
 /* A list of values (zpk zeros or poles): one row, one column or a bare
  * constant, complex values allowed.  Allocates *re and *im. */
-static int eval_clist(builder *b, node *n, const char *what, double **re, double **im, int *len) {
+int eval_clist(builder *b, node *n, const char *what, double **re, double **im, int *len) {
   int rows = 1, cols = 1, rc;
   *re = *im = NULL;
   *len = 0;
@@ -192,13 +196,101 @@ static int eval_clist(builder *b, node *n, const char *what, double **re, double
 
 /* ---- Blocks ---- */
 
+/* y0 = [y, y', ...] of a tf or zpk block, when given. */
+static int block_y0(builder *b, stmt *s, int block) {
+  const kwarg *k = &s->kw[KW_Y0];
+  if (!k->given)
+    return DECO_OK;
+  dmat d;
+  int rc = eval_dense(b, k->val, "y0", &d);
+  if (!rc && d.rows > 1 && d.cols > 1)
+    rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, d.loc, "y0 must be one row or one column, not %d-by-%d",
+                       d.rows, d.cols);
+  if (!rc)
+    rc = deco_model_set_y0(b->ctx, b->m, block, d.loc, d.a, d.rows * d.cols);
+  deco_free(d.a);
+  return rc;
+}
+
+static double complex poly_at(const deco_poly *p, double complex s) {
+  double complex v = 0.0;
+  for (int k = p->deg; k >= 0; k--)
+    v = v * s + p->c[k];
+  return v;
+}
+
+/* Whether g = r times the Pade factors of the delays, checked at three
+ * frequencies around 1/T to 1e-9 relative: then the delays are factors of
+ * the block and its true response is r's, shifted. */
+static int delays_are_factors(builder *b, const deco_ratfn *g, const deco_ratfn *r, double T) {
+  const double w[] = {0.3, 1.0, 3.0};
+  for (int i = 0; i < 3; i++) {
+    double complex s = I * w[i] / T;
+    double complex want = poly_at(&r->num, s) / poly_at(&r->den, s);
+    for (int k = 0; k < b->nblk_dly; k++) {
+      deco_ratfn p;
+      if (pade_ratfn(b, b->blk_dly[k].loc, b->blk_dly[k].T, b->blk_dly[k].order, &p)) {
+        deco_ctx_forget_error(b->ctx);
+        return 0;
+      }
+      want *= poly_at(&p.num, s) / poly_at(&p.den, s);
+      deco_ratfn_clear(&p);
+    }
+    double complex got = poly_at(&g->num, s) / poly_at(&g->den, s);
+    if (!(cabs(got - want) <= 1e-9 * fmax(cabs(got), cabs(want)) + 1e-300))
+      return 0;
+  }
+  return 1;
+}
+
+/* The delays met while evaluating the block, for check's report, and the
+ * block's delay-free part when the delays are its factors. */
+static int block_delays(builder *b, stmt *s, int block, const deco_ratfn *g) {
+  if (b->nblk_dly == 0)
+    return DECO_OK;
+  double T = 0.0;
+  for (int i = 0; i < b->nblk_dly; i++) {
+    deco_model_delay d = {b->blk_dly[i].T, b->blk_dly[i].order, b->blk_dly[i].loc};
+    int rc = deco_model_add_delay(b->ctx, b->m, block, &d);
+    if (rc)
+      return rc;
+    T += d.T;
+  }
+  if (!(T > 0.0))
+    return DECO_OK;
+  deco_ratfn r;
+  delayrec keep[LANG_MAX_DELAYS];
+  int nkeep = b->nblk_dly;
+  memcpy(keep, b->blk_dly, sizeof keep);
+  b->no_delay = 1;
+  int rc = eval_ratfn(b, s->arg[0], &r);
+  b->no_delay = 0;
+  memcpy(b->blk_dly, keep, sizeof keep);
+  b->nblk_dly = nkeep;
+  if (rc)
+    return rc;
+  if (r.num.deg <= r.den.deg && delays_are_factors(b, g, &r, T))
+    rc = deco_model_set_delay_free(b->ctx, b->m, block, r.num.c, r.num.deg, r.den.c, r.den.deg);
+  deco_ratfn_clear(&r);
+  return rc;
+}
+
 static int build_tf(builder *b, stmt *s, int block, deco_sigref in) {
   deco_ratfn g;
+  b->nblk_dly = 0;
+  b->dly = b->blk_dly;
+  b->ndly = &b->nblk_dly;
   int rc = eval_ratfn(b, s->arg[0], &g);
+  b->dly = NULL;
+  b->ndly = NULL;
   if (rc)
     return rc;
   rc = deco_model_set_tf(b->ctx, b->m, block, node_loc(b, s->arg[0]), g.num.c, g.num.deg, g.den.c,
                          g.den.deg, in);
+  if (!rc)
+    rc = block_y0(b, s, block);
+  if (!rc)
+    rc = block_delays(b, s, block, &g);
   deco_ratfn_clear(&g);
   return rc;
 }
@@ -243,6 +335,8 @@ static int build_zpk(builder *b, stmt *s, int block, deco_sigref in) {
   if (!rc)
     rc = deco_model_set_zpk(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), zre, zim, nz, pre,
                             pim, np, k, in);
+  if (!rc)
+    rc = block_y0(b, s, block);
   deco_free(zre);
   deco_free(zim);
   deco_free(pre);
@@ -326,7 +420,126 @@ static int ss_x0(builder *b, const deco_coo *m, deco_loc at, double **x0, int *l
   return DECO_OK;
 }
 
+/* A dense copy of a coo matrix (rows-by-cols, column-major). */
+static int coo_dense(builder *b, const deco_coo *c, double *a) {
+  (void)b;
+  for (size_t i = 0; i < c->nnz; i++)
+    a[(size_t)c->row[i] + (size_t)c->col[i] * (size_t)c->rows] += c->val[i];
+  return DECO_OK;
+}
+
+int ss_block_matrices(builder *b, stmt *s, lss *out) {
+  static const int keys[] = {KW_A, KW_B, KW_C, KW_D};
+  static const char *const names[] = {"A", "B", "C", "D"};
+  deco_coo m[4];
+  deco_loc at[4];
+  int zero[4] = {0, 0, 0, 1}, rc = DECO_OK;
+  memset(m, 0, sizeof m);
+  memset(out, 0, sizeof *out);
+  for (int i = 0; i < 4 && !rc; i++)
+    if (s->kw[keys[i]].given)
+      rc = ss_matrix(b, &s->kw[keys[i]], names[i], i == 3, &m[i], &at[i], &zero[i]);
+  int n = m[0].rows;
+  deco_loc def = b_loc(b, s->sline, s->scol);
+  if (!rc && m[0].cols != n)
+    rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, at[0], "A is %d-by-%d; it must be square", n,
+                       m[0].cols);
+  if (!rc && m[1].rows != n)
+    rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, at[1], "B has %d rows but A is %d-by-%d", m[1].rows,
+                       n, n);
+  if (!rc && m[2].cols != n)
+    rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, at[2], "C has %d columns but A is %d-by-%d",
+                       m[2].cols, n, n);
+  if (!rc && !zero[3] && (m[3].rows != m[2].rows || m[3].cols != m[1].cols))
+    rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, zero[3] ? def : at[3],
+                       "D is %d-by-%d but C has %d rows and B %d columns", m[3].rows, m[3].cols,
+                       m[2].rows, m[1].cols);
+  if (!rc) {
+    out->n = n;
+    out->m = m[1].cols;
+    out->p = m[2].rows;
+    out->A = deco_alloc(b->ctx, (size_t)n * (size_t)n + 1, sizeof(double));
+    out->B = deco_alloc(b->ctx, (size_t)n * (size_t)out->m + 1, sizeof(double));
+    out->C = deco_alloc(b->ctx, (size_t)out->p * (size_t)n + 1, sizeof(double));
+    out->D = deco_alloc(b->ctx, (size_t)out->p * (size_t)out->m + 1, sizeof(double));
+    if (!out->A || !out->B || !out->C || !out->D)
+      rc = DECO_ENOMEM;
+  }
+  for (int i = 0; i < 4 && !rc; i++)
+    if (!(i == 3 && zero[3]))
+      coo_dense(b, &m[i], i == 0 ? out->A : i == 1 ? out->B : i == 2 ? out->C : out->D);
+  for (int i = 0; i < 4; i++)
+    deco_coo_clear(&m[i]);
+  if (rc)
+    lss_clear(out);
+  return rc;
+}
+
+/* block F = ss(CALL, in = ..., x0 = ...): the composition's matrices. */
+static int build_ss_call(builder *b, stmt *s, int block) {
+  lss g;
+  b->nblk_dly = 0;
+  b->dly = b->blk_dly;
+  b->ndly = &b->nblk_dly;
+  int rc = eval_ss_call(b, s->arg[0], &g);
+  b->dly = NULL;
+  b->ndly = NULL;
+  for (int i = 0; i < b->nblk_dly && !rc; i++) {
+    deco_model_delay d = {b->blk_dly[i].T, b->blk_dly[i].order, b->blk_dly[i].loc};
+    rc = deco_model_add_delay(b->ctx, b->m, block, &d);
+  }
+  if (rc) {
+    lss_clear(&g);
+    return rc;
+  }
+  deco_coo m[4];
+  memset(m, 0, sizeof m);
+  deco_loc at = node_loc(b, s->arg[0]);
+  rc = relocate(b, deco_coo_from_dense(b->ctx, &m[0], g.n, g.n, g.A), at);
+  if (!rc)
+    rc = relocate(b, deco_coo_from_dense(b->ctx, &m[1], g.n, g.m, g.B), at);
+  if (!rc)
+    rc = relocate(b, deco_coo_from_dense(b->ctx, &m[2], g.p, g.n, g.C), at);
+  if (!rc)
+    rc = relocate(b, deco_coo_from_dense(b->ctx, &m[3], g.p, g.m, g.D), at);
+  double *x0 = NULL;
+  deco_sigref *in = NULL;
+  deco_ss_def def;
+  memset(&def, 0, sizeof def);
+  deco_loc x0at = at;
+  if (!rc && s->kw[KW_X0].given) {
+    deco_coo xm;
+    int zero = 0;
+    memset(&xm, 0, sizeof xm);
+    rc = ss_matrix(b, &s->kw[KW_X0], "x0", 1, &xm, &x0at, &zero);
+    if (!rc && !zero)
+      rc = ss_x0(b, &xm, x0at, &x0, &def.x0_len);
+    deco_coo_clear(&xm);
+  }
+  if (!rc)
+    rc = ss_inputs(b, s->kw[KW_IN].val, &in, &def.nin);
+  if (!rc) {
+    def.A = &m[0];
+    def.B = &m[1];
+    def.C = &m[2];
+    def.D = &m[3];
+    def.x0 = x0;
+    def.aloc = def.bloc = def.cloc = def.dloc = at;
+    def.x0loc = x0at;
+    def.in = in;
+    rc = deco_model_set_ss(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), &def);
+  }
+  for (int i = 0; i < 4; i++)
+    deco_coo_clear(&m[i]);
+  deco_free(x0);
+  deco_free(in);
+  lss_clear(&g);
+  return rc;
+}
+
 static int build_ss(builder *b, stmt *s, int block) {
+  if (s->arg[0])
+    return build_ss_call(b, s, block);
   static const struct {
     int key;
     const char *name;

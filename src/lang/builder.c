@@ -291,7 +291,11 @@ static int eval_let(builder *b, letval *lv) {
     lv->done = 1;
     return rc;
   }
+  b->dly = lv->dly;
+  b->ndly = &lv->ndly;
   int rc = eval_ratfn(b, e, &lv->r);
+  b->dly = NULL;
+  b->ndly = NULL;
   lv->done = 1;
   return rc;
 }
@@ -343,6 +347,8 @@ static int pass_lets(builder *b) {
 /* ---- Pass 3: everything else, in source order ---- */
 
 static int pass_build(builder *b) {
+  if (b->nsyms && !(b->active = deco_alloc(b->ctx, (size_t)b->nsyms, 1)))
+    return DECO_ENOMEM;
   for (stmt *s = b->t.first; s; s = s->next) {
     int rc = DECO_OK;
     switch (s->kind) {
@@ -377,6 +383,7 @@ static void builder_free(builder *b) {
   deco_free(b->lets);
   deco_free(b->outs);
   deco_free(b->deps);
+  deco_free(b->active);
   deco_free(b->names.slot);
   deco_free(b->outnames.slot);
   ast_free(&b->t);

@@ -70,7 +70,7 @@ int node_is_const(builder *b, node *n) {
   if (n->cst)
     return n->cst == 1;
   int c = 1;
-  if (n->kind == N_S) {
+  if (n->kind == N_S || n->kind == N_CALL) {
     c = 0;
   } else if (n->kind == N_NAME) {
     /* Unknown names count as constant so that the constant evaluator is the
@@ -245,6 +245,10 @@ int eval_const(builder *b, node *n, int allow_imag, cval *v) {
   case N_PROD:
   case N_IMPL:
     return const_list(b, n, allow_imag, v);
+  case N_CALL:
+    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
+                         "%s(...) is a transfer function, but a constant is needed here",
+                         fn_name((int)n->ival));
   default:
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                          "a matrix is not allowed here: a single value is needed");
@@ -312,10 +316,22 @@ int eval_ratfn(builder *b, node *n, deco_ratfn *out) {
   switch (n->kind) {
   case N_S:
     return deco_ratfn_s(b->ctx, out);
-  case N_NAME:
-    if ((rc = let_of(b, n, "only numbers, 's' and let names may appear here", &lv)))
+  case N_NAME: {
+    sym *y = b_lookup(b, n->name);
+    if (y && y->kind == SYM_BLOCK && b->in_call)
+      return block_ratfn(b, n, y, out);
+    if ((rc = let_of(b, n,
+                     b->in_call ? "in a block-algebra call only numbers, 's', lets and blocks "
+                                  "may appear"
+                                : "only numbers, 's' and let names may appear here",
+                     &lv)))
       return rc;
+    for (int i = 0; i < lv->ndly; i++)
+      note_delay(b, &lv->dly[i].loc, lv->dly[i].T, lv->dly[i].order);
     return deco_ratfn_copy(b->ctx, out, &lv->r);
+  }
+  case N_CALL:
+    return eval_call(b, n, out);
   case N_NEG:
   case N_POW:
     if ((rc = eval_ratfn(b, n->kids, &x)))
@@ -550,6 +566,10 @@ int eval_lincomb(builder *b, node *n, lincomb *out) {
       return DECO_RAISE_AT(b->ctx, DECO_EMODEL, out->loc,
                            "sum() cannot raise a signal to a power: it must be linear");
     return eval_lincomb(b, n->kids, out);
+  case N_CALL:
+    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, out->loc,
+                         "sum() adds signals; %s(...) is a transfer function: use it in a tf block",
+                         fn_name((int)n->ival));
   default:
     return lin_list(b, n, out);
   }

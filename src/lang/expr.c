@@ -195,10 +195,95 @@ static node *power(parser *p) {
   return n;
 }
 
-/* primary = NUMBER | IMAG | "s" | sig | "(" expr ")" ; */
+static const char *const fn_words[] = {NULL, "feedback", "series", "parallel", "minreal",
+                                       "delay"};
+
+int fn_word(span name) {
+  for (int i = FN_FEEDBACK; i <= FN_DELAY; i++)
+    if (span_eq(name, fn_words[i]))
+      return i;
+  return 0;
+}
+
+const char *fn_name(int fn) {
+  return fn >= FN_FEEDBACK && fn <= FN_DELAY ? fn_words[fn] : "?";
+}
+
+/* call = FNWORD "(" arg { "," arg } ")" ;  arg = NAME "=" expr | expr ;
+ * (FNWORD directly followed by "(": the caller has checked.  Which
+ * arguments and keys a function takes is the evaluator's business, where
+ * the messages can name the function's form.) */
+static node *call(parser *p, int fn) {
+  node *n = p_node(p, N_CALL, p->tok.line, p->tok.col);
+  if (!n)
+    return NULL;
+  n->name = p->tok.text;
+  n->ival = fn;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
+  token open = p->tok;
+  if (p_advance(p, LEX_NORMAL))
+    return NULL;
+  node **tail = &n->kids;
+  for (;;) {
+    node *a;
+    if (p->tok.kind == T_NAME) {
+      const token *nx = p_peek(p);
+      if (nx->kind == T_ERROR)
+        return NULL;
+      if (nx->kind == T_EQ) {
+        a = p_node(p, N_KWARG, p->tok.line, p->tok.col);
+        if (!a)
+          return NULL;
+        a->name = p->tok.text;
+        if (p_advance(p, LEX_NORMAL) || p_advance(p, LEX_NORMAL))
+          return NULL;
+        if (!(a->kids = parse_expr(p)))
+          return NULL;
+        append(&tail, a);
+        goto next;
+      }
+    }
+    if (p->tok.kind == T_RPAREN || p->tok.kind == T_COMMA) {
+      p_expected(p, "an argument");
+      return NULL;
+    }
+    if (!(a = parse_expr(p)))
+      return NULL;
+    append(&tail, a);
+  next:
+    if (p->tok.kind != T_COMMA)
+      break;
+    if (p_advance(p, LEX_NORMAL))
+      return NULL;
+  }
+  if (p_close(p, &open, T_RPAREN, "',' or ')'", LEX_NORMAL))
+    return NULL;
+  return n;
+}
+
+/* A function word directly followed by "(" (no space between): a call. */
+static int is_call(parser *p, int *fn) {
+  *fn = p->tok.kind == T_NAME ? fn_word(p->tok.text) : 0;
+  if (!*fn)
+    return 0;
+  const token *nx = p_peek(p);
+  return nx->kind == T_LPAREN && !nx->ws_before;
+}
+
+node *parse_call_if(parser *p, int *is) {
+  int fn;
+  *is = is_call(p, &fn);
+  return *is ? call(p, fn) : NULL;
+}
+
+/* primary = NUMBER | IMAG | "s" | call | sig | "(" expr ")" ; */
 static node *primary(parser *p) {
   token t = p->tok;
   node *n;
+  int fn;
+  if (t.kind == T_NAME && is_call(p, &fn))
+    return call(p, fn);
   switch (t.kind) {
   case T_NUMBER:
   case T_IMAG:

@@ -126,8 +126,18 @@ enum node_kind {
   N_NEG,    /* -kids */
   N_POW,    /* kids ^ ival */
   N_MATRIX, /* kids are N_ROW nodes (rows with no elements are dropped) */
-  N_ROW     /* kids are the elements */
+  N_ROW,    /* kids are the elements */
+  N_CALL,   /* a block-algebra function: ival is enum fn_kind, name its word, kids the
+             * arguments (expressions, and N_KWARG for `key = value`) */
+  N_KWARG   /* name is the key, kids the value expression */
 };
+
+/* The contextual function words of tf expressions (GRAMMAR: recognised only
+ * directly before "(", so a let or input may still be called `delay`). */
+enum fn_kind { FN_FEEDBACK = 1, FN_SERIES, FN_PARALLEL, FN_MINREAL, FN_DELAY };
+/* The fn_kind of a name, or 0. */
+int fn_word(span name);
+const char *fn_name(int fn);
 
 typedef struct node {
   int kind;
@@ -142,10 +152,10 @@ typedef struct node {
 } node;
 
 enum stmt_kind { S_LET = 1, S_INPUT, S_BLOCK, S_OUTPUT, S_DECOMPOSE, S_SIMULATE };
-enum src_kind { SRC_STEP = 1, SRC_RAMP, SRC_SINE, SRC_PULSE, SRC_TABLE };
+enum src_kind { SRC_STEP = 1, SRC_RAMP, SRC_SINE, SRC_PULSE, SRC_TABLE, SRC_IMPULSE };
 enum blk_kind { BLK_TF = 1, BLK_GAIN, BLK_SUM, BLK_ZPK, BLK_SS };
 /* Keyword arguments of zpk and ss (and `in` of tf and gain). */
-enum kw_key { KW_ZEROS, KW_POLES, KW_GAIN, KW_A, KW_B, KW_C, KW_D, KW_X0, KW_IN, KW_N };
+enum kw_key { KW_ZEROS, KW_POLES, KW_GAIN, KW_A, KW_B, KW_C, KW_D, KW_X0, KW_IN, KW_Y0, KW_N };
 
 typedef struct kwarg {
   int given;
@@ -229,6 +239,9 @@ node *parse_matrix(parser *p);
 node *parse_sig(parser *p, int mode);
 /* siglist = "[" ... "]" of signals; the current token is '['. */
 node *parse_siglist(parser *p);
+/* call = FNWORD "(" ... ")" when the current token starts one (*is set);
+ * NULL with *is 0 when it does not, NULL with *is 1 on error (raised). */
+node *parse_call_if(parser *p, int *is);
 
 /* ---- The builder's state, shared by builder.c (passes, names, lets),
  * eval.c (expressions) and blocks.c (statements to model objects) ---- */
@@ -250,6 +263,21 @@ typedef struct symtab {
 
 enum let_state { LET_TODO = 0, LET_ACTIVE, LET_DONE };
 
+/* Limits of the block algebra: blocks composed of blocks nest at most this
+ * deep; a Pade approximant has at most this order (beyond it the
+ * coefficients span more than 10^40 for T = 1); a block or let remembers at
+ * most this many distinct delay calls for check's report. */
+#define LANG_MAX_COMPOSE 64
+#define LANG_MAX_PADE 20
+#define LANG_MAX_DELAYS 8
+
+/* One delay(T, order) call met while evaluating a let or a block. */
+typedef struct delayrec {
+  double T;
+  int order;
+  deco_loc loc; /* the call */
+} delayrec;
+
 typedef struct letval {
   stmt *st;
   int state;    /* for the cycle search */
@@ -259,6 +287,8 @@ typedef struct letval {
   double c;
   deco_ratfn r;   /* otherwise the rational function */
   int dep0, dep1; /* its references to other lets: deps[dep0 .. dep1) */
+  delayrec dly[LANG_MAX_DELAYS]; /* the delays inside it (its lets' included) */
+  int ndly;
 } letval;
 
 typedef struct builder {
@@ -282,6 +312,14 @@ typedef struct builder {
   const deco_lang_set *over; /* --set overrides (borrowed), nover of them */
   int nover;
   deco_loc keyloc[DECO_NKEYS];       /* where each simulate key was first given */
+  unsigned char *active; /* per block: being evaluated as an operand (cycle check) */
+  int depth;             /* nesting of blocks evaluated as operands */
+  int in_call;           /* > 0 inside a block-algebra call's arguments */
+  delayrec *dly;         /* where delay calls are noted now (a let's or a block's), or NULL */
+  int *ndly;
+  delayrec blk_dly[LANG_MAX_DELAYS]; /* the delays of the block being built */
+  int nblk_dly;
+  int no_delay; /* evaluate delay(...) as 1: a block's delay-free part */
   char name[DECO_LANG_MAX_NAME + 1]; /* a NUL-terminated copy of a span */
 } builder;
 
@@ -328,6 +366,29 @@ int lincomb_merge(builder *b, lincomb *l);
 int eval_lincomb(builder *b, node *n, lincomb *out);
 /* The signal a N_NAME node refers to (an input, or a block's output). */
 int resolve_sig(builder *b, const node *n, deco_sigref *ref);
+
+/* A dense state-space system (column-major: A n-by-n, B n-by-m, C p-by-n,
+ * D p-by-m, each with its row count as leading dimension), owned. */
+typedef struct lss {
+  int n, m, p;
+  double *A, *B, *C, *D;
+} lss;
+void lss_clear(lss *s);
+/* ssalg.c: a N_CALL node in ss(...) as a state-space system. */
+int eval_ss_call(builder *b, node *n, lss *out);
+/* blocks.c: the matrices of an ss block written with A =, B =, ... */
+int ss_block_matrices(builder *b, stmt *s, lss *out);
+
+/* algebra.c: a N_CALL node as a rational function. */
+int eval_call(builder *b, node *n, deco_ratfn *out);
+/* The dynamics of block y named by node n inside a call (tf, zpk, gain). */
+int block_ratfn(builder *b, const node *n, sym *y, deco_ratfn *out);
+/* The [N/N] Pade approximant of exp(-s T) into *out. */
+int pade_ratfn(builder *b, deco_loc at, double T, int N, deco_ratfn *out);
+/* Notes a delay call for the let or block being evaluated (no-op outside). */
+void note_delay(builder *b, const deco_loc *at, double T, int order);
+/* blocks.c: a list of constants (zpk zeros/poles); allocates *re, *im. */
+int eval_clist(builder *b, node *n, const char *what, double **re, double **im, int *len);
 
 /* blocks.c: one function per statement kind of the second pass. */
 int build_input(builder *b, stmt *s, const sym *y);

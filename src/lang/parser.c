@@ -124,6 +124,7 @@ static const struct {
     {"sine", SRC_SINE, 2, 3, "sine takes 2 or 3 arguments (amp, freq_hz[, phase_rad])"},
     {"pulse", SRC_PULSE, 3, 3, "pulse takes 3 arguments (amp, t0, width)"},
     {"table", SRC_TABLE, 0, 0, NULL},
+    {"impulse", SRC_IMPULSE, 1, 2, "impulse takes 1 or 2 arguments (amp[, t0])"},
 };
 #define NSOURCES (sizeof sources / sizeof sources[0])
 
@@ -154,7 +155,7 @@ static int table_args(parser *p, stmt *s, const token *open) {
   return p_close(p, open, T_RPAREN, "',' or ')'", LEX_NORMAL);
 }
 
-/* source = ( "step" | "ramp" ) "(" cexpr [ "," cexpr ] ")"
+/* source = ( "step" | "ramp" | "impulse" ) "(" cexpr [ "," cexpr ] ")"
  *        | "sine" "(" cexpr "," cexpr [ "," cexpr ] ")"
  *        | "pulse" "(" cexpr "," cexpr "," cexpr ")"
  *        | "table" "(" STRING [ "," "column" "=" STRING ] ")" ; */
@@ -164,7 +165,7 @@ static int source(parser *p, stmt *s) {
     while (i < NSOURCES && !span_eq(p->tok.text, sources[i].name))
       i++;
   if (p->tok.kind != T_NAME || i == NSOURCES)
-    return p_expected(p, "a signal (step, ramp, sine, pulse or table)");
+    return p_expected(p, "a signal (step, ramp, sine, pulse, impulse or table)");
   s->sub = sources[i].kind;
   s->sline = p->tok.line;
   s->scol = p->tok.col;
@@ -194,8 +195,8 @@ static int source(parser *p, stmt *s) {
   return p_close(p, &open, T_RPAREN, s->nargs < sources[i].max ? "',' or ')'" : "')'", LEX_NORMAL);
 }
 
-static const char *const kw_names[KW_N] = {"zeros", "poles", "gain", "A", "B",
-                                           "C",     "D",     "x0",   "in"};
+static const char *const kw_names[KW_N] = {"zeros", "poles", "gain", "A",  "B", "C",
+                                           "D",     "x0",    "in",   "y0"};
 
 /* "in" "=" sig, closing a tf or gain call. */
 static int in_arg(parser *p, stmt *s, const char *after) {
@@ -332,8 +333,9 @@ static const struct {
  *          | "zpk" "(" zarg { "," zarg } ")"
  *          | "ss" "(" sarg { "," sarg } ")" ; */
 static int blockdef(parser *p, stmt *s) {
-  static const int zkeys[] = {KW_ZEROS, KW_POLES, KW_GAIN, KW_IN};
+  static const int zkeys[] = {KW_ZEROS, KW_POLES, KW_GAIN, KW_IN, KW_Y0};
   static const int skeys[] = {KW_A, KW_B, KW_C, KW_IN, KW_D, KW_X0};
+  static const int ckeys[] = {KW_IN, KW_X0};
   size_t i = 0;
   if (p->tok.kind == T_NAME)
     while (i < NBLOCKS && !span_eq(p->tok.text, blocks[i].name))
@@ -350,9 +352,22 @@ static int blockdef(parser *p, stmt *s) {
     return deco_ctx_status(p->ctx);
   switch (s->sub) {
   case BLK_ZPK:
-    return kwargs(p, s, &open, zkeys, 4, 4, "'zeros =', 'poles =', 'gain =' or 'in ='");
-  case BLK_SS:
-    return kwargs(p, s, &open, skeys, 6, 4, "'A =', 'B =', 'C =', 'D =', 'x0 =' or 'in ='");
+    return kwargs(p, s, &open, zkeys, 5, 4, "'zeros =', 'poles =', 'gain =', 'in =' or 'y0 ='");
+  case BLK_SS: {
+    /* ss(CALL, in = ..., x0 = ...): a composition of blocks and lets. */
+    int is;
+    s->arg[0] = parse_call_if(p, &is);
+    if (!is)
+      return kwargs(p, s, &open, skeys, 6, 4, "'A =', 'B =', 'C =', 'D =', 'x0 =' or 'in ='");
+    if (!s->arg[0])
+      return deco_ctx_status(p->ctx);
+    s->nargs = 1;
+    if (p->tok.kind != T_COMMA)
+      return p_expected(p, "',' and 'in = SIGNAL' after the composition");
+    if (p_advance(p, LEX_NORMAL))
+      return deco_ctx_status(p->ctx);
+    return kwargs(p, s, &open, ckeys, 2, 1, "'in =' or 'x0 ='");
+  }
   default:
     break;
   }
@@ -362,6 +377,12 @@ static int blockdef(parser *p, stmt *s) {
   s->nargs = 1;
   if (s->sub == BLK_TF && in_arg(p, s, "the transfer function"))
     return deco_ctx_status(p->ctx);
+  if (s->sub == BLK_TF && p->tok.kind == T_COMMA) {
+    static const int tkeys[] = {KW_Y0};
+    if (p_advance(p, LEX_NORMAL))
+      return deco_ctx_status(p->ctx);
+    return kwargs(p, s, &open, tkeys, 1, 0, "'y0 ='");
+  }
   if (s->sub == BLK_GAIN && in_arg(p, s, "the gain"))
     return deco_ctx_status(p->ctx);
   return p_close(p, &open, T_RPAREN, "')'", LEX_NORMAL);

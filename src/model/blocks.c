@@ -2,6 +2,7 @@
  * realised as a local LTI system (deco_lti) when it is set, so that assembly
  * treats every block alike.  A setter that fails leaves the block undefined
  * and frees what it built. */
+#include <lapack.h>
 #include <math.h>
 #include <string.h>
 
@@ -411,4 +412,136 @@ int deco_model_set_sum(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, in
   if (st)
     undo(b);
   return st;
+}
+
+/* ---- Initial conditions from y0, and delays ---- */
+
+int deco_model_set_y0(deco_ctx *ctx, deco_model *m, int block, deco_loc loc, const double *y0,
+                      int len) {
+  if (block < 0 || block >= m->nblocks || !y0)
+    return DECO_RAISE_AT(ctx, DECO_EINVAL, loc, "no block with index %d", block);
+  deco_mblock *b = &m->blocks[block];
+  if (b->kind != DECO_BLOCK_TF && b->kind != DECO_BLOCK_ZPK)
+    return DECO_RAISE_AT(ctx, DECO_EMODEL, loc,
+                         "y0 is for tf and zpk blocks; an ss block takes x0");
+  int n = b->lti.n;
+  if (n == 0)
+    return DECO_RAISE_AT(ctx, DECO_EMODEL, loc,
+                         "block %s has no states (a constant transfer function): it takes no y0",
+                         b->name);
+  if (len < 1 || len > n)
+    return DECO_RAISE_AT(ctx, DECO_EMODEL, loc,
+                         "y0 has %d entr%s but block %s has order %d: y0 = [y, y', ...] gives at "
+                         "most %d value%s",
+                         len, len == 1 ? "y" : "ies", b->name, n, n, plural(n));
+  for (int i = 0; i < len; i++)
+    if (!isfinite(y0[i]))
+      return DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "y0 entry %d is not finite", i + 1);
+  /* O, row k = C A^k (column-major n-by-n), each row and its right-hand
+   * side scaled to unit 1-norm so the condition estimate measures the
+   * realisation's observability, not the growth of ||A^k||. */
+  size_t nn = (size_t)n;
+  double *O = deco_alloc(ctx, nn * nn, sizeof *O);
+  double *r = deco_alloc(ctx, nn, sizeof *r), *t = deco_alloc(ctx, nn, sizeof *t);
+  double *x = deco_alloc(ctx, nn, sizeof *x), *work = deco_alloc(ctx, 4 * nn, sizeof *work);
+  lapack_int *ipiv = deco_alloc(ctx, nn, sizeof *ipiv), *iwork = deco_alloc(ctx, nn, sizeof *iwork);
+  int st = O && r && t && x && work && ipiv && iwork ? DECO_OK : DECO_ENOMEM;
+  deco_csr A = deco_spm_view(&b->lti.A), C = deco_spm_view(&b->lti.C);
+  for (size_t p = C.rowptr[0]; !st && p < C.rowptr[1]; p++)
+    r[C.col[p]] += C.val[p];
+  for (int k = 0; k < n && !st; k++) {
+    double norm = 0.0;
+    for (int j = 0; j < n; j++)
+      norm += fabs(r[j]);
+    double scale = norm > 0.0 && isfinite(norm) ? 1.0 / norm : 1.0;
+    for (int j = 0; j < n; j++)
+      O[(size_t)k + (size_t)j * nn] = r[j] * scale;
+    x[k] = (k < len ? y0[k] : 0.0) * scale;
+    /* t = r A */
+    memset(t, 0, nn * sizeof *t);
+    for (int i = 0; i < n; i++)
+      if (r[i] != 0.0)
+        for (size_t p = A.rowptr[i]; p < A.rowptr[i + 1]; p++)
+          t[A.col[p]] += r[i] * A.val[p];
+    memcpy(r, t, nn * sizeof *r);
+  }
+  if (!st) {
+    lapack_int ln = n, info = 0, one = 1, cinfo = 0;
+    double anorm = 0.0, rcond = 0.0;
+    for (int j = 0; j < n; j++) {
+      double col = 0.0;
+      for (int i = 0; i < n; i++)
+        col += fabs(O[(size_t)i + (size_t)j * nn]);
+      anorm = col > anorm ? col : anorm;
+    }
+    LAPACK_dgetrf(&ln, &ln, O, &ln, ipiv, &info);
+    if (info == 0) {
+      char norm1 = '1', tr = 'N';
+      LAPACK_dgecon(&norm1, &ln, O, &ln, &anorm, &rcond, work, iwork, &cinfo);
+      if (rcond >= 1e-13)
+        LAPACK_dgetrs(&tr, &ln, &one, O, &ln, ipiv, x, &ln, &info);
+    }
+    if (info != 0 || rcond < 1e-13) {
+      st = DECO_RAISE_AT(ctx, DECO_EMODEL, loc,
+                         "y0 cannot be mapped to the states of block %s: its realisation is not "
+                         "observable (reciprocal condition %.2g), as when numerator and "
+                         "denominator share a factor",
+                         b->name, rcond);
+      deco_ctx_note(ctx, b->def, "write the transfer function as minreal(...) to cancel it");
+    }
+  }
+  for (int i = 0; i < n && !st; i++)
+    if (!isfinite(x[i]))
+      st = DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "y0 gives a state that is not finite");
+  if (!st) {
+    deco_free(b->x0);
+    b->x0 = x;
+    x = NULL;
+  }
+  deco_free(O);
+  deco_free(r);
+  deco_free(t);
+  deco_free(x);
+  deco_free(work);
+  deco_free(ipiv);
+  deco_free(iwork);
+  return st;
+}
+
+int deco_model_add_delay(deco_ctx *ctx, deco_model *m, int block, const deco_model_delay *d) {
+  if (block < 0 || block >= m->nblocks || !d)
+    return DECO_RAISE(ctx, DECO_EINVAL, "no block with index %d", block);
+  deco_mblock *b = &m->blocks[block];
+  deco_model_delay *g = deco_realloc(ctx, b->delays, (size_t)b->ndelays + 1, sizeof *g);
+  if (!g)
+    return DECO_ENOMEM;
+  b->delays = g;
+  g[b->ndelays] = *d;
+  int st = deco_model_intern(ctx, m, &g[b->ndelays].loc);
+  if (!st)
+    b->ndelays++;
+  return st;
+}
+
+int deco_model_set_delay_free(deco_ctx *ctx, deco_model *m, int block, const double *num, int nd,
+                              const double *den, int dd) {
+  if (block < 0 || block >= m->nblocks || !num || !den || nd < 0 || dd < 0)
+    return DECO_RAISE(ctx, DECO_EINVAL, "no block with index %d", block);
+  deco_mblock *b = &m->blocks[block];
+  double *n = deco_alloc(ctx, (size_t)nd + 1, sizeof *n);
+  double *d = deco_alloc(ctx, (size_t)dd + 1, sizeof *d);
+  if (!n || !d) {
+    deco_free(n);
+    deco_free(d);
+    return DECO_ENOMEM;
+  }
+  memcpy(n, num, ((size_t)nd + 1) * sizeof *n);
+  memcpy(d, den, ((size_t)dd + 1) * sizeof *d);
+  deco_free(b->free_num);
+  deco_free(b->free_den);
+  b->free_num = n;
+  b->free_den = d;
+  b->free_nd = nd;
+  b->free_dd = dd;
+  return DECO_OK;
 }

@@ -126,6 +126,9 @@ static void block_clear(deco_mblock *b) {
   deco_free(b->x0);
   deco_free(b->tf.a);
   deco_free(b->tf.b);
+  deco_free(b->delays);
+  deco_free(b->free_num);
+  deco_free(b->free_den);
   deco_lti_clear(&b->lti);
 }
 
@@ -366,6 +369,35 @@ int deco_model_decompose_parts(const deco_model *m, int i) {
 }
 deco_loc deco_model_decompose_loc(const deco_model *m, int i) {
   return m->decomp[i].loc;
+}
+
+int deco_model_block_ss(const deco_model *m, int b, deco_csr *A, deco_csr *B, deco_csr *C,
+                        deco_csr *D) {
+  const deco_mblock *k = &m->blocks[b];
+  if (k->kind != DECO_BLOCK_SS)
+    return -1;
+  *A = deco_spm_view(&k->lti.A);
+  *B = deco_spm_view(&k->lti.B);
+  *C = deco_spm_view(&k->lti.C);
+  *D = deco_spm_view(&k->lti.D);
+  return 0;
+}
+
+int deco_model_block_delay_free(const deco_model *m, int b, const double **num, int *nd,
+                                const double **den, int *dd) {
+  const deco_mblock *k = &m->blocks[b];
+  if (!k->free_num)
+    return 0;
+  *num = k->free_num;
+  *nd = k->free_nd;
+  *den = k->free_den;
+  *dd = k->free_dd;
+  return 1;
+}
+
+const deco_model_delay *deco_model_block_delays(const deco_model *m, int b, int *n) {
+  *n = m->blocks[b].ndelays;
+  return m->blocks[b].ndelays ? m->blocks[b].delays : NULL;
 }
 
 int deco_model_block_tf(const deco_model *m, int b, const double **a, const double **bnum,

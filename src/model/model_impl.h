@@ -153,8 +153,12 @@ typedef struct deco_mblock {
   int kind;        /* enum deco_block_kind */
   deco_sigref *in; /* lti.nin signals feeding the input ports */
   deco_lti lti;
-  double *x0;     /* lti.n entries (ss only; NULL means zero) */
+  double *x0;     /* lti.n entries (ss, or tf/zpk given y0; NULL means zero) */
   deco_tfcoef tf; /* tf and zpk */
+  deco_model_delay *delays; /* the Pade delays inside its transfer function */
+  int ndelays;
+  double *free_num, *free_den; /* its delay-free part, when the delays are factors */
+  int free_nd, free_dd;
 } deco_mblock;
 
 typedef struct deco_minput {

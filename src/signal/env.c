@@ -174,6 +174,88 @@ static void shortest(char *buf, size_t size, double v) {
   memmove(d, q, strlen(q) + 1);
 }
 
+/* Input i's impulse area when it acts at exactly t; 0 with *on = 0 else. */
+static double impulse_at(const deco_env *env, int i, double t, int *on) {
+  double area = 0.0, t0 = 0.0;
+  *on = i >= 0 && i < env->n && deco_signal_impulse_of(env->sig[i], &area, &t0) && t0 == t;
+  return *on ? area : 0.0;
+}
+
+int deco_env_jumps_at(const deco_env *env, double t) {
+  int count = 0, on = 0;
+  for (int i = 0; i < env->n; i++) {
+    impulse_at(env, i, t, &on);
+    count += on;
+  }
+  return count;
+}
+
+int deco_env_jump(const deco_env *env, const deco_system *sys, double t, size_t first, size_t n,
+                  double *dx) {
+  for (size_t i = 0; i < n; i++)
+    dx[i] = 0.0;
+  int count = deco_env_jumps_at(env, t);
+  if (count == 0)
+    return 0;
+  /* B's rows hold every path from an input to a state's derivative,
+   * through gains, sums and the feed-through of blocks in front of it: the
+   * delta's area moves the state by exactly that column. */
+  deco_csr B = deco_system_B(sys);
+  if (!B.rowptr)
+    return count;
+  for (size_t i = 0; i < n; i++) {
+    double acc = 0.0;
+    int on = 0;
+    for (size_t k = B.rowptr[first + i]; k < B.rowptr[first + i + 1]; k++) {
+      double area = impulse_at(env, B.col[k], t, &on);
+      if (on)
+        acc += B.val[k] * area;
+    }
+    dx[i] = acc;
+  }
+  return count;
+}
+
+static const char *input_label(const deco_env *env, int i, char *buf, size_t size) {
+  if (env->name[i])
+    return env->name[i];
+  snprintf(buf, size, "input %d", i + 1);
+  return buf;
+}
+
+int deco_env_check_impulses(deco_ctx *ctx, const deco_env *env, const deco_system *sys,
+                            double t_end) {
+  deco_csr D = deco_system_D(sys);
+  int p = deco_system_noutputs(sys);
+  for (int j = 0; j < env->n; j++) {
+    double area = 0.0, t0 = 0.0;
+    if (!deco_signal_impulse_of(env->sig[j], &area, &t0))
+      continue;
+    char label[32], dv[32], ts[32], te[32];
+    for (int i = 0; D.rowptr && i < p; i++)
+      for (size_t k = D.rowptr[i]; k < D.rowptr[i + 1]; k++) {
+        if (D.col[k] != j || D.val[k] == 0.0)
+          continue;
+        shortest(dv, sizeof dv, D.val[k]);
+        return DECO_RAISE_AT(ctx, DECO_EMODEL, env->at[j],
+                             "impulse %s reaches output %s through a direct feed-through "
+                             "(D = %s): its response would contain a Dirac delta",
+                             input_label(env, j, label, sizeof label),
+                             deco_system_output_name(sys, i), dv);
+      }
+    /* One at t_end is still in the last sample (from the right); one
+     * after it is never reached. */
+    if (t_end > 0.0 && t0 > t_end) {
+      shortest(ts, sizeof ts, t0);
+      shortest(te, sizeof te, t_end);
+      deco_ctx_warn(ctx, env->at[j],
+                    "impulse %s at t0 = %s comes after t_end = %s: it has no effect on this run",
+                    input_label(env, j, label, sizeof label), ts, te);
+    }
+  }
+  return DECO_OK;
+}
+
 int deco_env_check_resolution(deco_ctx *ctx, const deco_env *env, double h) {
   int count = 0;
   if (!(h > 0.0) || !isfinite(h))

@@ -55,6 +55,41 @@ deco_signal *deco_signal_ramp(deco_ctx *ctx, double slope, double t0) {
   return sig;
 }
 
+/* The impulse has no value and no exosystem: its whole effect is the jump
+ * of the state at t0 (deco_env_jump), so t0 is a breakpoint that the walks
+ * land on.  A t0 before the start would act before the initial state is
+ * given, so it is refused rather than dropped. */
+deco_signal *deco_signal_impulse(deco_ctx *ctx, double area, double t0) {
+  if (!isfinite(area) || !isfinite(t0)) {
+    DECO_RAISE(ctx, DECO_EVALUE, "impulse: area %g and time %g must be finite", area, t0);
+    return NULL;
+  }
+  if (!(t0 >= 0.0)) {
+    DECO_RAISE(ctx, DECO_EVALUE,
+               "impulse: time t0 = %g is negative: the run starts at t = 0, so an impulse "
+               "must act at t0 >= 0",
+               t0);
+    return NULL;
+  }
+  deco_signal *sig = signal_new(ctx, SIG_IMPULSE);
+  if (!sig)
+    return NULL;
+  sig->amp = area;
+  sig->t0 = t0;
+  add_edge(sig, t0);
+  return sig;
+}
+
+int deco_signal_impulse_of(const deco_signal *sig, double *area, double *t0) {
+  if (!sig || sig->kind != SIG_IMPULSE)
+    return 0;
+  if (area)
+    *area = sig->amp;
+  if (t0)
+    *t0 = sig->t0;
+  return 1;
+}
+
 deco_signal *deco_signal_sine(deco_ctx *ctx, double amp, double freq_hz, double phase_rad) {
   double omega = two_pi * freq_hz;
   if (!isfinite(amp) || !isfinite(omega) || !isfinite(phase_rad)) {
@@ -211,6 +246,8 @@ double deco_signal_value(const deco_signal *sig, double t, int side) {
     return sig->amp * sin(sig->omega * t + sig->phase);
   case SIG_PULSE:
     return after(t, sig->t0, side) && !after(t, sig->t1, side) ? sig->amp : 0.0;
+  case SIG_IMPULSE: /* all of it is in the jump at t0 */
+    return 0.0;
   default:
     return table_value(sig, t, side);
   }
@@ -223,6 +260,8 @@ size_t deco_signal_breakpoints(const deco_signal *sig, const double **bp) {
 }
 
 int deco_signal_exo_dim(const deco_signal *sig) {
+  if (sig->kind == SIG_IMPULSE)
+    return 0;
   return sig->kind == SIG_STEP || sig->kind == SIG_PULSE ? 1 : 2;
 }
 
@@ -269,6 +308,8 @@ void deco_signal_exo(const deco_signal *sig, double tb, double *S, double *c, do
     c[1] = 0.0;
     z0[0] = sin(sig->omega * tb + sig->phase);
     z0[1] = cos(sig->omega * tb + sig->phase);
+    return;
+  case SIG_IMPULSE: /* no exosystem: u = 0 between jumps */
     return;
   default:
     table_exo(sig, tb, S, c, z0);

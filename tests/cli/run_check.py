@@ -66,9 +66,11 @@ simulate t_end = 5000, h = 1, dt_out = 1, method = euler, reference = none
 """
 
 CHECK_FIELDS = ["model", "set", "states", "poles", "poles_complete", "poles_method", "poles_accurate",
-                "poles_accurate_note", "stability", "stable", "blocks", "subsystems", "stable_step",
-                "outputs", "method", "h", "h_source", "step_check"]
-OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info"]
+                "poles_accurate_note", "stability", "stable", "stability_io", "minimal_states",
+                "minimal_poles", "transmission_zeros", "hidden_modes", "hidden_modes_note",
+                "blocks", "delays", "subsystems", "stable_step", "outputs", "method", "h",
+                "h_source", "step_check"]
+OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info", "step_info_note"]
 STEP_FIELDS = ["steady_state", "rise_time", "settling_time", "overshoot_pct", "peak",
                "peak_time", "steady_state_note", "rise_time_note", "settling_time_note",
                "overshoot_pct_note", "peak_note"]
@@ -149,7 +151,13 @@ def check_json(r, aircraft, ref):
               str(o["dc_gain"]))
         check("dc_gain %s from %s = 0" % (o["name"], other), o["dc_gain"][other] == 0.0)
         check("dc_gain_note %s null" % o["name"], o["dc_gain_note"] is None)
-        si = o["step_info"]
+        check("step_info %s keyed by input" % o["name"],
+              list(o["step_info"]) == ["fuel", "elevator"], str(o["step_info"]))
+        check("step_info %s from %s null: it does not drive it" % (o["name"], other),
+              o["step_info"][other] is None and
+              o["step_info_note"][other] == "this input does not drive the output",
+              str(o["step_info_note"]))
+        si = o["step_info"][inp]
         check("step_info %s has DESIGN's fields" % o["name"],
               isinstance(si, dict) and list(si) == STEP_FIELDS, str(si))
         check("steady_state %s = G(0)" % o["name"], close(si["steady_state"], g, 1e-12))
@@ -186,21 +194,22 @@ def check_small(r):
     if doc is None:
         check("check lag", False, err)
         return
-    si = doc["outputs"][0]["step_info"]
+    si = doc["outputs"][0]["step_info"]["u"]
     check("lag: rise time ln 9", close(si["rise_time"], math.log(9), 1e-9), str(si))
     check("lag: settling time ln 50", close(si["settling_time"], math.log(50), 1e-9), str(si))
     check("lag: overshoot 0, peak at t_end", si["overshoot_pct"] == 0 and si["peak_time"] == 10)
     check("lag: euler limit 2, rk4 2.785", close(doc["stable_step"]["euler"], 2, 1e-12) and
           close(doc["stable_step"]["rk4"], 2.7852935634052816, 1e-12), str(doc["stable_step"]))
     rc, out, err = r.run("check", lag, "--t-end", "2", "--json", "-")
-    si = json.loads(out)["outputs"][0]["step_info"]
+    si = json.loads(out)["outputs"][0]["step_info"]["u"]
     check("--t-end 2: 90 % not reached: rise and settling null",
           si["rise_time"] is None and si["settling_time"] is None, str(si))
     nt = r.write("nt.deco", NO_T_END)
     rc, out, err = r.run("check", nt, "--json", "-")
-    check("no t_end: step_info null, the rest there",
-          rc == 0 and json.loads(out)["outputs"][0]["step_info"] is None and
-          "no t_end" in err, err)
+    o0 = json.loads(out)["outputs"][0] if rc == 0 else {}
+    check("no t_end: step_info's pairs null with the reason, the rest there",
+          rc == 0 and o0["step_info"] == {"u": None} and
+          "no t_end" in o0["step_info_note"]["u"] and "no t_end" in err, err)
 
     mg = r.write("marginal.deco", MARGINAL)
     rc, out, err = r.run("check", mg, "--json", "-")
@@ -218,7 +227,11 @@ def check_small(r):
           out_by["i"]["dc_gain"]["v"] is None and
           out_by["i"]["dc_gain_note"] == "no finite steady state: pole at 0", str(out_by["i"]))
     check("integrator: steady state null",
-          out_by["i"]["step_info"]["steady_state"] is None, str(out_by["i"]["step_info"]))
+          out_by["i"]["step_info"]["v"]["steady_state"] is None, str(out_by["i"]["step_info"]))
+    check("integrator from u: null, u does not drive it",
+          out_by["i"]["step_info"]["u"] is None and
+          out_by["i"]["step_info_note"]["u"] == "this input does not drive the output",
+          str(out_by["i"]))
     check("undamped: G(0) = 1/4 with a note", close(out_by["o"]["dc_gain"]["v"], 0.25, 1e-15) and
           "undamped" in (out_by["o"]["dc_gain_note"] or ""), str(out_by["o"]))
 
@@ -231,7 +244,11 @@ def check_small(r):
           doc["outputs"][0]["dc_gain_note"] == "unstable", str(doc["outputs"][0]))
     sn = r.write("sine.deco", SINE)
     rc, out, err = r.run("check", sn, "--json", "-")
-    check("sine input: step_info null", json.loads(out)["outputs"][0]["step_info"] is None)
+    # As Octave's step: a unit step on the input, whatever the model's signal.
+    si = json.loads(out)["outputs"][0]["step_info"]["u"]
+    check("sine input: the unit step's metrics (1/(s+1): rise ln 9)",
+          si is not None and close(si["steady_state"], 1.0, 1e-12) and
+          close(si["rise_time"], math.log(9), 1e-9), str(si))
 
 
 def check_usage(r, aircraft):

@@ -57,9 +57,8 @@ simulate t_end = 1
 
 RUN_FIELDS = ["model", "set", "method", "h", "t_end", "dt_out", "precision", "backend", "workers",
               "coupling", "coupling_step", "coupling_radius", "coupling_radius_method",
-              "coupling_error_note",
-              "reference", "outputs", "steps", "rejected", "wall_s", "comm_share", "realtime",
-              "sink"]
+              "coupling_error_note", "reference", "delays", "outputs", "steps", "rejected",
+              "wall_s", "comm_share", "realtime", "sink"]
 OUTPUT_FIELDS = ["name", "unit", "final", "exact_final", "max_abs_error", "max_rel_error",
                  "roundoff_error", "roundoff_share", "coupling_error"]
 

@@ -3,11 +3,12 @@
 with its reason.
 
 - examples/pid_error.deco (a PID loop; e has a zero at s = 0 from the
-  integrator): the DC gain from r to e is 0 (it was 8.88e-16, and the
-  overshoot 1.1e17 %), with a dc_gain_note naming the round-off bound; e's
-  step_info has steady_state 0, and rise, settling, overshoot and peak null,
-  each with its *_note; y's figures are all there, with null notes.  The
-  text table prints "-" for them and a line of reasons below it.
+  integrator): the DC gain from r to e is 0 exactly (it was 8.88e-16, and the
+  overshoot 1.1e17 %), with a dc_gain_note naming the structural zero (the
+  input of integrator C); e's step_info (keyed by input, as every
+  step_info now) has steady_state 0, and rise, settling, overshoot and peak
+  null, each with its *_note; y's figures are all there, with null notes.
+  The text table prints "-" for them and a line of reasons below it.
 - tf(1/(30 s + 1)) over 60 s: the rise (10 % to 90 %) and the settling (2 %)
   are past t_end; their notes give the times the longer analysis finds,
   which equal the closed forms 30 ln 9 = 65.92 s and 30 ln 50 = 117.36 s
@@ -43,18 +44,23 @@ def test_pid(exe, src, work):
     outs = {o["name"]: o for o in json.loads(out)["outputs"]}
     e, y = outs["e"], outs["y"]
     check("DC gain r -> e is 0", e["dc_gain"]["r"] == 0.0, str(e["dc_gain"]))
-    check("its note names the round-off bound",
-          "round-off bound" in (e["dc_gain_note"] or ""), str(e["dc_gain_note"]))
-    si = e["step_info"]
+    check("its note names the structural zero",
+          e["dc_gain_note"] == "0 exactly: the input of integrator C at steady state",
+          str(e["dc_gain_note"]))
+    check("step_info is keyed by input", set(e["step_info"]) == {"r"}, str(e["step_info"]))
+    check("step_info_note: null where step_info is given",
+          e["step_info_note"] == {"r": None}, str(e.get("step_info_note")))
+    si = e["step_info"]["r"]
     check("e's steady state is 0", si["steady_state"] == 0.0, str(si))
     for k in ("rise_time", "settling_time", "overshoot_pct", "peak", "peak_time"):
         check("e's %s is null" % k, si[k] is None, str(si[k]))
     for k in NOTES[1:]:
         check("e's %s gives a reason" % k, isinstance(si[k], str) and "steady state is 0" in si[k],
               str(si.get(k)))
-    check("e's steady_state_note says why 0", "round-off" in (si["steady_state_note"] or ""),
+    check("e's steady_state_note says why 0",
+          "the input of integrator C" in (si["steady_state_note"] or ""),
           str(si["steady_state_note"]))
-    ys = y["step_info"]
+    ys = y["step_info"]["r"]
     check("y's figures are all there",
           all(isinstance(ys[k], float) for k in ("steady_state", "rise_time", "settling_time",
                                                  "overshoot_pct", "peak", "peak_time")), str(ys))
@@ -65,7 +71,8 @@ def test_pid(exe, src, work):
     check("the table prints '-' for e and the reasons below it",
           rc == 0 and re.search(r"^e +0 +- +- +- +- +-$", out, re.M) and
           "e rise time, settling time, overshoot: the steady state is 0" in out, out[-900:])
-    check("the DC gain line shows 0 with its note", re.search(r"^e +0  \(0: ", out, re.M), out)
+    check("the DC gain line shows 0 with its note",
+          re.search(r"^e +0  \(0 exactly: the input of integrator C", out, re.M), out)
 
 
 def test_slow(exe, work):
@@ -77,7 +84,7 @@ def test_slow(exe, work):
     check("check slow lag runs", rc == 0, err)
     if rc != 0:
         return
-    si = json.loads(out)["outputs"][0]["step_info"]
+    si = json.loads(out)["outputs"][0]["step_info"]["u"]
     check("rise and settling are null", si["rise_time"] is None and si["settling_time"] is None)
     for key, field, exact in (("settling_time_note", "settles at", 30 * math.log(50)),
                               ("rise_time_note", "rise time", 30 * math.log(9))):

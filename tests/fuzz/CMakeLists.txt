@@ -33,7 +33,7 @@ target_compile_options(decosim_fuzzlib PRIVATE ${DECO_FUZZ_FLAGS})
 target_link_libraries(decosim_fuzzlib PUBLIC PkgConfig::JANSSON PkgConfig::PLPLOT PkgConfig::MHD
                       ${ARPACK_LIB} ${LAPACK_LIB}
                       ${BLAS_LIB} ${M_LIB} ${KLU_LIBS} ${METIS_LIB} ${DCONV_LIB} Threads::Threads
-                      OpenMP::OpenMP_C)
+                      OpenMP::OpenMP_C ${SLICOT_LIB} ${LAPACK_LIB} ${BLAS_LIB} ${GFORTRAN_LIB})
 if(MPI_C_FOUND)
   target_link_libraries(decosim_fuzzlib PUBLIC MPI::MPI_C)
   target_compile_definitions(decosim_fuzzlib PUBLIC DECO_HAVE_MPI)

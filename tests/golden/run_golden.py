@@ -61,6 +61,18 @@ TOL = {
     "feedback": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
     # rk4, h = 1e-3: measured 1.6e-13 of scale (eigenvalues of modulus 2.06).
     "mimo": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
+    # rk4, h = 1e-3: measured 3.8e-14 of scale (poles of modulus up to 1.33; the three
+    # hidden modes never reach the output).
+    "cancel": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
+    # rk4, h = 1e-3: measured 1.31e-11 of scale (the oscillator's poles of modulus 3,
+    # the sensor's at -10); the impulse at 0.5 is a breakpoint on the step grid.
+    "impulse": dict(exact=5e-11, discrete=1e-11, max_rel=5e-11, exact_run=1e-12),
+    # rk4, h = 1e-3: measured 5.9e-14 of scale (poles of modulus up to 10; the
+    # response ramps, so the scale is its end value).
+    "bode_loop": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
+    # rk4, h = 1e-3: measured 1.2e-12 of scale (the lightly damped -0.2 +- 3j
+    # oscillator: (h w)^5 / 120 a step over 20000 steps, not damped away).
+    "bode_mimo": dict(exact=3e-12, discrete=1e-11, max_rel=3e-12, exact_run=1e-12),
     # backward-euler, h = 1e-3: measured 1.03e-4 of scale.  Backward Euler is first
     # order: about h |lambda| / 2 of the lambda = -5 mode's amplitude.  It is meant to
     # be stable here, not accurate: 3e-4; the discrete check is what pins it down.

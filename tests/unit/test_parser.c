@@ -294,7 +294,7 @@ static void test_syntax_errors(void **state) {
       "expected end of line after the statement, found ';'");
   err("let x = 1 ...", DECO_ESYNTAX, 1, 11, "expected end of line after the statement, found '.'");
   err("input u = foo(1)", DECO_ESYNTAX, 1, 11,
-      "expected a signal (step, ramp, sine, pulse or table), found 'foo'");
+      "expected a signal (step, ramp, sine, pulse, impulse or table), found 'foo'");
   err("input u = step", DECO_ESYNTAX, 1, 15,
       "expected '(' after the signal name, found end of file");
   err("input u = step()", DECO_ESYNTAX, 1, 16, "expected a number, a name or '(', found ')'");
@@ -315,7 +315,7 @@ static void test_syntax_errors(void **state) {
   err_n("block b = gain(2, in = u, 3)", 28, DECO_ESYNTAX, 1, 25,
         "expected ')' to close '(', found ','", 1, 15, "'(' opened here");
   err("block z = zpk([1], [2], 3, in = u)", DECO_ESYNTAX, 1, 15,
-      "expected 'zeros =', 'poles =', 'gain =' or 'in =', found '['");
+      "expected 'zeros =', 'poles =', 'gain =', 'in =' or 'y0 =', found '['");
   err("block z = zpk(zeros = [], poles = [-1], in = u)", DECO_ESYNTAX, 1, 11,
       "zpk is missing 'gain ='");
   err("block z = ss(A = 1, C = 1, in = u)", DECO_ESYNTAX, 1, 11, "ss is missing 'B ='");
