@@ -243,19 +243,41 @@ static int delays_are_factors(builder *b, const deco_ratfn *g, const deco_ratfn 
   return 1;
 }
 
-/* The delays met while evaluating the block, for check's report, and the
- * block's delay-free part when the delays are its factors. */
-static int block_delays(builder *b, stmt *s, int block, const deco_ratfn *g) {
-  if (b->nblk_dly == 0)
-    return DECO_OK;
-  double T = 0.0;
+/* Delay calls met from here to delays_end are the block's (note_delay). */
+static void delays_begin(builder *b) {
+  b->nblk_dly = 0;
+  b->dly = b->blk_dly;
+  b->ndly = &b->nblk_dly;
+}
+
+static void delays_end(builder *b) {
+  b->dly = NULL;
+  b->ndly = NULL;
+}
+
+/* The delays met while evaluating the block, recorded in the model for
+ * check's report; their total dead time in *T. */
+static int add_delays(builder *b, int block, double *T) {
+  *T = 0.0;
   for (int i = 0; i < b->nblk_dly; i++) {
     deco_model_delay d = {b->blk_dly[i].T, b->blk_dly[i].order, b->blk_dly[i].loc};
     int rc = deco_model_add_delay(b->ctx, b->m, block, &d);
     if (rc)
       return rc;
-    T += d.T;
+    *T += d.T;
   }
+  return DECO_OK;
+}
+
+/* A tf block's delays, and its delay-free part when the delays are its
+ * factors. */
+static int block_delays(builder *b, stmt *s, int block, const deco_ratfn *g) {
+  if (b->nblk_dly == 0)
+    return DECO_OK;
+  double T;
+  int rc0 = add_delays(b, block, &T);
+  if (rc0)
+    return rc0;
   if (!(T > 0.0))
     return DECO_OK;
   deco_ratfn r;
@@ -277,12 +299,9 @@ static int block_delays(builder *b, stmt *s, int block, const deco_ratfn *g) {
 
 static int build_tf(builder *b, stmt *s, int block, deco_sigref in) {
   deco_ratfn g;
-  b->nblk_dly = 0;
-  b->dly = b->blk_dly;
-  b->ndly = &b->nblk_dly;
+  delays_begin(b);
   int rc = eval_ratfn(b, s->arg[0], &g);
-  b->dly = NULL;
-  b->ndly = NULL;
+  delays_end(b);
   if (rc)
     return rc;
   rc = deco_model_set_tf(b->ctx, b->m, block, node_loc(b, s->arg[0]), g.num.c, g.num.deg, g.den.c,
@@ -478,16 +497,12 @@ int ss_block_matrices(builder *b, stmt *s, lss *out) {
 /* block F = ss(CALL, in = ..., x0 = ...): the composition's matrices. */
 static int build_ss_call(builder *b, stmt *s, int block) {
   lss g;
-  b->nblk_dly = 0;
-  b->dly = b->blk_dly;
-  b->ndly = &b->nblk_dly;
+  delays_begin(b);
   int rc = eval_ss_call(b, s->arg[0], &g);
-  b->dly = NULL;
-  b->ndly = NULL;
-  for (int i = 0; i < b->nblk_dly && !rc; i++) {
-    deco_model_delay d = {b->blk_dly[i].T, b->blk_dly[i].order, b->blk_dly[i].loc};
-    rc = deco_model_add_delay(b->ctx, b->m, block, &d);
-  }
+  delays_end(b);
+  double T;
+  if (!rc)
+    rc = add_delays(b, block, &T);
   if (rc) {
     lss_clear(&g);
     return rc;
