@@ -108,6 +108,8 @@ const char *check_output_note_text(const check_state *c, int i);
  * function, as the block is written ("tf(minreal(L / (1 + L)), in = r)"),
  * or "" when it is not found. */
 void check_minreal_text(const check_state *c, int b, char *buf, size_t size);
+/* check_text.c: every table of the text summary, in order, to out. */
+void check_print_text(FILE *out, const check_state *c);
 /* The step information of output i for input j, or NULL without t_end. */
 const deco_step_info *check_pair_info(const check_state *c, int i, int j);
 /* 1 when h is within the method's largest stable step, 0 when not, -1 when

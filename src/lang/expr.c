@@ -297,16 +297,31 @@ static node *primary(parser *p) {
       return parse_sig(p, LEX_NORMAL);
     n = p_node(p, N_S, t.line, t.col);
     return !n || p_advance(p, LEX_NORMAL) ? NULL : n;
-  case T_LPAREN:
+  case T_LPAREN: {
+    /* A function word then a space then "(" is a name times a bracket; if
+     * the bracket then fails on a ',', say how a call is written. */
+    node *word = p->spaced_fn;
+    p->spaced_fn = NULL;
     if (p_advance(p, LEX_NORMAL))
       return NULL;
     n = parse_expr(p);
-    if (!n || p_close(p, &t, T_RPAREN, "')'", LEX_NORMAL))
+    if (!n)
+      return NULL;
+    if (p->tok.kind == T_COMMA && word) {
+      p_close(p, &t, T_RPAREN, "')'", LEX_NORMAL);
+      deco_ctx_note(p->ctx, p_loc(p, word->line, word->col),
+                    "'%.*s (' with a space is a name times a bracket; a call is written "
+                    "%.*s(...), with no space before '('",
+                    (int)word->name.n, word->name.p, (int)word->name.n, word->name.p);
+      return NULL;
+    }
+    if (p_close(p, &t, T_RPAREN, "')'", LEX_NORMAL))
       return NULL;
     /* A parenthesised expression starts at its '(' (errors point there). */
     n->line = t.line;
     n->col = t.col;
     return n;
+  }
   default:
     p_expected(p, "a number, a name or '('");
     return NULL;
@@ -319,7 +334,7 @@ static node *implicit(parser *p) {
   node *first = power(p);
   if (!first)
     return NULL;
-  node *list = NULL, **tail = NULL;
+  node *list = NULL, **tail = NULL, *prev = first;
   for (;;) {
     if (p->tok.kind == T_NUMBER || p->tok.kind == T_IMAG)
       return missing_operator(p, "operator");
@@ -332,10 +347,14 @@ static node *implicit(parser *p) {
       tail = &list->kids;
       append(&tail, first);
     }
+    if (prev->kind == N_NAME && !prev->ival && fn_word(prev->name) && p->tok.kind == T_LPAREN)
+      p->spaced_fn = prev;
     node *f = power(p);
+    p->spaced_fn = NULL;
     if (!f)
       return NULL;
     append(&tail, f);
+    prev = f;
   }
 }
 

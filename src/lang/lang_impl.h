@@ -216,6 +216,7 @@ typedef struct parser {
   token tok;  /* the current token, not yet consumed */
   token peek; /* one token of lookahead, lexed in normal mode */
   int has_peek;
+  struct node *spaced_fn; /* a function word just before a spaced "(" (a hint for errors) */
   ast *t;
 } parser;
 

@@ -193,6 +193,8 @@ ERRORS = [
     ("ss(series(G, [1 2]), in = r)", "4:24", "expected a number, a name or '('"),
     ("ss(feedback(G, G2x), in = r)", "4:14", "feedback(G, H): H has inputs 2, but 1 is needed"),
     ("tf(feedback(1, 1, sign = +1), in = r)", "4:14", "the feedback is singular"),
+    ("tf(feedback (P1, 1), in = r)", "4:26",
+     "a call is written feedback(...), with no space before '('"),
 ]
 ERR_MODEL = """input r = step(1)
 block P1 = tf(1/(s+1), in = r)
