@@ -187,6 +187,23 @@ static int open_outputs(check_state *c) {
 
 /* ---- The analysis ---- */
 
+/* A multiple pole's first-order bound is huge (a Jordan block's eigenvalue
+ * moves as eps^(1/k)), so tf(1/(s + 2)^2) would be "undetermined".  When no
+ * matrix within 1e-8 ||A||_F of A has an eigenvalue on the imaginary axis,
+ * A is on the side its computed poles are (deco_analysis_robustly_stable). */
+static int robust_stability(check_state *c) {
+  int robust = 0;
+  int rc = deco_analysis_robustly_stable(c->ctx, c->sys, ROBUST_REL, &robust, &c->robust_tau);
+  if (rc != DECO_OK || !robust)
+    return rc;
+  int unstable = 0;
+  for (size_t i = 0; i < c->npoles; i++)
+    unstable |= c->poles[i].re > 0.0;
+  c->stability = unstable ? DECO_UNSTABLE : DECO_STABLE;
+  c->robust = 1;
+  return DECO_OK;
+}
+
 static int analyse_poles(check_state *c) {
   int rc;
   /* The error estimates share the poles' allocation (one free). */
@@ -211,6 +228,8 @@ static int analyse_poles(check_state *c) {
     c->npoles = c->n;
     c->accurate = deco_analysis_poles_accurate(c->poles, c->err, c->npoles, c->anorm);
     c->stability = deco_analysis_stability_bounded(c->poles, c->err, c->npoles);
+    if (c->stability == DECO_UNDETERMINED && (rc = robust_stability(c)) != DECO_OK)
+      return rc;
   }
   for (int k = 0; k < c->nmethods; k++) {
     rc = deco_stepper_type_stable_step(c->ctx, c->methods[k], c->poles, c->npoles, &c->steps[k]);

@@ -14,6 +14,10 @@
 
 #define MAX_METHODS 16
 #define POLES_SHOWN 40
+/* The ball of Byers' test when the pole bounds leave the stability undecided:
+ * a relative size far above any backward error of the eigenvalues (a few
+ * eps ||A||) and below any uncertainty a model's coefficients mean. */
+#define ROBUST_REL 1e-8
 /* Poles a hidden mode is matched against (check.c, snap_modes). */
 #define POLES_SNAP 4096
 /* Extreme poles asked of ARPACK per set (largest magnitude, rightmost). */
@@ -57,6 +61,8 @@ typedef struct check_state {
   int accurate; /* every bound within 1e-6 of its pole (dense only) */
   double anorm; /* ||A||_F, the scale of that test */
   int stability;
+  int robust;        /* the stability decided by Byers' test (robust_tau) */
+  double robust_tau; /* the radius of its ball */
   int nmethods;
   const deco_stepper_type *const *methods;
   double steps[MAX_METHODS];

@@ -242,6 +242,7 @@ static json_t *check_object(const check_state *c) {
   put(o, "stability", known ? json_string(deco_analysis_stability_name(c->stability)) : json_null(),
       &ok);
   put(o, "stable", known ? json_boolean(c->stability == DECO_STABLE) : json_null(), &ok);
+  put(o, "stability_radius", c->robust ? json_real(c->robust_tau) : json_null(), &ok);
   put(o, "stability_io",
       c->hidden_done ? json_string(deco_analysis_stability_name(c->stability_io)) : json_null(),
       &ok);

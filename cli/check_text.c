@@ -125,6 +125,13 @@ static void print_poles(FILE *out, const check_state *c) {
             deco_analysis_stability_name(c->stability),
             deco_analysis_stability_name(c->stability_io));
     fputs("poles      ", out);
+  } else if (c->robust) {
+    fprintf(out,
+            "stability  %s (the poles' own bounds do not decide it; every matrix within %.2g of "
+            "A, 1e-8 ||A||_F, is %s: Byers' test)\n",
+            deco_analysis_stability_name(c->stability), c->robust_tau,
+            deco_analysis_stability_name(c->stability));
+    fputs("poles      ", out);
   } else {
     fprintf(out, "stability  %s\n", deco_analysis_stability_name(c->stability));
     fputs("poles      ", out);

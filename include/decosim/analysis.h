@@ -498,6 +498,25 @@ int deco_analysis_step_info(deco_ctx *ctx, const deco_system *sys, const deco_en
 int deco_analysis_step_info_pairs(deco_ctx *ctx, const deco_system *sys, double t_end,
                                   deco_step_info *info);
 
+/* ---- Stability that the pole bounds alone do not decide (slicot.c) ---- */
+
+/* Byers' test (R. Byers 1988, "A bisection method for measuring the
+ * distance of a stable matrix to the unstable matrices", SIAM J. Sci.
+ * Stat. Comput. 9(5)): whether no matrix within 2-norm distance
+ * tau = rel ||A||_F of the system's A has an eigenvalue on the imaginary
+ * axis, i.e. min over w of sigma_min(A - iwI) > tau, decided by
+ * H(tau) = [[A, -tau I], [tau I, -A^T]] having no eigenvalue on the axis
+ * (none with |re| <= 1e-6 ||H||_F: an undecided test says no).  Then every
+ * matrix in that ball has as many unstable eigenvalues as A, so computed
+ * poles that are all stable, exact for some matrix in it, make A stable
+ * whatever their first-order bounds say (a multiple pole's are huge).
+ * *robust 1 when decided so, with *tau; 0 (and *tau NaN) when not, or
+ * above DECO_ROBUST_MAX states (not computed: a 2n-by-2n eigenproblem).
+ * Errors: DECO_EINVAL, DECO_ENOMEM, deco_analysis_eig's. */
+#define DECO_ROBUST_MAX 500
+int deco_analysis_robustly_stable(deco_ctx *ctx, const deco_system *sys, double rel, int *robust,
+                                  double *tau);
+
 /* ---- What a Pade delay costs (delay.c) ---- */
 
 /* The largest difference over [0, t_end] between the unit step response of

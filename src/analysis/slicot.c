@@ -25,6 +25,11 @@
  *   (Emami-Naeini and Van Dooren 1982) whose generalised eigenvalues, from
  *   LAPACK dggev, are the zeros, as AB08ND's documentation says.
  *
+ * - Robust stability (Byers' test, plain LAPACK on a Hamiltonian matrix):
+ *   here beside the other dense analyses of the whole system, for the
+ *   stability check leaves undetermined when a multiple pole's first-order
+ *   bound is huge.
+ *
  * Every routine works on copies (the caller's arrays are const except for
  * deco_ss_minreal's, which it overwrites by contract) and allocates inside
  * the call; a call that reaches SLICOT on DECO_BLOCK_DIM states or more is
@@ -447,5 +452,69 @@ int deco_analysis_system_zeros(deco_ctx *ctx, const deco_system *sys, deco_root 
     csr_dense(deco_system_D(sys), D);
   int rc = deco_ss_transmission_zeros(ctx, n, m, p, A, B, C, D, 0.0, zeros, nz);
   deco_free(A);
+  return rc;
+}
+
+/* ---- Stability that the pole bounds alone do not decide ---- */
+
+int deco_analysis_robustly_stable(deco_ctx *ctx, const deco_system *sys, double rel, int *robust,
+                                  double *tau) {
+  if (!sys || !robust || !tau || !(rel > 0.0))
+    return DECO_RAISE(ctx, DECO_EINVAL, "robust stability: bad arguments");
+  *robust = 0;
+  *tau = NAN;
+  size_t ns = deco_system_nstates(sys);
+  if (ns > DECO_ROBUST_MAX)
+    return DECO_OK;
+  int n = (int)ns, k = 2 * n;
+  if (n == 0) {
+    *robust = 1;
+    *tau = 0.0;
+    return DECO_OK;
+  }
+  size_t nn = (size_t)n, kk = (size_t)k;
+  double *A = deco_alloc(ctx, nn * nn + kk * kk, sizeof *A);
+  deco_root *ev = deco_alloc(ctx, kk, sizeof *ev);
+  if (!A || !ev) {
+    deco_free(A);
+    deco_free(ev);
+    return DECO_ENOMEM;
+  }
+  double *H = A + nn * nn;
+  csr_dense(deco_system_A(sys), A);
+  double fro = 0.0;
+  for (size_t i = 0; i < nn * nn; i++)
+    fro += A[i] * A[i];
+  fro = sqrt(fro);
+  double t = rel * fro;
+  /* H(t) = [[A, -t I], [t I, -A^T]] (column-major, k = 2n). */
+  for (size_t j = 0; j < nn; j++)
+    for (size_t i = 0; i < nn; i++) {
+      H[i + j * kk] = A[i + j * nn];
+      H[(nn + i) + (nn + j) * kk] = -A[j + i * nn];
+    }
+  for (size_t i = 0; i < nn; i++) {
+    H[i + (nn + i) * kk] = -t;
+    H[(nn + i) + i * kk] = t;
+  }
+  double hfro = 0.0;
+  for (size_t i = 0; i < kk * kk; i++)
+    hfro += H[i] * H[i];
+  hfro = sqrt(hfro);
+  int rc = deco_analysis_eig(ctx, k, H, ev);
+  if (rc == DECO_OK) {
+    double nearest = INFINITY;
+    for (int i = 0; i < k; i++)
+      nearest = fmin(nearest, fabs(ev[i].re));
+    /* An eigenvalue of H on the imaginary axis (a point iw where
+     * sigma_min(A - iwI) = t) comes out within rounding of it, a few eps
+     * ||H|| times its condition; 1e-6 ||H|| leaves room for a defective one. */
+    if (nearest > 1e-6 * hfro) {
+      *robust = 1;
+      *tau = t;
+    }
+  }
+  deco_free(A);
+  deco_free(ev);
   return rc;
 }

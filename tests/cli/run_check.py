@@ -66,8 +66,9 @@ simulate t_end = 5000, h = 1, dt_out = 1, method = euler, reference = none
 """
 
 CHECK_FIELDS = ["model", "set", "states", "poles", "poles_complete", "poles_method", "poles_accurate",
-                "poles_accurate_note", "stability", "stable", "stability_io", "minimal_states",
-                "minimal_poles", "transmission_zeros", "hidden_modes", "hidden_modes_note",
+                "poles_accurate_note", "stability", "stable", "stability_radius", "stability_io",
+                "minimal_states", "minimal_poles", "transmission_zeros", "hidden_modes",
+                "hidden_modes_note",
                 "blocks", "delays", "subsystems", "stable_step", "outputs", "method", "h",
                 "h_source", "step_check"]
 OUTPUT_FIELDS = ["name", "dc_gain", "dc_gain_note", "step_info", "step_info_note"]

@@ -13,6 +13,10 @@ with its reason.
   are past t_end; their notes give the times the longer analysis finds,
   which equal the closed forms 30 ln 9 = 65.92 s and 30 ln 50 = 117.36 s
   (to the 4 digits printed), and the --t-end that shows them.
+- Multiple poles: tf(1/(s + 2)^2) has first-order pole bounds of about 12
+  (a Jordan block), which straddle the axis; Byers' test decides it stable
+  (stability_radius 1e-8 ||A||_F), while tf(1/(s - 1e-9)^2) stays unstable
+  and the aircraft, whose bounds decide, has stability_radius null.
 
 Usage: run_edges.py --decosim PATH --source SRCDIR
 """
@@ -99,11 +103,39 @@ def test_slow(exe, work):
         check("%s says t_end = 60 s" % key, "t_end = 60 s" in note, note)
 
 
+def test_multiple(exe, src, work):
+    for name, tf, want in (("double", "1/(s + 2)^2", "stable"),
+                           ("right", "1/(s - 1e-9)^2", "unstable")):
+        path = os.path.join(work, name + ".deco")
+        with open(path, "w") as f:
+            f.write("input r = step(1)\nblock G = tf(%s, in = r)\nsimulate t_end = 5\n" % tf)
+        rc, out, err = run(exe, ["check", path, "--json", "-"], work)
+        check("check %s runs" % tf, rc == 0, err)
+        if rc != 0:
+            continue
+        j = json.loads(out)
+        check("%s is %s" % (tf, want), j["stability"] == want, j["stability"])
+        if want == "stable":
+            # ||A||_F of the companion form [[0, 1], [-4, -4]] is sqrt(33).
+            r = j["stability_radius"]
+            check("  by Byers' test, radius 1e-8 ||A||_F",
+                  r is not None and abs(r - 1e-8 * math.sqrt(33)) < 1e-20, str(r))
+            check("  and its bounds alone do not decide",
+                  any(p["bound"] is None or p["bound"] > 2 for p in j["poles"]), str(j["poles"]))
+            rc, txt, err = run(exe, ["check", path], work)
+            check("  the text says so", "Byers' test" in txt and "stability  stable" in txt, txt)
+    rc, out, err = run(exe, ["check", os.path.join(src, "examples", "aircraft.deco"), "--json",
+                             "-"], work)
+    check("the aircraft's bounds decide: no stability_radius",
+          rc == 0 and json.loads(out)["stability_radius"] is None, err)
+
+
 def main():
     exe, src = arguments(__doc__)
     with tempfile.TemporaryDirectory() as work:
         test_pid(exe, src, work)
         test_slow(exe, work)
+        test_multiple(exe, src, work)
     finish()
 
 
