@@ -61,6 +61,9 @@ TOL = {
     "feedback": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
     # rk4, h = 1e-3: measured 1.6e-13 of scale (eigenvalues of modulus 2.06).
     "mimo": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
+    # rk4, h = 1e-3: measured 7.2e-10 of scale (the derivative filter's pole near -24
+    # and the Pade factor's, of modulus up to 20 for T = 0.5 s).
+    "loop_algebra": dict(exact=2.5e-9, discrete=1e-11, max_rel=2.5e-9, exact_run=1e-12),
     # rk4, h = 1e-3: measured 3.8e-14 of scale (poles of modulus up to 1.33; the three
     # hidden modes never reach the output).
     "cancel": dict(exact=1e-12, discrete=1e-11, max_rel=1e-12, exact_run=1e-12),
