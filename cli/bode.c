@@ -536,8 +536,20 @@ static int draw_figure(bode_state *c) {
     at += (int)(2 * b->m.npm);
   }
   if (rc == DECO_OK) {
-    char title[512];
-    snprintf(title, sizeof title, "%s: Bode diagram%s", c->o->model,
+    /* The --set overrides belong in the title: the same model file draws a
+     * different diagram with each. */
+    char title[512], sets[256] = "";
+    size_t at_set = 0;
+    for (int i = 0; i < c->o->sets.n && at_set < sizeof sets; i++) {
+      char v[DECO_SHORTEST_MAX];
+      deco_format_shortest(c->o->sets.value[i], v);
+      int w = snprintf(sets + at_set, sizeof sets - at_set, "%s%s = %s", i ? ", " : " (",
+                       c->o->sets.name[i], v);
+      at_set = w > 0 ? at_set + (size_t)w : sizeof sets;
+    }
+    if (c->o->sets.n > 0 && at_set + 1 < sizeof sets)
+      strcat(sets, ")");
+    snprintf(title, sizeof title, "%s%s: Bode diagram%s", c->o->model, sets,
              c->npairs > 1 ? " of each input-output pair" : "");
     deco_bodefig f = {title, c->npairs, fp};
     rc = deco_bodefig_write(c->ctx, &f, c->plot_out);
