@@ -9,6 +9,7 @@
  * but --set, "--" before a MODEL that starts with '-'), because bode shares
  * none of run's settings. */
 #include "cli.h"
+#include "json_util.h"
 #include "load.h"
 
 #include <errno.h>
@@ -399,20 +400,6 @@ static void print_text(FILE *out, const bode_state *c) {
 
 /* ---- The JSON (docs/bode.md) ---- */
 
-static json_t *real_or_null(double v) {
-  return isfinite(v) ? json_real(v) : json_null();
-}
-
-static void put(json_t *obj, const char *key, json_t *value, int *ok) {
-  if (!value || json_object_set_new(obj, key, value) != 0)
-    *ok = 0;
-}
-
-static void append(json_t *arr, json_t *value, int *ok) {
-  if (!value || json_array_append_new(arr, value) != 0)
-    *ok = 0;
-}
-
 static json_t *reals(const double *v, size_t n, int *ok) {
   json_t *a = json_array();
   if (!a)
@@ -538,19 +525,10 @@ static int draw_figure(bode_state *c) {
   if (rc == DECO_OK) {
     /* The --set overrides belong in the title: the same model file draws a
      * different diagram with each. */
-    char title[512], sets[256] = "";
-    size_t at_set = 0;
-    for (int i = 0; i < c->o->sets.n && at_set < sizeof sets; i++) {
-      char v[DECO_SHORTEST_MAX];
-      deco_format_shortest(c->o->sets.value[i], v);
-      int w = snprintf(sets + at_set, sizeof sets - at_set, "%s%s = %s", i ? ", " : " (",
-                       c->o->sets.name[i], v);
-      at_set = w > 0 ? at_set + (size_t)w : sizeof sets;
-    }
-    if (c->o->sets.n > 0 && at_set + 1 < sizeof sets)
-      strcat(sets, ")");
-    snprintf(title, sizeof title, "%s%s: Bode diagram%s", c->o->model, sets,
-             c->npairs > 1 ? " of each input-output pair" : "");
+    char title[512], sets[256];
+    cli_sets_text(&c->o->sets, sets, sizeof sets);
+    snprintf(title, sizeof title, "%s%s%s%s: Bode diagram%s", c->o->model, sets[0] ? " (" : "",
+             sets, sets[0] ? ")" : "", c->npairs > 1 ? " of each input-output pair" : "");
     deco_bodefig f = {title, c->npairs, fp};
     rc = deco_bodefig_write(c->ctx, &f, c->plot_out);
   }

@@ -270,46 +270,23 @@ static void snap_modes(const deco_root *ref, size_t n, deco_root *v, int nv) {
   }
 }
 
-static void densify(deco_csr m, double *a) {
-  for (int i = 0; i < m.rows; i++)
-    for (size_t p = m.rowptr[i]; p < m.rowptr[i + 1]; p++)
-      a[(size_t)i + (size_t)m.col[p] * (size_t)m.rows] += m.val[p];
-}
-
-/* An ss block's own poles (eigenvalues of its A), transmission zeros and
- * hidden modes, from its matrices as written (dense: up to DECO_DENSE_MAX
- * states, above which they are left out). */
+/* An ss block's own poles, transmission zeros and hidden modes, from its
+ * matrices as written (deco_analysis_block_ss; above DECO_DENSE_MAX states
+ * they are left out). */
 static int analyse_ss_block(check_state *c, block_roots *br) {
-  deco_csr A, B, C, D;
-  if (deco_model_block_ss(c->mf.model, br->block, &A, &B, &C, &D) != 0)
-    return DECO_OK;
-  int n = A.rows, m = B.cols, p = C.rows;
+  size_t n = (size_t)deco_model_block_nstates(c->mf.model, br->block);
   if (n > DECO_DENSE_MAX)
     return DECO_OK;
-  size_t k = (size_t)n + 1;
+  size_t k = n + 1;
   br->z = deco_alloc(c->ctx, 2 * k, sizeof *br->z);
   br->p = deco_alloc(c->ctx, 2 * k, sizeof *br->p);
-  size_t na = (size_t)n * (size_t)n, nb = (size_t)n * (size_t)m, nc = (size_t)p * (size_t)n;
-  double *a = deco_alloc(c->ctx, na + nb + nc + (size_t)p * (size_t)m + 1, sizeof *a);
-  if (!br->z || !br->p || !a) {
-    deco_free(a);
+  if (!br->z || !br->p)
     return DECO_ENOMEM;
-  }
   br->hu = br->z + k;
   br->ho = br->p + k;
-  double *b = a + na, *cm = b + nb, *d = cm + nc;
-  densify(A, a);
-  densify(B, b);
-  densify(C, cm);
-  densify(D, d);
-  int rc = deco_analysis_eig(c->ctx, n, a, br->p);
-  br->np = n;
-  if (rc == DECO_OK)
-    rc = deco_ss_transmission_zeros(c->ctx, n, m, p, a, b, cm, d, 0.0, br->z, &br->nz);
-  if (rc == DECO_OK)
-    rc = deco_ss_hidden_modes(c->ctx, n, m, p, a, b, cm, 0.0, br->hu, &br->nhu, br->ho,
-                              &br->nho);
-  deco_free(a);
+  br->np = (int)n;
+  int rc = deco_analysis_block_ss(c->ctx, c->mf.model, br->block, br->p, br->z, &br->nz, br->hu,
+                                  &br->nhu, br->ho, &br->nho);
   if (rc != DECO_OK)
     return rc;
   br->ss_done = 1;
@@ -472,9 +449,7 @@ static int analyse_hidden(check_state *c) {
   c->minpoles = c->unobs + k;
   c->tzeros = c->minpoles + k;
   int rc = deco_analysis_hidden(c->ctx, c->sys, c->unc, &c->nunc, c->unobs, &c->nunobs,
-                                c->minpoles, &c->nmin);
-  if (rc == DECO_OK)
-    rc = deco_analysis_system_zeros(c->ctx, c->sys, c->tzeros, &c->ntz);
+                                c->minpoles, &c->nmin, c->tzeros, &c->ntz);
   if (rc != DECO_OK)
     return rc;
   c->hidden_done = 1;
@@ -523,6 +498,14 @@ static int analyse(check_state *c) {
     rc = analyse_subsystems(c);
   if (rc == DECO_OK)
     rc = analyse_hidden(c);
+  if (rc == DECO_OK && c->t_end > 0.0) {
+    /* The delays' step errors, once for the text and the JSON. */
+    c->derr = deco_alloc(c->ctx, (size_t)deco_model_nblocks(c->mf.model) + 1, sizeof *c->derr);
+    if (c->derr)
+      cli_delay_errors(c->ctx, c->mf.model, c->t_end, c->derr);
+    else
+      rc = DECO_ENOMEM;
+  }
   if (rc == DECO_OK) {
     c->G = deco_alloc(c->ctx, pm, sizeof *c->G);
     c->note = deco_alloc(c->ctx, pm, sizeof *c->note);
@@ -695,6 +678,7 @@ static void cleanup(check_state *c) {
   deco_free(c->pinfo);
   deco_free(c->dc_why);
   deco_free(c->unc);
+  deco_free(c->derr);
   deco_system_free(c->sys);
   cli_model_clear(&c->mf);
   deco_ctx_free(c->ctx);

@@ -61,6 +61,7 @@ typedef struct check_state {
   int accurate; /* every bound within 1e-6 of its pole (dense only) */
   double anorm; /* ||A||_F, the scale of that test */
   int stability;
+  cli_delay_error *derr; /* per block, the delays' step errors (with t_end) */
   int robust;        /* the stability decided by Byers' test (robust_tau) */
   double robust_tau; /* the radius of its ball */
   int nmethods;

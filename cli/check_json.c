@@ -1,5 +1,6 @@
 /* `decosim check`'s JSON summary (docs/json.md, `decosim check`). */
 #include "check.h"
+#include "json_util.h"
 
 #include <math.h>
 #include <string.h>
@@ -7,20 +8,6 @@
 #include "decosim/partition.h"
 
 /* ---- JSON (DESIGN section 4) ---- */
-
-static json_t *real_or_null(double v) {
-  return isfinite(v) ? json_real(v) : json_null();
-}
-
-static void put(json_t *obj, const char *key, json_t *value, int *ok) {
-  if (!value || json_object_set_new(obj, key, value) != 0)
-    *ok = 0;
-}
-
-static void append(json_t *arr, json_t *value, int *ok) {
-  if (!value || json_array_append_new(arr, value) != 0)
-    *ok = 0;
-}
 
 static json_t *root_object(deco_root r, int *ok) {
   json_t *o = json_object();
@@ -259,8 +246,7 @@ static json_t *check_object(const check_state *c) {
   put(o, "hidden_modes_note", c->hidden_skip[0] ? json_string(c->hidden_skip) : json_null(),
       &ok);
   put(o, "blocks", blocks_array(c, &ok), &ok);
-  put(o, "delays",
-      c->t_end > 0.0 ? cli_check_delays_json(c->ctx, c->mf.model, c->t_end) : json_array(), &ok);
+  put(o, "delays", c->derr ? cli_delays_json(c->mf.model, c->derr) : json_array(), &ok);
   put(o, "subsystems", subsystems_array(c, &ok), &ok);
   put(o, "stable_step", steps_object(c, &ok), &ok);
   put(o, "outputs", outputs_array(c, &ok), &ok);

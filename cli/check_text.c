@@ -531,8 +531,8 @@ static void print_step_info(FILE *out, const check_state *c) {
 void check_print_text(FILE *out, const check_state *c) {
   print_poles(out, c);
   print_blocks(out, c);
-  if (c->t_end > 0.0)
-    cli_print_check_delays(out, c->ctx, c->mf.model, c->t_end);
+  if (c->derr)
+    cli_print_check_delays(out, c->mf.model, c->t_end, c->derr);
   print_steps(out, c);
   print_step_check(out, c);
   print_gains(out, c);

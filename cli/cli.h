@@ -257,13 +257,24 @@ double cli_roundoff_share(const deco_result *r, int i);
 /* cli/delays.c.  One line per Pade delay of the model (run's summary): the
  * reference is of the approximated model, not of the true dead time. */
 void cli_print_delays(FILE *out, const deco_model *m);
+/* check's step error of each block's delays together against the true
+ * delay over [0, t_end] (deco_analysis_delay_error), or NaN and why there is
+ * none; computed once, for the text and the JSON. */
+typedef struct cli_delay_error {
+  double err;
+  const char *why;
+} cli_delay_error;
+/* errs[b] for every block b with delays (deco_model_nblocks entries, the
+ * caller's storage; the others are left alone). */
+void cli_delay_errors(deco_ctx *ctx, const deco_model *m, double t_end, cli_delay_error *errs);
 /* check's section on the delays: each with its order, and its block's step
- * error against the true delay over [0, t_end] (deco_analysis_delay_error),
- * or the reason there is none.  Nothing when the model has no delay. */
-void cli_print_check_delays(FILE *out, deco_ctx *ctx, const deco_model *m, double t_end);
-/* The same as a JSON array [{block, dead_time_s, pade_order, step_error,
- * step_error_note}] (NULL when out of memory). */
-struct json_t *cli_check_delays_json(deco_ctx *ctx, const deco_model *m, double t_end);
+ * error from errs.  Nothing when the model has no delay. */
+void cli_print_check_delays(FILE *out, const deco_model *m, double t_end,
+                            const cli_delay_error *errs);
+/* The delays as a JSON array [{block, dead_time_s, pade_order}] (run's),
+ * with step_error and step_error_note from errs when not NULL (check's).
+ * NULL when out of memory. */
+struct json_t *cli_delays_json(const deco_model *m, const cli_delay_error *errs);
 void cli_print_summary(FILE *out, const char *model, const cli_sets *sets,
                        const deco_settings *s, const deco_result *r, const deco_system *sys);
 
@@ -291,6 +302,9 @@ struct json_t;
  * (out of memory, or the write failed with errno set). */
 int cli_json_dump(struct json_t *o, FILE *f);
 struct json_t *cli_sets_json(const cli_sets *sets);
+/* The overrides as text, "Kp = 3, Ki = 0.5" (values shortest round-trip;
+ * empty without overrides; sets may be NULL), cut to size bytes. */
+void cli_sets_text(const cli_sets *sets, char *buf, size_t size);
 /* The summaries' line "set        Kp = 3, Ki = 0.5" (nothing without
  * overrides; sets may be NULL). */
 void cli_print_sets(FILE *out, const cli_sets *sets);

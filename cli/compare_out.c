@@ -1,5 +1,6 @@
 /* `decosim compare`: the tables and the JSON (see compare.h). */
 #include "compare.h"
+#include "json_util.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -236,19 +237,9 @@ void compare_print_tables(FILE *out, const compare_state *c) {
 
 /* ---- JSON ---- */
 
-static void put(json_t *obj, const char *key, json_t *value, int *ok) {
-  if (!value || json_object_set_new(obj, key, value) != 0)
-    *ok = 0;
-}
-
 /* A field of a run's summary, shared (the summary keeps its own). */
 static void put_copy(json_t *obj, const char *key, json_t *value, int *ok) {
   if (!value || json_object_set(obj, key, value) != 0)
-    *ok = 0;
-}
-
-static void append(json_t *arr, json_t *value, int *ok) {
-  if (!value || json_array_append_new(arr, value) != 0)
     *ok = 0;
 }
 

@@ -12,6 +12,7 @@
  * settings: its options are --workers, --json and --quiet. */
 #include "cli.h"
 #include "diag.h"
+#include "json_util.h"
 #include "load.h"
 
 #include <jansson.h>
@@ -370,16 +371,6 @@ static int print_tables(FILE *out, const decompose_state *c) {
 }
 
 /* ---- JSON ---- */
-
-static void put(json_t *obj, const char *key, json_t *value, int *ok) {
-  if (!value || json_object_set_new(obj, key, value) != 0)
-    *ok = 0;
-}
-
-static void append(json_t *arr, json_t *value, int *ok) {
-  if (!value || json_array_append_new(arr, value) != 0)
-    *ok = 0;
-}
 
 static json_t *size_json(size_t v) {
   return json_integer((json_int_t)v);

@@ -3,6 +3,7 @@
  * approximation costs, the step response's largest difference from the
  * true delay's over the run (deco_analysis_delay_error). */
 #include "cli.h"
+#include "json_util.h"
 
 #include <jansson.h>
 #include <math.h>
@@ -67,7 +68,17 @@ static double block_error(deco_ctx *ctx, const deco_model *m, int b, double t_en
   return err;
 }
 
-void cli_print_check_delays(FILE *out, deco_ctx *ctx, const deco_model *m, double t_end) {
+void cli_delay_errors(deco_ctx *ctx, const deco_model *m, double t_end, cli_delay_error *errs) {
+  for (int b = 0; b < deco_model_nblocks(m); b++) {
+    int n = 0;
+    deco_model_block_delays(m, b, &n);
+    if (n > 0)
+      errs[b].err = block_error(ctx, m, b, t_end, &errs[b].why);
+  }
+}
+
+void cli_print_check_delays(FILE *out, const deco_model *m, double t_end,
+                            const cli_delay_error *errs) {
   int any = 0;
   for (int b = 0; b < deco_model_nblocks(m); b++) {
     int n = 0;
@@ -77,43 +88,44 @@ void cli_print_check_delays(FILE *out, deco_ctx *ctx, const deco_model *m, doubl
     if (!any)
       fprintf(out, "\ndead times (Pad\u00e9 approximants)\n");
     any = 1;
-    const char *why = NULL;
-    double e = block_error(ctx, m, b, t_end, &why);
     for (int i = 0; i < n; i++) {
       fprintf(out, "  %s  %.15g s, Pad\u00e9 order %d", deco_model_block_name(m, b), d[i].T,
               d[i].order);
       if (i + 1 < n)
         fputc('\n', out);
     }
+    double e = errs[b].err;
     if (isfinite(e))
       fprintf(out, ": step error against the true delay %.3g over [0, %g] s%s\n", e, t_end,
               n > 1 ? " (the block's delays together)" : "");
     else
-      fprintf(out, ": step error -  (%s)\n", why ? why : "not computed");
+      fprintf(out, ": step error -  (%s)\n", errs[b].why ? errs[b].why : "not computed");
   }
 }
 
-json_t *cli_check_delays_json(deco_ctx *ctx, const deco_model *m, double t_end) {
+json_t *cli_delays_json(const deco_model *m, const cli_delay_error *errs) {
   json_t *arr = json_array();
-  for (int b = 0; arr && b < deco_model_nblocks(m); b++) {
+  int ok = arr != NULL;
+  for (int b = 0; ok && m && b < deco_model_nblocks(m); b++) {
     int n = 0;
     const deco_model_delay *d = deco_model_block_delays(m, b, &n);
-    if (n == 0)
-      continue;
-    const char *why = NULL;
-    double e = block_error(ctx, m, b, t_end, &why);
-    for (int i = 0; i < n; i++) {
+    for (int i = 0; ok && i < n; i++) {
       json_t *o = json_object();
-      if (!o || json_array_append_new(arr, o) != 0 ||
-          json_object_set_new(o, "block", json_string(deco_model_block_name(m, b))) ||
-          json_object_set_new(o, "dead_time_s", json_real(d[i].T)) ||
-          json_object_set_new(o, "pade_order", json_integer(d[i].order)) ||
-          json_object_set_new(o, "step_error", isfinite(e) ? json_real(e) : json_null()) ||
-          json_object_set_new(o, "step_error_note", why ? json_string(why) : json_null())) {
-        json_decref(arr);
-        return NULL;
+      append(arr, o, &ok);
+      if (!ok)
+        break;
+      put(o, "block", json_string(deco_model_block_name(m, b)), &ok);
+      put(o, "dead_time_s", real_or_null(d[i].T), &ok);
+      put(o, "pade_order", json_integer(d[i].order), &ok);
+      if (errs) {
+        put(o, "step_error", real_or_null(errs[b].err), &ok);
+        put(o, "step_error_note", errs[b].why ? json_string(errs[b].why) : json_null(), &ok);
       }
     }
+  }
+  if (!ok) {
+    json_decref(arr);
+    return NULL;
   }
   return arr;
 }

@@ -4,13 +4,12 @@
  * (no reference, an identically zero exact output) is null, as JSON has no
  * NaN. */
 #include "cli.h"
+#include "json_util.h"
 
 #include <jansson.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
-
-static json_t *real_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
 
 double cli_roundoff_share(const deco_result *r, int i) {
   double ro = deco_result_roundoff_error(r, i), e = deco_result_max_abs_error(r, i);
@@ -20,10 +19,6 @@ double cli_roundoff_share(const deco_result *r, int i) {
 }
 
 /* Sets key to value (a new reference); remembers any failure in *ok. */
-static void put(json_t *obj, const char *key, json_t *value, int *ok) {
-  if (!value || json_object_set_new(obj, key, value) != 0) *ok = 0;
-}
-
 static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *ok) {
   json_t *arr = json_array();
   if (!arr) {
@@ -50,30 +45,6 @@ static json_t *outputs_array(const deco_result *r, const deco_system *sys, int *
     /* Jacobi runs: the largest difference from the stage run at the same
      * step (null with reference none, and for stage runs). */
     put(o, "coupling_error", real_or_null(deco_result_coupling_error(r, i)), ok);
-  }
-  return arr;
-}
-
-/* [{block, dead_time_s, pade_order}] of the model's delays. */
-static json_t *delays_array(const deco_model *m, int *ok) {
-  json_t *arr = json_array();
-  if (!arr) {
-    *ok = 0;
-    return NULL;
-  }
-  for (int b = 0; m && b < deco_model_nblocks(m); b++) {
-    int n = 0;
-    const deco_model_delay *d = deco_model_block_delays(m, b, &n);
-    for (int i = 0; i < n; i++) {
-      json_t *o = json_object();
-      if (!o || json_array_append_new(arr, o) != 0) {
-        *ok = 0;
-        return arr;
-      }
-      put(o, "block", json_string(deco_model_block_name(m, b)), ok);
-      put(o, "dead_time_s", real_or_null(d[i].T), ok);
-      put(o, "pade_order", json_integer(d[i].order), ok);
-    }
   }
   return arr;
 }
@@ -105,7 +76,7 @@ static json_t *run_object(const char *model, const cli_sets *sets, const deco_se
   const char *cnote = deco_result_coupling_note(r);
   put(o, "coupling_error_note", cnote ? json_string(cnote) : json_null(), &ok);
   put(o, "reference", json_string(cli_reference_name(deco_result_reference(r))), &ok);
-  put(o, "delays", delays_array(mdl, &ok), &ok);
+  put(o, "delays", cli_delays_json(mdl, NULL), &ok);
   put(o, "outputs", outputs_array(r, sys, &ok), &ok);
   put(o, "steps", json_integer(deco_result_steps(r)), &ok);
   put(o, "rejected", json_integer(deco_result_rejected(r)), &ok);
@@ -161,15 +132,23 @@ json_t *cli_sets_json(const cli_sets *sets) {
   return o;
 }
 
-void cli_print_sets(FILE *out, const cli_sets *sets) {
-  if (!sets || sets->n == 0) return;
-  fputs("set        ", out);
-  for (int i = 0; i < sets->n; i++) {
+void cli_sets_text(const cli_sets *sets, char *buf, size_t size) {
+  size_t at = 0;
+  if (size) buf[0] = '\0';
+  for (int i = 0; sets && i < sets->n && at < size; i++) {
     char v[DECO_SHORTEST_MAX];
     deco_format_shortest(sets->value[i], v);
-    fprintf(out, "%s%s = %s", i ? ", " : "", sets->name[i], v);
+    int w = snprintf(buf + at, size - at, "%s%s = %s", i ? ", " : "", sets->name[i], v);
+    at = w > 0 ? at + (size_t)w : size;
   }
-  fputc('\n', out);
+}
+
+void cli_print_sets(FILE *out, const cli_sets *sets) {
+  if (!sets || sets->n == 0) return;
+  /* CLI_MAX_SETS names of up to DECO_LANG_MAX_NAME bytes with their values. */
+  char text[CLI_MAX_SETS * (DECO_LANG_MAX_NAME + DECO_SHORTEST_MAX + 5)];
+  cli_sets_text(sets, text, sizeof text);
+  fprintf(out, "set        %s\n", text);
 }
 
 /* jansson writes reals with %.17g and has no other format (2.14): its text

@@ -10,6 +10,7 @@
  * model) names one: the double table first, then the single one. */
 #include "cli.h"
 #include "diag.h"
+#include "json_util.h"
 #include "load.h"
 
 #include <errno.h>
@@ -174,12 +175,6 @@ static void print_tables(FILE *out, const study_state *c) {
 }
 
 /* ---- JSON (DESIGN section 4, plus the fields named in docs/accuracy.md) ---- */
-
-static json_t *real_or_null(double v) { return isfinite(v) ? json_real(v) : json_null(); }
-
-static void put(json_t *obj, const char *key, json_t *value, int *ok) {
-  if (!value || json_object_set_new(obj, key, value) != 0) *ok = 0;
-}
 
 static json_t *entry_object(const deco_study_entry *e, int *ok) {
   json_t *o = json_object(), *pts = json_array();

@@ -274,19 +274,27 @@ int deco_ss_transmission_zeros(deco_ctx *ctx, int n, int m, int p, const double 
 /* The assembled system as a whole (all inputs, all outputs), dense: its
  * uncontrollable and unobservable modes as deco_ss_hidden_modes, the order
  * *nr of a minimal realisation (deco_ss_minreal) and that realisation's
- * poles (the input-output poles) in minpoles.  unc, unobs and minpoles have
- * deco_system_nstates(sys) entries each (caller's storage).  Input-output
- * stability is deco_analysis_stability(minpoles, *nr).  DECO_ELIMIT above
- * DECO_DENSE_MAX states (checked before allocating): the caller says "not
- * computed".  Allocates about 4 n^2 doubles inside the call. */
+ * poles (the input-output poles) in minpoles, and, when zeros is not NULL,
+ * its transmission zeros (the invariant zeros of that same minimal
+ * realisation, so it is computed once) into zeros (*nz).  unc, unobs,
+ * minpoles and zeros have deco_system_nstates(sys) entries each (caller's
+ * storage).  Input-output stability is deco_analysis_stability(minpoles,
+ * *nr).  DECO_ELIMIT above DECO_DENSE_MAX states (checked before
+ * allocating): the caller says "not computed".  Allocates about 4 n^2
+ * doubles inside the call. */
 int deco_analysis_hidden(deco_ctx *ctx, const deco_system *sys, deco_root *unc, int *nunc,
-                         deco_root *unobs, int *nunobs, deco_root *minpoles, int *nr);
-/* The transmission zeros of the assembled system from all its inputs to all
- * its outputs (deco_ss_transmission_zeros of its dense A, B, C, D) into
- * zeros (deco_system_nstates(sys) entries, caller's storage).  DECO_ELIMIT
- * above DECO_DENSE_MAX states. */
-int deco_analysis_system_zeros(deco_ctx *ctx, const deco_system *sys, deco_root *zeros,
-                               int *nz);
+                         deco_root *unobs, int *nunobs, deco_root *minpoles, int *nr,
+                         deco_root *zeros, int *nz);
+/* An ss block of m analysed from its own matrices as written
+ * (deco_model_block_ss), dense: its poles (the eigenvalues of its A, n of
+ * them), its transmission zeros (*nz) and its uncontrollable and
+ * unobservable modes, as the functions above.  poles, zeros, unc and unobs
+ * have deco_model_block_nstates(m, b) entries each (caller's storage).
+ * DECO_EINVAL when b is not an ss block, DECO_ELIMIT above DECO_DENSE_MAX
+ * states. */
+int deco_analysis_block_ss(deco_ctx *ctx, const deco_model *m, int b, deco_root *poles,
+                           deco_root *zeros, int *nz, deco_root *unc, int *nunc,
+                           deco_root *unobs, int *nunobs);
 /* The hidden modes of tf or zpk block b of m in its own realisation: the
  * controllable companion form of its stored transfer function
  * (deco_model_block_tf), which is controllable, so every cancelled pole

@@ -91,6 +91,17 @@ typedef struct deco_ss_def {
 } deco_ss_def;
 int deco_model_set_ss(deco_ctx *ctx, deco_model *m, int block, deco_loc loc,
                       const deco_ss_def *def);
+/* The polynomials of zpk(zeros, poles, gain = k), as a zpk block stores
+ * them: num = k prod(s - z) (nz + 1 ascending coefficients) and
+ * den = prod(s - p) (np + 1), each conjugate pair as the real quadratic
+ * s^2 - 2 Re(z) s + |z|^2 of the pair's mean (caller's storage).  Errors at
+ * loc, as deco_model_set_zpk's: a non-finite value, a complex value without
+ * its conjugate, more zeros than poles, a degree beyond the limit;
+ * DECO_ENOMEM. */
+int deco_zpk_polys(deco_ctx *ctx, deco_loc loc, const double *zre, const double *zim, int nz,
+                   const double *pre, const double *pim, int np, double k, double *num,
+                   double *den);
+
 /* Initial conditions of a tf or zpk block given as its output and
  * derivatives at t = 0-, y0 = [y, y', y'', ...] (len entries, 1 <= len <= n,
  * the block's order; the derivatives not given are 0): the state x0 with

@@ -68,6 +68,15 @@ int deco_ratfn_pow(deco_ctx *ctx, deco_loc loc, deco_ratfn *r, const deco_ratfn 
 /* True when both num and den have degree 0 (a constant); *v gets its value. */
 int deco_ratfn_is_const(const deco_ratfn *r, double *v);
 
+/* The controllable companion form of num/den (ascending coefficients;
+ * den[n] != 0 and nd <= n, the caller's to check): A n-by-n column-major
+ * with leading dimension lda (ones on the superdiagonal, -den[j]/den[n] in
+ * the last row), B = e_n (n entries), C = num/den[n] - D den/den[n] (n
+ * entries) and *D = num[n]/den[n] (0 when nd < n).  A, B and C must be
+ * zeroed: only the nonzeros are written.  Does not allocate. */
+void deco_companion_dense(const double *num, int nd, const double *den, int n, double *A,
+                          int lda, double *B, double *C, double *D);
+
 #ifdef __cplusplus
 }
 #endif

@@ -12,6 +12,7 @@
 #include <string.h>
 
 #include "decosim/dense.h"
+#include "decosim/poly.h"
 
 #define DELAY_GRID 2000
 #define DELAY_MAX_ORDER 200
@@ -33,16 +34,8 @@ static int augmented(deco_ctx *ctx, const double *num, int nd, const double *den
   *c = deco_alloc(ctx, (size_t)k, sizeof **c);
   if (!*M || !*c)
     return DECO_ENOMEM;
-  double lead = den[n], d = nd == n ? num[n] / lead : 0.0;
-  for (int i = 0; i + 1 < n; i++)
-    (*M)[i + (size_t)(i + 1) * k] = 1.0;
-  for (int j = 0; j < n; j++) {
-    (*M)[(n - 1) + (size_t)j * k] = -den[j] / lead;
-    (*c)[j] = (j <= nd ? num[j] : 0.0) / lead - d * den[j] / lead;
-  }
-  if (n > 0)
-    (*M)[(n - 1) + (size_t)n * k] = 1.0; /* B, in the last column */
-  (*c)[n] = d;
+  /* B is M's last column, D the last entry of the output row. */
+  deco_companion_dense(num, nd, den, n, *M, k, *M + (size_t)n * k, *c, *c + n);
   return DECO_OK;
 }
 

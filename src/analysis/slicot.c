@@ -355,8 +355,9 @@ static void csr_dense(deco_csr m, double *dst) {
 }
 
 int deco_analysis_hidden(deco_ctx *ctx, const deco_system *sys, deco_root *unc, int *nunc,
-                         deco_root *unobs, int *nunobs, deco_root *minpoles, int *nr) {
-  if (!sys || !nunc || !nunobs || !nr)
+                         deco_root *unobs, int *nunobs, deco_root *minpoles, int *nr,
+                         deco_root *zeros, int *nz) {
+  if (!sys || !nunc || !nunobs || !nr || (zeros && !nz))
     return DECO_RAISE(ctx, DECO_EINVAL, "hidden modes: an argument is NULL");
   size_t ns = deco_system_nstates(sys);
   if (ns > DECO_DENSE_MAX)
@@ -366,27 +367,64 @@ int deco_analysis_hidden(deco_ctx *ctx, const deco_system *sys, deco_root *unc, 
                       DECO_DENSE_MAX, ns);
   int n = (int)ns, m = deco_system_ninputs(sys), p = deco_system_noutputs(sys);
   *nunc = *nunobs = *nr = 0;
+  if (zeros)
+    *nz = 0;
   if (n == 0)
     return DECO_OK;
-  size_t nn = (size_t)n;
-  double *A = deco_alloc(ctx, 2 * (nn * nn + nn * (size_t)(m + p)), sizeof *A);
+  size_t nn = (size_t)n, abc = nn * nn + nn * (size_t)(m + p);
+  double *A = deco_alloc(ctx, 2 * abc + (size_t)p * (size_t)m + 1, sizeof *A);
   if (!A)
     return DECO_ENOMEM;
   double *B = A + nn * nn, *C = B + nn * (size_t)m;
-  double *a = C + nn * (size_t)p, *b = a + nn * nn, *c = b + nn * (size_t)m;
+  double *a = A + abc, *b = a + nn * nn, *c = b + nn * (size_t)m, *D = a + abc;
   csr_dense(deco_system_A(sys), A);
   if (m > 0)
     csr_dense(deco_system_B(sys), B);
   if (p > 0)
     csr_dense(deco_system_C(sys), C);
+  if (m > 0 && p > 0)
+    csr_dense(deco_system_D(sys), D);
   int rc = deco_ss_hidden_modes(ctx, n, m, p, A, B, C, 0.0, unc, nunc, unobs, nunobs);
   if (rc == DECO_OK) {
-    memcpy(a, A, 2 * (nn * nn + nn * (size_t)(m + p)) / 2 * sizeof *a);
+    memcpy(a, A, abc * sizeof *a);
     rc = deco_ss_minreal(ctx, n, m, p, a, b, c, 0.0, nr);
   }
   if (rc == DECO_OK)
     rc = deco_analysis_eig(ctx, *nr, a, minpoles);
+  if (rc == DECO_OK && zeros)
+    rc = deco_ss_invariant_zeros(ctx, *nr, m, p, a, b, c, D, 0.0, zeros, nz);
   deco_free(A);
+  return rc;
+}
+
+int deco_analysis_block_ss(deco_ctx *ctx, const deco_model *m, int b, deco_root *poles,
+                           deco_root *zeros, int *nz, deco_root *unc, int *nunc,
+                           deco_root *unobs, int *nunobs) {
+  deco_csr A, B, C, D;
+  if (!m || deco_model_block_ss(m, b, &A, &B, &C, &D) != 0)
+    return DECO_RAISE(ctx, DECO_EINVAL, "block %d is not an ss block", b);
+  if (!poles || !zeros || !nz || !nunc || !nunobs)
+    return DECO_RAISE(ctx, DECO_EINVAL, "an ss block's analysis: an argument is NULL");
+  int n = A.rows, nin = B.cols, p = C.rows;
+  if (n > DECO_DENSE_MAX)
+    return DECO_RAISE(ctx, DECO_ELIMIT,
+                      "an ss block is analysed densely up to %d states; block %s has %d",
+                      DECO_DENSE_MAX, deco_model_block_name(m, b), n);
+  size_t na = (size_t)n * (size_t)n, nb = (size_t)n * (size_t)nin, nc = (size_t)p * (size_t)n;
+  double *a = deco_alloc(ctx, na + nb + nc + (size_t)p * (size_t)nin + 1, sizeof *a);
+  if (!a)
+    return DECO_ENOMEM;
+  double *bm = a + na, *cm = bm + nb, *dm = cm + nc;
+  csr_dense(A, a);
+  csr_dense(B, bm);
+  csr_dense(C, cm);
+  csr_dense(D, dm);
+  int rc = deco_analysis_eig(ctx, n, a, poles);
+  if (rc == DECO_OK)
+    rc = deco_ss_transmission_zeros(ctx, n, nin, p, a, bm, cm, dm, 0.0, zeros, nz);
+  if (rc == DECO_OK)
+    rc = deco_ss_hidden_modes(ctx, n, nin, p, a, bm, cm, 0.0, unc, nunc, unobs, nunobs);
+  deco_free(a);
   return rc;
 }
 
@@ -422,35 +460,6 @@ int deco_analysis_block_hidden(deco_ctx *ctx, const deco_model *m, int b, deco_r
   }
   B[nn - 1] = 1.0;
   int rc = deco_ss_hidden_modes(ctx, n, 1, 1, A, B, C, 0.0, unc, nunc, unobs, nunobs);
-  deco_free(A);
-  return rc;
-}
-
-int deco_analysis_system_zeros(deco_ctx *ctx, const deco_system *sys, deco_root *zeros, int *nz) {
-  if (!sys || !nz)
-    return DECO_RAISE(ctx, DECO_EINVAL, "transmission zeros: an argument is NULL");
-  size_t ns = deco_system_nstates(sys);
-  if (ns > DECO_DENSE_MAX)
-    return DECO_RAISE(ctx, DECO_ELIMIT,
-                      "transmission zeros are computed densely up to %d "
-                      "states; this system has %zu",
-                      DECO_DENSE_MAX, ns);
-  int n = (int)ns, m = deco_system_ninputs(sys), p = deco_system_noutputs(sys);
-  *nz = 0;
-  size_t nn = (size_t)n;
-  double *A =
-      deco_alloc(ctx, nn * nn + nn * (size_t)(m + p) + (size_t)p * (size_t)m + 1, sizeof *A);
-  if (!A)
-    return DECO_ENOMEM;
-  double *B = A + nn * nn, *C = B + nn * (size_t)m, *D = C + nn * (size_t)p;
-  csr_dense(deco_system_A(sys), A);
-  if (m > 0 && n > 0)
-    csr_dense(deco_system_B(sys), B);
-  if (p > 0 && n > 0)
-    csr_dense(deco_system_C(sys), C);
-  if (p > 0 && m > 0)
-    csr_dense(deco_system_D(sys), D);
-  int rc = deco_ss_transmission_zeros(ctx, n, m, p, A, B, C, D, 0.0, zeros, nz);
   deco_free(A);
   return rc;
 }

@@ -20,42 +20,19 @@
 
 /* ---- Arguments ---- */
 
-/* The call's positional arguments (npos of them, into pos[]) and its
- * keyword arguments, each checked against the keys the function takes. */
-typedef struct callargs {
-  node *pos[8];
-  int npos;
-  node *kw[2];  /* values of keys[0], keys[1] (NULL: not given) */
-} callargs;
-
-static int split_args(builder *b, node *call, const char *const *keys, int nkeys, int min_pos,
-                      int max_pos, const char *form, callargs *a) {
-  memset(a, 0, sizeof *a);
-  const char *fn = fn_name((int)call->ival);
-  for (node *k = call->kids; k; k = k->next) {
-    if (k->kind != N_KWARG) {
-      if (a->npos == max_pos || a->npos == (int)(sizeof a->pos / sizeof a->pos[0]))
-        return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k),
-                             "too many arguments: %s takes %s", fn, form);
-      a->pos[a->npos++] = k;
-      continue;
-    }
-    int i = 0;
-    while (i < nkeys && !span_eq(k->name, keys[i]))
-      i++;
-    if (i == nkeys)
-      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k), "%s has no argument '%s': it takes %s",
-                           fn, b_name(b, k->name), form);
-    if (a->kw[i])
-      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k), "'%s' is given twice", keys[i]);
-    a->kw[i] = k->kids;
-  }
-  if (a->npos < min_pos)
-    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, call),
-                         "%s needs %d argument%s: %s(%s)", fn, min_pos, min_pos == 1 ? "" : "s", fn,
-                         form);
-  return DECO_OK;
-}
+/* Each function's form: its one key (NULL: none), the count of its
+ * positional arguments, and how it is written, for the messages. */
+static const struct {
+  const char *key;
+  int min_pos, max_pos;
+  const char *form;
+} forms[] = {
+    [FN_FEEDBACK] = {"sign", 2, 2, "G, H[, sign = -1]"},
+    [FN_SERIES] = {NULL, 2, LANG_MAX_CALL_ARGS, "G1, G2[, ...]"},
+    [FN_PARALLEL] = {NULL, 2, LANG_MAX_CALL_ARGS, "G1, G2[, ...]"},
+    [FN_MINREAL] = {"tol", 1, 1, "G[, tol = T]"},
+    [FN_DELAY] = {"order", 1, 1, "T[, order = 6]"},
+};
 
 /* A constant argument (value of a key or a positional constant). */
 static int const_arg(builder *b, node *n, const char *what, double *v) {
@@ -64,18 +41,115 @@ static int const_arg(builder *b, node *n, const char *what, double *v) {
   return eval_real(b, n, v);
 }
 
+/* The value of the function's key, checked (sign -1 or +1, tol > 0, order
+ * an integer 1..LANG_MAX_PADE). */
+static int key_value(builder *b, int fn, node *v, callargs *a) {
+  double x;
+  int rc;
+  switch (fn) {
+  case FN_FEEDBACK:
+    if ((rc = const_arg(b, v, "feedback's sign", &x)))
+      return rc;
+    if (x != 1.0 && x != -1.0)
+      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, v),
+                           "feedback's sign is -1 (negative feedback) or +1 (positive), not %g", x);
+    a->sign = x;
+    return DECO_OK;
+  case FN_MINREAL:
+    if ((rc = const_arg(b, v, "minreal's tol", &x)))
+      return rc;
+    if (!(x > 0.0))
+      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, v),
+                           "minreal's tol must be positive, not %g", x);
+    a->tol = x;
+    return DECO_OK;
+  default:
+    if ((rc = const_arg(b, v, "the Pade order", &x)))
+      return rc;
+    if (x != floor(x) || x < 1.0 || x > LANG_MAX_PADE)
+      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, v),
+                           "the Pade order is an integer 1..%d, not %g", LANG_MAX_PADE, x);
+    a->order = (int)x;
+    return DECO_OK;
+  }
+}
+
+int call_args(builder *b, node *call, callargs *a) {
+  int fn = (int)call->ival;
+  memset(a, 0, sizeof *a);
+  a->sign = -1.0;
+  a->order = 6;
+  if (fn < FN_FEEDBACK || fn > FN_DELAY)
+    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, call), "unknown function");
+  const char *name = fn_name(fn), *key = forms[fn].key, *form = forms[fn].form;
+  node *given = NULL;
+  int rc;
+  for (node *k = call->kids; k; k = k->next) {
+    if (k->kind != N_KWARG) {
+      if (a->npos == forms[fn].max_pos)
+        return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k),
+                             "too many arguments: at most %d for %s(%s)", forms[fn].max_pos, name,
+                             form);
+      a->pos[a->npos++] = k;
+      continue;
+    }
+    if (!key || !span_eq(k->name, key))
+      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k),
+                           "%s has no argument '%s': it takes %s", name, b_name(b, k->name), form);
+    if (given)
+      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k), "'%s' is given twice", key);
+    given = k->kids;
+  }
+  if (a->npos < forms[fn].min_pos)
+    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, call),
+                         "%s needs %d argument%s: %s(%s)", name, forms[fn].min_pos,
+                         forms[fn].min_pos == 1 ? "" : "s", name, form);
+  if (given && (rc = key_value(b, fn, given, a)))
+    return rc;
+  if (fn == FN_DELAY) {
+    if ((rc = const_arg(b, a->pos[0], "the delay", &a->T)))
+      return rc;
+    if (!(a->T >= 0.0))
+      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, a->pos[0]),
+                           "a delay cannot be negative (%g)", a->T);
+  }
+  return DECO_OK;
+}
+
 /* ---- Blocks as operands ---- */
 
 static int zpk_ratfn(builder *b, stmt *s, deco_ratfn *out);
+
+int block_enter(builder *b, const node *n, sym *y) {
+  const char *name = b_name(b, n->name);
+  if (n->ival)
+    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
+                         "'%s.y[...]' is a signal; in a block-algebra call a block is named alone, "
+                         "for its dynamics",
+                         name);
+  if (b->active[y->index]) {
+    int rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
+                           "block '%s' is defined through itself", name);
+    deco_ctx_note(b->ctx, b_loc(b, y->st->nline, y->st->ncol), "'%s' is declared here", name);
+    return rc;
+  }
+  if (b->depth >= LANG_MAX_COMPOSE)
+    return DECO_RAISE_AT(b->ctx, DECO_ELIMIT, node_loc(b, n),
+                         "blocks composed of blocks nest more than %d deep", LANG_MAX_COMPOSE);
+  b->active[y->index] = 1;
+  b->depth++;
+  return DECO_OK;
+}
+
+void block_leave(builder *b, sym *y) {
+  b->depth--;
+  b->active[y->index] = 0;
+}
 
 int block_ratfn(builder *b, const node *n, sym *y, deco_ratfn *out) {
   memset(out, 0, sizeof *out);
   stmt *s = y->st;
   const char *name = b_name(b, n->name);
-  if (n->ival)
-    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
-                         "'%s.y[...]' is a signal; in %s a block is named alone, for its dynamics",
-                         name, "a block-algebra call");
   if (s->sub == BLK_SUM)
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                          "'%s' is a sum block, which has no dynamics of its own to compose", name);
@@ -84,18 +158,9 @@ int block_ratfn(builder *b, const node *n, sym *y, deco_ratfn *out) {
                          "'%s' is a state-space block: compose it with ss(...), as in "
                          "'block F = ss(series(%s, G), in = u)'",
                          name, name);
-  if (b->active[y->index]) {
-    int rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
-                           "block '%s' is defined through itself", name);
-    deco_ctx_note(b->ctx, b_loc(b, s->nline, s->ncol), "'%s' is declared here", name);
+  int rc = block_enter(b, n, y);
+  if (rc)
     return rc;
-  }
-  if (b->depth >= LANG_MAX_COMPOSE)
-    return DECO_RAISE_AT(b->ctx, DECO_ELIMIT, node_loc(b, n),
-                         "blocks composed of blocks nest more than %d deep", LANG_MAX_COMPOSE);
-  b->active[y->index] = 1;
-  b->depth++;
-  int rc;
   if (s->sub == BLK_GAIN) {
     double k;
     rc = eval_real(b, s->arg[0], &k);
@@ -106,8 +171,7 @@ int block_ratfn(builder *b, const node *n, sym *y, deco_ratfn *out) {
   } else {
     rc = eval_ratfn(b, s->arg[0], out);
   }
-  b->depth--;
-  b->active[y->index] = 0;
+  block_leave(b, y);
   return rc;
 }
 
@@ -152,33 +216,28 @@ static int poly_of(builder *b, deco_loc at, const deco_root *r, int n, double k,
   return DECO_OK;
 }
 
-/* zpk(zeros = [...], poles = [...], gain = k) as a rational function. */
+/* zpk(zeros = [...], poles = [...], gain = k) as a rational function: the
+ * polynomials the block itself is built from (deco_zpk_polys). */
 static int zpk_ratfn(builder *b, stmt *s, deco_ratfn *out) {
-  double *zre = NULL, *zim = NULL, *pre = NULL, *pim = NULL, k = 0.0;
-  int nz = 0, np = 0;
-  int rc = eval_clist(b, s->kw[KW_ZEROS].val, "zeros", &zre, &zim, &nz);
-  if (!rc)
-    rc = eval_clist(b, s->kw[KW_POLES].val, "poles", &pre, &pim, &np);
-  if (!rc)
-    rc = eval_real(b, s->kw[KW_GAIN].val, &k);
-  deco_root *r = NULL;
-  if (!rc && !(r = deco_alloc(b->ctx, (size_t)(nz + np) + 1, sizeof *r)))
+  zpk_args z;
+  int rc = zpk_args_eval(b, s, &z);
+  if (rc)
+    return rc;
+  out->num.c = deco_alloc(b->ctx, (size_t)z.nz + 1, sizeof(double));
+  out->den.c = deco_alloc(b->ctx, (size_t)z.np + 1, sizeof(double));
+  out->num.deg = z.nz;
+  out->den.deg = z.np;
+  if (!out->num.c || !out->den.c)
     rc = DECO_ENOMEM;
-  deco_loc at = b_loc(b, s->sline, s->scol);
-  if (!rc) {
-    for (int i = 0; i < nz; i++)
-      r[i] = (deco_root){zre[i], zim[i]};
-    for (int i = 0; i < np; i++)
-      r[nz + i] = (deco_root){pre[i], pim[i]};
-    rc = poly_of(b, at, r, nz, k, &out->num);
-    if (!rc && (rc = poly_of(b, at, r + nz, np, 1.0, &out->den)))
-      deco_poly_clear(&out->num);
-  }
-  deco_free(r);
-  deco_free(zre);
-  deco_free(zim);
-  deco_free(pre);
-  deco_free(pim);
+  else
+    rc = deco_zpk_polys(b->ctx, b_loc(b, s->sline, s->scol), z.zre, z.zim, z.nz, z.pre, z.pim,
+                        z.np, z.k, out->num.c, out->den.c);
+  /* gain = 0: the zero polynomial has degree 0 (poly.h's invariant). */
+  while (!rc && out->num.deg > 0 && out->num.c[out->num.deg] == 0.0)
+    out->num.deg--;
+  if (rc)
+    deco_ratfn_clear(out);
+  zpk_args_free(&z);
   return rc;
 }
 
@@ -339,11 +398,6 @@ int pade_ratfn(builder *b, deco_loc at, double T, int N, deco_ratfn *out) {
   return DECO_OK;
 }
 
-/* An operand: a block name alone (its dynamics), or any tf expression. */
-static int operand(builder *b, node *n, deco_ratfn *out) {
-  return eval_ratfn(b, n, out);
-}
-
 void note_delay(builder *b, const deco_loc *at, double T, int order) {
   if (!b->dly)
     return;
@@ -355,34 +409,23 @@ void note_delay(builder *b, const deco_loc *at, double T, int order) {
 }
 
 int eval_call(builder *b, node *n, deco_ratfn *out) {
-  static const char *const fb_keys[] = {"sign"};
-  static const char *const mr_keys[] = {"tol"};
-  static const char *const dl_keys[] = {"order"};
   deco_loc at = node_loc(b, n);
   callargs a;
-  int rc;
   memset(out, 0, sizeof *out);
+  int rc = call_args(b, n, &a);
+  if (rc)
+    return rc;
   b->in_call++;
   switch ((int)n->ival) {
   case FN_FEEDBACK: {
-    double sign = -1.0;
-    if ((rc = split_args(b, n, fb_keys, 1, 2, 2, "G, H[, sign = -1]", &a)))
-      break;
-    if (a.kw[0] && !(rc = const_arg(b, a.kw[0], "feedback's sign", &sign)) && sign != 1.0 &&
-        sign != -1.0)
-      rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, a.kw[0]),
-                         "feedback's sign is -1 (negative feedback) or +1 (positive), not %g",
-                         sign);
-    if (rc)
-      break;
     deco_ratfn g, h;
-    if ((rc = operand(b, a.pos[0], &g)))
+    if ((rc = eval_ratfn(b, a.pos[0], &g)))
       break;
-    if ((rc = operand(b, a.pos[1], &h))) {
+    if ((rc = eval_ratfn(b, a.pos[1], &h))) {
       deco_ratfn_clear(&g);
       break;
     }
-    rc = tf_feedback(b, at, &g, &h, sign, out);
+    rc = tf_feedback(b, at, &g, &h, a.sign, out);
     deco_ratfn_clear(&g);
     deco_ratfn_clear(&h);
     break;
@@ -390,13 +433,11 @@ int eval_call(builder *b, node *n, deco_ratfn *out) {
   case FN_SERIES:
   case FN_PARALLEL: {
     int ser = n->ival == FN_SERIES;
-    if ((rc = split_args(b, n, NULL, 0, 2, 8, ser ? "G1, G2[, ...]" : "G1, G2[, ...]", &a)))
-      break;
     deco_ratfn acc, x, r;
-    if ((rc = operand(b, a.pos[0], &acc)))
+    if ((rc = eval_ratfn(b, a.pos[0], &acc)))
       break;
     for (int i = 1; i < a.npos && !rc; i++) {
-      if ((rc = operand(b, a.pos[i], &x)))
+      if ((rc = eval_ratfn(b, a.pos[i], &x)))
         break;
       /* series(G1, G2) is G2 G1, as MATLAB writes it (the same for SISO). */
       rc = ser ? deco_ratfn_mul(b->ctx, at, &r, &x, &acc) : deco_ratfn_add(b->ctx, at, &r, &acc, &x);
@@ -413,46 +454,18 @@ int eval_call(builder *b, node *n, deco_ratfn *out) {
     break;
   }
   case FN_MINREAL: {
-    double tol = 0.0;
-    if ((rc = split_args(b, n, mr_keys, 1, 1, 1, "G[, tol = T]", &a)))
-      break;
-    if (a.kw[0] && !(rc = const_arg(b, a.kw[0], "minreal's tol", &tol)) && !(tol > 0.0))
-      rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, a.kw[0]),
-                         "minreal's tol must be positive, not %g", tol);
-    if (rc)
-      break;
     deco_ratfn g;
-    if ((rc = operand(b, a.pos[0], &g)))
+    if ((rc = eval_ratfn(b, a.pos[0], &g)))
       break;
-    rc = tf_minreal(b, at, &g, tol, out);
+    rc = tf_minreal(b, at, &g, a.tol, out);
     deco_ratfn_clear(&g);
     break;
   }
-  case FN_DELAY: {
-    double T, order = 6.0;
-    if ((rc = split_args(b, n, dl_keys, 1, 1, 1, "T[, order = 6]", &a)))
-      break;
-    if ((rc = const_arg(b, a.pos[0], "the delay", &T)))
-      break;
-    if (!(T >= 0.0)) {
-      rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, a.pos[0]),
-                         "a delay cannot be negative (%g)", T);
-      break;
-    }
-    if (a.kw[0] && (rc = const_arg(b, a.kw[0], "the Pade order", &order)))
-      break;
-    if (order != floor(order) || order < 1.0 || order > LANG_MAX_PADE) {
-      rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, a.kw[0] ? a.kw[0] : n),
-                         "the Pade order is an integer 1..%d, not %g", LANG_MAX_PADE, order);
-      break;
-    }
-    rc = b->no_delay ? deco_ratfn_const(b->ctx, out, 1.0) : pade_ratfn(b, at, T, (int)order, out);
+  default: /* FN_DELAY */
+    rc = b->no_delay ? deco_ratfn_const(b->ctx, out, 1.0) : pade_ratfn(b, at, a.T, a.order, out);
     if (!rc)
-      note_delay(b, &at, T, (int)order);
+      note_delay(b, &at, a.T, a.order);
     break;
-  }
-  default:
-    rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, at, "unknown function");
   }
   b->in_call--;
   if (rc)

@@ -343,23 +343,35 @@ static int build_sum(builder *b, stmt *s, int block) {
   return rc;
 }
 
+void zpk_args_free(zpk_args *z) {
+  deco_free(z->zre);
+  deco_free(z->zim);
+  deco_free(z->pre);
+  deco_free(z->pim);
+  memset(z, 0, sizeof *z);
+}
+
+int zpk_args_eval(builder *b, stmt *s, zpk_args *z) {
+  memset(z, 0, sizeof *z);
+  int rc = eval_clist(b, s->kw[KW_ZEROS].val, "zeros", &z->zre, &z->zim, &z->nz);
+  if (!rc)
+    rc = eval_clist(b, s->kw[KW_POLES].val, "poles", &z->pre, &z->pim, &z->np);
+  if (!rc)
+    rc = eval_real(b, s->kw[KW_GAIN].val, &z->k);
+  if (rc)
+    zpk_args_free(z);
+  return rc;
+}
+
 static int build_zpk(builder *b, stmt *s, int block, deco_sigref in) {
-  double *zre = NULL, *zim = NULL, *pre = NULL, *pim = NULL, k = 0.0;
-  int nz = 0, np = 0;
-  int rc = eval_clist(b, s->kw[KW_ZEROS].val, "zeros", &zre, &zim, &nz);
+  zpk_args z;
+  int rc = zpk_args_eval(b, s, &z);
   if (!rc)
-    rc = eval_clist(b, s->kw[KW_POLES].val, "poles", &pre, &pim, &np);
-  if (!rc)
-    rc = eval_real(b, s->kw[KW_GAIN].val, &k);
-  if (!rc)
-    rc = deco_model_set_zpk(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), zre, zim, nz, pre,
-                            pim, np, k, in);
+    rc = deco_model_set_zpk(b->ctx, b->m, block, b_loc(b, s->sline, s->scol), z.zre, z.zim, z.nz,
+                            z.pre, z.pim, z.np, z.k, in);
   if (!rc)
     rc = block_y0(b, s, block);
-  deco_free(zre);
-  deco_free(zim);
-  deco_free(pre);
-  deco_free(pim);
+  zpk_args_free(&z);
   return rc;
 }
 

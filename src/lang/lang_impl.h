@@ -382,6 +382,24 @@ int ss_block_matrices(builder *b, stmt *s, lss *out);
 
 /* algebra.c: a N_CALL node as a rational function. */
 int eval_call(builder *b, node *n, deco_ratfn *out);
+/* A call's arguments, checked against its function's form and evaluated:
+ * the positional ones (systems, or delay's T) in pos, the keys with their
+ * defaults.  Shared by the tf (algebra.c) and ss (ssalg.c) evaluators. */
+#define LANG_MAX_CALL_ARGS 8
+typedef struct callargs {
+  node *pos[LANG_MAX_CALL_ARGS];
+  int npos;
+  double sign; /* feedback's: -1 (default) or +1 */
+  double tol;  /* minreal's: > 0, or 0 (the default rule) when not given */
+  int order;   /* delay's Pade order, default 6 */
+  double T;    /* delay's dead time, >= 0 */
+} callargs;
+int call_args(builder *b, node *call, callargs *a);
+/* Block y, named by n inside a call, is about to be evaluated as an operand:
+ * refuses NAME.y[k], a block reached again through itself, and nesting
+ * beyond LANG_MAX_COMPOSE; then marks it (block_leave unmarks). */
+int block_enter(builder *b, const node *n, sym *y);
+void block_leave(builder *b, sym *y);
 /* The dynamics of block y named by node n inside a call (tf, zpk, gain). */
 int block_ratfn(builder *b, const node *n, sym *y, deco_ratfn *out);
 /* The [N/N] Pade approximant of exp(-s T) into *out. */
@@ -390,6 +408,14 @@ int pade_ratfn(builder *b, deco_loc at, double T, int N, deco_ratfn *out);
 void note_delay(builder *b, const deco_loc *at, double T, int order);
 /* blocks.c: a list of constants (zpk zeros/poles); allocates *re, *im. */
 int eval_clist(builder *b, node *n, const char *what, double **re, double **im, int *len);
+/* A zpk statement's zeros, poles and gain, evaluated (owned: zpk_args_free;
+ * left empty on failure). */
+typedef struct zpk_args {
+  double *zre, *zim, *pre, *pim, k;
+  int nz, np;
+} zpk_args;
+int zpk_args_eval(builder *b, stmt *s, zpk_args *z);
+void zpk_args_free(zpk_args *z);
 
 /* blocks.c: one function per statement kind of the second pass. */
 int build_input(builder *b, stmt *s, const sym *y);

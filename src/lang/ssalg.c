@@ -53,18 +53,8 @@ static int realize(builder *b, deco_loc at, const deco_ratfn *g, lss *out) {
   int rc = lss_alloc(b, out, n, 1, 1);
   if (rc)
     return rc;
-  double lead = g->den.c[n];
-  double d = g->num.deg == n ? g->num.c[n] / lead : 0.0;
-  out->D[0] = d;
-  for (int i = 0; i + 1 < n; i++)
-    AT(out->A, n, i, i + 1) = 1.0;
-  for (int j = 0; j < n; j++) {
-    AT(out->A, n, n - 1, j) = -g->den.c[j] / lead;
-    double nj = j <= g->num.deg ? g->num.c[j] : 0.0;
-    out->C[j] = nj / lead - d * g->den.c[j] / lead;
-  }
-  if (n > 0)
-    out->B[n - 1] = 1.0;
+  deco_companion_dense(g->num.c, g->num.deg, g->den.c, n, out->A, n > 0 ? n : 1, out->B, out->C,
+                       out->D);
   return DECO_OK;
 }
 
@@ -78,26 +68,11 @@ static int operand(builder *b, node *n, lss *out) {
   if (n->kind == N_NAME) {
     sym *y = b_lookup(b, n->name);
     if (y && y->kind == SYM_BLOCK && y->st->sub == BLK_SS) {
-      if (n->ival)
-        return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
-                             "'%s.y[...]' is a signal; in a block-algebra call a block is named "
-                             "alone, for its dynamics",
-                             b_name(b, n->name));
-      if (b->active[y->index]) {
-        int rc = DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
-                               "block '%s' is defined through itself", b_name(b, n->name));
-        deco_ctx_note(b->ctx, b_loc(b, y->st->nline, y->st->ncol), "'%s' is declared here",
-                      b_name(b, n->name));
+      int rc = block_enter(b, n, y);
+      if (rc)
         return rc;
-      }
-      if (b->depth >= LANG_MAX_COMPOSE)
-        return DECO_RAISE_AT(b->ctx, DECO_ELIMIT, node_loc(b, n),
-                             "blocks composed of blocks nest more than %d deep", LANG_MAX_COMPOSE);
-      b->active[y->index] = 1;
-      b->depth++;
-      int rc = y->st->arg[0] ? eval_ss(b, y->st->arg[0], out) : ss_block_matrices(b, y->st, out);
-      b->depth--;
-      b->active[y->index] = 0;
+      rc = y->st->arg[0] ? eval_ss(b, y->st->arg[0], out) : ss_block_matrices(b, y->st, out);
+      block_leave(b, y);
       return rc;
     }
   }
@@ -272,66 +247,29 @@ static int eval_ss(builder *b, node *n, lss *out) {
     return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n),
                          "delay(...) is a transfer function factor: write it inside a tf "
                          "expression, e.g. series(G, delay(2))");
-  node *args[8];
-  int na = 0;
-  double sign = -1.0, tol = 0.0;
-  for (node *k = n->kids; k; k = k->next) {
-    if (k->kind == N_KWARG) {
-      const char *key = fn == FN_FEEDBACK ? "sign" : fn == FN_MINREAL ? "tol" : NULL;
-      if (!key || !span_eq(k->name, key))
-        return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k), "%s has no argument '%s'",
-                             fn_name(fn), b_name(b, k->name));
-      double v;
-      if (!node_is_const(b, k->kids))
-        return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k->kids), "%s must be a constant",
-                             key);
-      int rc = eval_real(b, k->kids, &v);
-      if (rc)
-        return rc;
-      if (fn == FN_FEEDBACK && v != 1.0 && v != -1.0)
-        return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k->kids),
-                             "feedback's sign is -1 (negative feedback) or +1 (positive), not %g",
-                             v);
-      if (fn == FN_MINREAL && !(v > 0.0))
-        return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k->kids),
-                             "minreal's tol must be positive, not %g", v);
-      if (fn == FN_FEEDBACK)
-        sign = v;
-      else
-        tol = v;
-      continue;
-    }
-    if (na == 8)
-      return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, k),
-                           "too many arguments: at most 8 systems");
-    args[na++] = k;
-  }
-  int want_min = fn == FN_MINREAL ? 1 : 2, want_max = fn == FN_MINREAL ? 1 : fn == FN_FEEDBACK ? 2 : 8;
-  if (na < want_min || na > want_max)
-    return DECO_RAISE_AT(b->ctx, DECO_EMODEL, node_loc(b, n), "%s takes %s", fn_name(fn),
-                         fn == FN_MINREAL    ? "one system: minreal(G[, tol = T])"
-                         : fn == FN_FEEDBACK ? "two systems: feedback(G, H[, sign = -1])"
-                                             : "two or more systems");
-  lss acc, x, r;
-  int rc = operand(b, args[0], &acc);
+  callargs a;
+  int rc = call_args(b, n, &a);
   if (rc)
     return rc;
+  lss acc, x, r;
+  if ((rc = operand(b, a.pos[0], &acc)))
+    return rc;
   if (fn == FN_MINREAL) {
-    if ((rc = ss_minreal(b, n, &acc, tol)))
+    if ((rc = ss_minreal(b, n, &acc, a.tol)))
       lss_clear(&acc);
     else
       *out = acc;
     return rc;
   }
-  for (int i = 1; i < na && !rc; i++) {
-    if ((rc = operand(b, args[i], &x)))
+  for (int i = 1; i < a.npos && !rc; i++) {
+    if ((rc = operand(b, a.pos[i], &x)))
       break;
     if (fn == FN_SERIES)
-      rc = ss_series(b, args[i], &acc, &x, &r);
+      rc = ss_series(b, a.pos[i], &acc, &x, &r);
     else if (fn == FN_PARALLEL)
-      rc = ss_parallel(b, args[i], &acc, &x, &r);
+      rc = ss_parallel(b, a.pos[i], &acc, &x, &r);
     else
-      rc = ss_feedback(b, n, &acc, &x, sign, &r);
+      rc = ss_feedback(b, n, &acc, &x, a.sign, &r);
     lss_clear(&x);
     if (!rc) {
       lss_clear(&acc);

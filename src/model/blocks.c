@@ -222,9 +222,9 @@ static int check_values(deco_ctx *ctx, deco_loc loc, const double *re, const dou
   return DECO_OK;
 }
 
-static int define_zpk(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc, const double *zre,
-                      const double *zim, int nz, const double *pre, const double *pim, int np,
-                      double k, deco_sigref in) {
+int deco_zpk_polys(deco_ctx *ctx, deco_loc loc, const double *zre, const double *zim, int nz,
+                   const double *pre, const double *pim, int np, double k, double *num,
+                   double *den) {
   int st;
   if (!isfinite(k))
     return DECO_RAISE_AT(ctx, DECO_EVALUE, loc, "zpk gain is not finite");
@@ -241,21 +241,30 @@ static int define_zpk(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc
     return DECO_RAISE_AT(ctx, DECO_ELIMIT, loc, "denominator degree %d exceeds the limit of %d", np,
                          DECO_POLY_MAX_DEGREE);
   int *partner = deco_alloc(ctx, (size_t)np + 1, sizeof(int));
-  double *num = partner ? deco_alloc(ctx, (size_t)np + 1, sizeof(double)) : NULL;
-  double *den = num ? deco_alloc(ctx, (size_t)np + 1, sizeof(double)) : NULL;
-  st = den ? DECO_OK : DECO_ENOMEM;
-  if (!st)
-    st = pair_conjugates(ctx, loc, zre, zim, nz, "zero", partner);
+  if (!partner)
+    return DECO_ENOMEM;
+  st = pair_conjugates(ctx, loc, zre, zim, nz, "zero", partner);
   if (!st)
     expand(zre, zim, nz, partner, k, num);
   if (!st)
     st = pair_conjugates(ctx, loc, pre, pim, np, "pole", partner);
   if (!st)
     expand(pre, pim, np, partner, 1.0, den);
+  deco_free(partner);
+  return st;
+}
+
+static int define_zpk(deco_ctx *ctx, deco_model *m, deco_mblock *b, deco_loc loc, const double *zre,
+                      const double *zim, int nz, const double *pre, const double *pim, int np,
+                      double k, deco_sigref in) {
+  double *num = deco_alloc(ctx, (size_t)(nz > np ? nz : np) + 1, sizeof(double));
+  double *den = num ? deco_alloc(ctx, (size_t)np + 1, sizeof(double)) : NULL;
+  int st = den ? DECO_OK : DECO_ENOMEM;
+  if (!st)
+    st = deco_zpk_polys(ctx, loc, zre, zim, nz, pre, pim, np, k, num, den);
   deco_realize_info roots = {NULL, loc, 1, zre, zim, pre, pim, nz, np, k};
   if (!st)
     st = define_tf(ctx, m, b, loc, num, nz, den, np, in, DECO_BLOCK_ZPK, &roots);
-  deco_free(partner);
   deco_free(num);
   deco_free(den);
   return st;

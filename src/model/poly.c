@@ -420,3 +420,18 @@ int deco_ratfn_is_const(const deco_ratfn *r, double *v) {
     *v = r->num.c[0] / r->den.c[0];
   return 1;
 }
+
+void deco_companion_dense(const double *num, int nd, const double *den, int n, double *A,
+                          int lda, double *B, double *C, double *D) {
+  double lead = den[n], d = nd == n ? num[n] / lead : 0.0;
+  size_t ld = (size_t)lda;
+  for (int i = 0; i + 1 < n; i++)
+    A[(size_t)i + (size_t)(i + 1) * ld] = 1.0;
+  for (int j = 0; j < n; j++) {
+    A[(size_t)(n - 1) + (size_t)j * ld] = -den[j] / lead;
+    C[j] = (j <= nd ? num[j] : 0.0) / lead - d * den[j] / lead;
+  }
+  if (n > 0)
+    B[n - 1] = 1.0;
+  *D = d;
+}

@@ -282,7 +282,8 @@ static void test_system_hidden(void **state) {
   loaded l = load(CANCEL);
   deco_root u[6], o[6], mp[6], bu[6], bo[6];
   int nu, no, nr, nbu, nbo;
-  assert_int_equal(deco_analysis_hidden(l.ctx, l.sys, u, &nu, o, &no, mp, &nr), DECO_OK);
+  assert_int_equal(deco_analysis_hidden(l.ctx, l.sys, u, &nu, o, &no, mp, &nr, NULL, NULL),
+                   DECO_OK);
   assert_int_equal(nr, 3);
   assert_int_equal(no, 3);
   assert_close(mp[0].re, -0.21507985450097336704, 1e-12, 1e-12);
@@ -298,7 +299,7 @@ static void test_system_hidden(void **state) {
   for (long k = 1; k < 60; k++) {
     deco_ctx_clear(l.ctx);
     deco_ctx_fail_after(l.ctx, k);
-    int a = deco_analysis_hidden(l.ctx, l.sys, u, &nu, o, &no, mp, &nr);
+    int a = deco_analysis_hidden(l.ctx, l.sys, u, &nu, o, &no, mp, &nr, NULL, NULL);
     deco_ctx_fail_after(l.ctx, 0);
     assert_true(a == DECO_OK || a == DECO_ENOMEM);
     if (a == DECO_OK)
